@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.22)
+project(runout VERSION 0.1.0 DESCRIPTION "SPH simulation of fluidized landslides over real terrain" LANGUAGES C CXX)
+
+option(RUNOUT_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(RUNOUT_BUILD_APPS "Build the runout command-line program" ON)
+option(RUNOUT_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(runout_warnings)
+include(version)
+include(deps)
+
+add_subdirectory(libs/core)
+add_subdirectory(libs/io)
+add_subdirectory(libs/terrain)
+
+if(RUNOUT_BUILD_APPS)
+  add_subdirectory(apps/runout)
+endif()
+if(RUNOUT_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(RUNOUT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

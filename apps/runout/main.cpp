@@ -1,0 +1,176 @@
+// runout: the command-line driver. Parses the command line into a stage configuration,
+// runs the stage, and turns exceptions into exit codes: 0 success, 1 runtime failure,
+// 2 usage or input error. Only this file catches.
+
+#include <CGAL/version.h>
+#include <gdal_version.h>
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
+#include "runout/core/log.hpp"
+#include "runout/core/stage.hpp"
+#include "runout/core/version.hpp"
+#include "runout/io/raster.hpp"
+#include "runout/terrain/terrain_stage.hpp"
+
+namespace {
+
+constexpr int kExitSuccess = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+/// "tolerance_m" -> "tolerance-m": flags use dashes, JSON keys underscores.
+std::string flag_name(const std::string& key) {
+  std::string flag = key;
+  for (char& c : flag)
+    if (c == '_') c = '-';
+  return flag;
+}
+
+std::string defaults_text(const runout::core::OptionSpec& spec) {
+  std::string text = spec.description;
+  if (!spec.default_value.is_null()) text += " [default: " + spec.default_value.dump() + "]";
+  if (spec.required) text += " (required)";
+  return text;
+}
+
+/// Everything one subcommand collects from the command line.
+struct StageCommand {
+  const runout::core::Stage* stage = nullptr;
+  CLI::App* app = nullptr;
+  std::string config_file;
+  std::vector<std::string> set_overrides;
+  std::map<std::string, std::string> flag_values;  ///< option key -> text
+  bool print_schema = false;
+};
+
+nlohmann::json info_json(const runout::core::StageRegistry& registry) {
+  nlohmann::json stages = nlohmann::json::array();
+  for (const auto* stage : registry.stages())
+    stages.push_back({{"name", stage->name()}, {"description", stage->description()}, {"options", stage->options().json_schema()}});
+  return {{"runout", runout::version_line()},
+          {"features",
+           {{"gdal", GDAL_RELEASE_NAME}, {"cgal", CGAL_VERSION_STR}, {"vtk", RUNOUT_VTK_VERSION},
+            {"hdf5", RUNOUT_HDF5_VERSION}, {"openmp", false}, {"mpi", false}, {"gpu", false}}},
+          {"stages", stages}};
+}
+
+/// Builds the stage configuration: the --config file, then --set overrides, then flags.
+nlohmann::json build_config(const StageCommand& command, std::string& source) {
+  const auto& options = command.stage->options();
+  nlohmann::json config = nlohmann::json::object();
+  source = "command line";
+  if (!command.config_file.empty()) {
+    config = runout::core::read_json_file(command.config_file);
+    source = command.config_file;
+    if (!config.is_object()) throw runout::ConfigError(command.config_file + ": must hold a JSON object");
+  }
+  for (const auto& assignment : command.set_overrides) {
+    const auto equals = assignment.find('=');
+    if (equals == std::string::npos || equals == 0)
+      throw runout::ConfigError("--set '" + assignment + "': expected key=value");
+    const std::string key = assignment.substr(0, equals);
+    const auto* spec = options.find(key);
+    if (spec == nullptr) throw runout::ConfigError("--set: unknown option '" + key + "' for " + command.stage->name());
+    config[key] = options.parse_text(*spec, assignment.substr(equals + 1));
+  }
+  for (const auto& [key, text] : command.flag_values) config[key] = options.parse_text(*options.find(key), text);
+  return config;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  runout::core::StageRegistry registry;
+  runout::terrain::register_stages(registry);
+  runout::io::initialise_gdal();
+
+  CLI::App app{"runout: fluidized-landslide runout simulation over real terrain (SPH, Liang et al. 2017)", "runout"};
+  app.set_version_flag("--version", runout::version_line());
+  bool print_info = false;
+  std::string log_level = "info";
+  int threads = 1;
+  app.add_flag("--info", print_info, "Print compiled-in features and registered stages as JSON");
+  app.add_option("-v,--log-level", log_level, "debug, info, warning, error or quiet")->capture_default_str();
+  app.add_option("--threads", threads, "Threads a stage may use")->check(CLI::PositiveNumber)->capture_default_str();
+
+  std::vector<StageCommand> commands(registry.stages().size());
+  std::size_t index = 0;
+  for (const auto* stage : registry.stages()) {
+    StageCommand& command = commands[index++];
+    command.stage = stage;
+    command.app = app.add_subcommand(stage->name(), stage->description());
+    command.app->add_option("-c,--config", command.config_file, "JSON file with this stage's options");
+    command.app->add_option("--set", command.set_overrides, "Override an option: key=value (repeatable)");
+    command.app->add_flag("--schema", command.print_schema, "Print the JSON Schema of the options and exit");
+    for (const auto& spec : stage->options().specs()) {
+      std::string names = "--" + flag_name(spec.name);
+      if (spec.name == "output") names = "-o," + names;
+      command.app->add_option_function<std::string>(
+          names, [&command, key = spec.name](const std::string& text) { command.flag_values[key] = text; },
+          defaults_text(spec));
+    }
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ExtrasError& e) {
+    std::cerr << "runout: " << e.what() << " (a subcommand not recognized? known: ";
+    for (std::size_t i = 0; i < commands.size(); ++i) std::cerr << (i ? ", " : "") << commands[i].stage->name();
+    std::cerr << ")\n";
+    return kExitUsage;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "runout: " << e.what() << '\n';
+    return kExitUsage;
+  }
+
+  if (print_info) {
+    std::cout << info_json(registry).dump(2) << '\n';
+    return kExitSuccess;
+  }
+  const StageCommand* chosen = nullptr;
+  for (const auto& command : commands)
+    if (command.app->parsed()) chosen = &command;
+  if (chosen == nullptr) {
+    std::cerr << app.help();
+    std::cerr << "runout: name a subcommand\n";
+    return kExitUsage;
+  }
+  if (chosen->print_schema) {
+    std::cout << chosen->stage->options().json_schema().dump(2) << '\n';
+    return kExitSuccess;
+  }
+
+  const std::string prefix = "runout " + chosen->stage->name() + ": ";
+  try {
+    runout::core::Log log(runout::core::parse_log_level(log_level));
+    std::string source;
+    const nlohmann::json config = build_config(*chosen, source);
+    runout::core::RunContext context{log, threads, source};
+    log.debug(runout::version_line());
+    chosen->stage->run(config, context);
+    return kExitSuccess;
+  } catch (const runout::ConfigError& e) {
+    std::cerr << prefix << "error: " << e.what() << '\n';
+    return kExitUsage;
+  } catch (const runout::InputDataError& e) {
+    std::cerr << prefix << "error: " << e.what() << '\n';
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << prefix << "failed: " << e.what() << '\n';
+    return kExitFailure;
+  }
+}

@@ -1,0 +1,11 @@
+add_library(runout_core
+  src/json_file.cpp
+  src/log.cpp
+  src/options.cpp
+  src/output_folder.cpp
+  src/progress.cpp
+  src/stage.cpp
+  ${CMAKE_BINARY_DIR}/generated/version.cpp)
+add_library(runout::core ALIAS runout_core)
+target_include_directories(runout_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(runout_core PUBLIC nlohmann_json::nlohmann_json PRIVATE runout_warnings)

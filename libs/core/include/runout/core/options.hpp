@@ -1,0 +1,80 @@
+#pragma once
+/// \file
+/// Declared options of a stage: each has a name, a type, a description, a default (or none)
+/// and bounds. A stage's JSON configuration is checked against its declarations before any
+/// work starts: an unknown key, a wrong type or a value out of bounds is a ConfigError that
+/// names the configuration source and the JSON pointer of the offending key. The same
+/// declarations generate the command-line flags, the JSON Schema and the docs' option tables,
+/// so none of these is written by hand.
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace runout::core {
+
+/// JSON type an option takes. `path` is a string naming a file or folder.
+enum class OptionType { boolean, integer, number, string, path };
+
+/// One declared option. Built with chained setters:
+/// `options.add("tolerance_m", OptionType::number, "...").set_default(0.5).set_minimum(0, true)`.
+struct OptionSpec {
+  std::string name;
+  OptionType type = OptionType::string;
+  std::string description;
+  nlohmann::json default_value;  ///< null: no default (the option is optional or required)
+  bool required = false;
+  std::optional<double> minimum;  ///< numeric lower bound
+  bool minimum_exclusive = false;
+  std::optional<double> maximum;  ///< numeric upper bound (inclusive)
+  std::vector<std::string> choices;  ///< allowed values of a string option; empty = any
+
+  OptionSpec& set_default(nlohmann::json value) { default_value = std::move(value); return *this; }
+  OptionSpec& set_required() { required = true; return *this; }
+  OptionSpec& set_minimum(double value, bool exclusive = false) {
+    minimum = value;
+    minimum_exclusive = exclusive;
+    return *this;
+  }
+  OptionSpec& set_maximum(double value) { maximum = value; return *this; }
+  OptionSpec& set_choices(std::vector<std::string> values) { choices = std::move(values); return *this; }
+};
+
+/// Name of an OptionType as JSON Schema spells it ("boolean", "integer", "number", "string").
+const char* json_type_name(OptionType type);
+
+/// The declared options of one stage.
+class OptionSet {
+ public:
+  /// \param[in] owner stage name used in error messages, e.g. "terrain".
+  explicit OptionSet(std::string owner) : owner_(std::move(owner)) {}
+
+  /// Declares an option. \throws std::logic_error if `name` is declared twice.
+  OptionSpec& add(std::string name, OptionType type, std::string description);
+
+  /// Checks `config` (a JSON object) against the declarations and returns it with defaults
+  /// filled in. \param[in] source where the configuration came from, for messages (a file
+  /// name or "command line"). \throws ConfigError naming `source` and the key.
+  nlohmann::json validate(const nlohmann::json& config, std::string_view source) const;
+
+  /// Converts a command-line text to the option's JSON type.
+  /// \throws ConfigError if the text is not a value of that type.
+  nlohmann::json parse_text(const OptionSpec& spec, std::string_view text) const;
+
+  /// JSON Schema (draft 2020-12) of the configuration object.
+  nlohmann::json json_schema() const;
+
+  const std::vector<OptionSpec>& specs() const { return specs_; }
+  const std::string& owner() const { return owner_; }
+
+  /// The declaration named `name`, or nullptr.
+  const OptionSpec* find(std::string_view name) const;
+
+ private:
+  std::string owner_;
+  std::vector<OptionSpec> specs_;
+};
+
+}  // namespace runout::core

@@ -1,0 +1,246 @@
+#include "runout/io/raster.hpp"
+
+#include <cpl_conv.h>
+#include <cpl_error.h>
+#include <gdal_priv.h>
+#include <gdal_utils.h>
+#include <gdalwarper.h>
+#include <ogr_spatialref.h>
+
+#include <algorithm>
+#include <cctype>
+#include <memory>
+
+#include "runout/core/error.hpp"
+#include "runout/core/units.hpp"
+#include "runout/io/crs.hpp"
+
+namespace runout::io {
+
+namespace fs = std::filesystem;
+
+void initialise_gdal() {
+  static const bool done = [] {
+    GDALAllRegister();
+    CPLSetErrorHandler(CPLQuietErrorHandler);
+    return true;
+  }();
+  (void)done;
+}
+
+namespace {
+
+struct DatasetCloser {
+  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
+};
+using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
+
+std::string last_gdal_message() {
+  const std::string message = CPLGetLastErrorMsg();
+  return message.empty() ? "" : " (" + message + ")";
+}
+
+/// Metres per unit of a band's stated unit; nullopt when the unit is not understood.
+std::optional<double> vertical_scale(std::string unit) {
+  std::transform(unit.begin(), unit.end(), unit.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (unit.empty() || unit == "m" || unit == "metre" || unit == "meter" || unit == "metres" || unit == "meters")
+    return 1.0;
+  if (unit == "ft" || unit == "foot" || unit == "feet" || unit == "international foot") return units::kFootInMetres;
+  if (unit == "us survey foot" || unit == "us-ft" || unit == "ftus") return units::kUsSurveyFootInMetres;
+  return std::nullopt;
+}
+
+DatasetPtr warp(GDALDataset* source, const std::string& target_wkt, std::optional<double> cell_size_m,
+                const std::string& where) {
+  std::vector<std::string> arguments = {"-of", "MEM", "-r", "bilinear", "-ot", "Float32", "-dstnodata", "nan",
+                                        "-t_srs", target_wkt};
+  if (cell_size_m) {
+    arguments.insert(arguments.end(), {"-tr", std::to_string(*cell_size_m), std::to_string(*cell_size_m)});
+  }
+  std::vector<char*> argv;
+  for (auto& argument : arguments) argv.push_back(argument.data());
+  argv.push_back(nullptr);
+  GDALWarpAppOptions* options = GDALWarpAppOptionsNew(argv.data(), nullptr);
+  GDALDatasetH sources[] = {GDALDataset::ToHandle(source)};
+  int usage_error = 0;
+  GDALDatasetH result = GDALWarp("", nullptr, 1, sources, options, &usage_error);
+  GDALWarpAppOptionsFree(options);
+  if (result == nullptr) throw InputDataError(where + ": reprojection failed" + last_gdal_message());
+  return DatasetPtr(GDALDataset::FromHandle(result));
+}
+
+}  // namespace
+
+Raster read_elevation_raster(const fs::path& path, const std::string& role, const RasterReadOptions& options,
+                             RasterProvenance* provenance) {
+  initialise_gdal();
+  const std::string where = role + " '" + path.string() + "'";
+  std::error_code code;
+  if (!fs::exists(path, code)) throw InputDataError(where + ": file not found");
+  if (fs::is_directory(path, code) && path.extension() != ".gdb")
+    throw InputDataError(where + ": is a folder, not a raster file");
+  DatasetPtr dataset(GDALDataset::Open(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+  if (!dataset) throw InputDataError(where + ": not a raster GDAL can read" + last_gdal_message());
+  if (dataset->GetRasterCount() < options.band || options.band < 1)
+    throw InputDataError(where + ": has " + std::to_string(dataset->GetRasterCount()) + " band(s), band " +
+                         std::to_string(options.band) + " requested");
+  const OGRSpatialReference* reference = dataset->GetSpatialRef();
+  if (reference == nullptr || reference->IsEmpty())
+    throw InputDataError(where + ": has no coordinate reference system (assign one, e.g. gdal_edit.py -a_srs EPSG:...)");
+  double transform[6];
+  if (dataset->GetGeoTransform(transform) != CE_None)
+    throw InputDataError(where + ": has no georeferencing (geotransform)");
+
+  char* wkt_text = nullptr;
+  const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
+  reference->exportToWkt(&wkt_text, wkt_options);
+  const std::string source_wkt = wkt_text != nullptr ? wkt_text : "";
+  CPLFree(wkt_text);
+  const CrsInfo source_crs = describe_crs(source_wkt);
+  if (!source_crs.geographic && !source_crs.projected)
+    throw InputDataError(where + ": CRS '" + source_crs.name + "' is neither projected nor geographic");
+
+  GDALRasterBand* source_band = dataset->GetRasterBand(options.band);
+  const auto scale = vertical_scale(source_band->GetUnitType());
+  if (!scale)
+    throw InputDataError(where + ": vertical unit '" + std::string(source_band->GetUnitType()) +
+                         "' is not understood (metres or feet expected)");
+
+  RasterProvenance report;
+  report.driver = dataset->GetDriverName();
+  report.source_crs_name = source_crs.name;
+  report.source_columns = dataset->GetRasterXSize();
+  report.source_rows = dataset->GetRasterYSize();
+  report.vertical_unit = source_band->GetUnitType();
+  report.vertical_scale_to_m = *scale;
+
+  // Decide the working CRS: never triangulate in degrees, never in feet.
+  std::string target_wkt;
+  if (options.target_epsg) {
+    target_wkt = crs_wkt_from_epsg(*options.target_epsg);
+  } else if (source_crs.geographic) {
+    const double centre_x = transform[0] + 0.5 * dataset->GetRasterXSize() * transform[1];
+    const double centre_y = transform[3] + 0.5 * dataset->GetRasterYSize() * transform[5];
+    target_wkt = crs_wkt_from_epsg(utm_epsg_for(centre_x, centre_y));
+  } else if (std::abs(source_crs.linear_unit_m - 1.0) > 1e-12) {
+    throw InputDataError(where + ": CRS '" + source_crs.name + "' is in " + source_crs.linear_unit_name +
+                         "; name a metric CRS with target_epsg to reproject it");
+  }
+  const bool rotated = transform[2] != 0.0 || transform[4] != 0.0 || transform[5] > 0.0;
+  if (rotated && target_wkt.empty()) target_wkt = source_wkt;
+
+  if (!target_wkt.empty()) {
+    const int columns = dataset->GetRasterXSize(), rows = dataset->GetRasterYSize();
+    if (columns < 4 || rows < 4)
+      throw InputDataError(where + ": " + std::to_string(columns) + " x " + std::to_string(rows) +
+                           " cells is too small to reproject (4 x 4 at least)");
+    // Ring through the centres of the second-outermost cells, in pixel/line coordinates.
+    constexpr int kPointsPerSide = 8;
+    const double p0 = 1.5, p1 = columns - 1.5, l0 = 1.5, l1 = rows - 1.5;
+    std::vector<std::array<double, 3>> ring;
+    const auto add_side = [&](double pa, double la, double pb, double lb) {
+      for (int k = 0; k < kPointsPerSide; ++k) {
+        const double t = static_cast<double>(k) / kPointsPerSide;
+        const double p = pa + t * (pb - pa), l = la + t * (lb - la);
+        ring.push_back({transform[0] + p * transform[1] + l * transform[2], transform[3] + p * transform[4] + l * transform[5], 0.0});
+      }
+    };
+    add_side(p0, l0, p1, l0);
+    add_side(p1, l0, p1, l1);
+    add_side(p1, l1, p0, l1);
+    add_side(p0, l1, p0, l0);
+    CoordinateTransform(source_wkt, target_wkt).apply(ring);
+    for (const auto& point : ring) report.footprint.push_back({point[0], point[1]});
+  }
+
+  DatasetPtr warped;
+  GDALDataset* working = dataset.get();
+  int working_band = options.band;
+  if (!target_wkt.empty()) {
+    if (options.band != 1 || dataset->GetRasterCount() != 1) {
+      // Warp only the requested band.
+      std::vector<std::string> arguments = {"-of", "MEM", "-b", std::to_string(options.band)};
+      std::vector<char*> argv;
+      for (auto& argument : arguments) argv.push_back(argument.data());
+      argv.push_back(nullptr);
+      GDALTranslateOptions* translate_options = GDALTranslateOptionsNew(argv.data(), nullptr);
+      GDALDatasetH single = GDALTranslate("", GDALDataset::ToHandle(dataset.get()), translate_options, nullptr);
+      GDALTranslateOptionsFree(translate_options);
+      if (single == nullptr) throw InputDataError(where + ": cannot extract band" + last_gdal_message());
+      DatasetPtr single_band(GDALDataset::FromHandle(single));
+      warped = warp(single_band.get(), target_wkt, options.target_cell_size_m, where);
+    } else {
+      warped = warp(dataset.get(), target_wkt, options.target_cell_size_m, where);
+    }
+    working = warped.get();
+    working_band = 1;
+    report.reprojected = true;
+    if (working->GetGeoTransform(transform) != CE_None) throw InputDataError(where + ": reprojection lost georeferencing");
+  }
+
+  Raster raster;
+  raster.grid.columns = working->GetRasterXSize();
+  raster.grid.rows = working->GetRasterYSize();
+  raster.grid.origin_x = transform[0];
+  raster.grid.origin_y = transform[3];
+  raster.grid.cell_width = transform[1];
+  raster.grid.cell_height = -transform[5];
+  if (!(raster.grid.cell_width > 0) || !(raster.grid.cell_height > 0))
+    throw InputDataError(where + ": geotransform has non-positive cell size");
+  raster.crs_wkt = target_wkt.empty() ? source_wkt : target_wkt;
+  raster.values.resize(raster.grid.cell_count());
+  GDALRasterBand* band = working->GetRasterBand(working_band);
+  if (band->RasterIO(GF_Read, 0, 0, raster.grid.columns, raster.grid.rows, raster.values.data(), raster.grid.columns,
+                     raster.grid.rows, GDT_Float32, 0, 0) != CE_None)
+    throw InputDataError(where + ": cannot read band " + std::to_string(options.band) + last_gdal_message());
+  int has_nodata = 0;
+  const double nodata = band->GetNoDataValue(&has_nodata);
+  const float nodata_float = static_cast<float>(nodata);
+  const float scale_to_m = static_cast<float>(*scale);
+  for (float& value : raster.values) {
+    if (!std::isfinite(value) || (has_nodata && (value == nodata_float || static_cast<double>(value) == nodata))) {
+      value = std::numeric_limits<float>::quiet_NaN();
+      ++report.nodata_cells;
+    } else {
+      value *= scale_to_m;
+    }
+  }
+  const CrsInfo working_crs = describe_crs(raster.crs_wkt);
+  report.crs_name = working_crs.name;
+  report.epsg = working_crs.epsg;
+  if (provenance != nullptr) *provenance = report;
+  return raster;
+}
+
+void write_geotiff(const fs::path& path, const GridGeometry& grid, const std::string& crs_wkt,
+                   const std::vector<const std::vector<float>*>& bands, const std::vector<std::string>& band_names) {
+  initialise_gdal();
+  CPLErrorReset();
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
+  if (driver == nullptr) throw Error("geotiff: GDAL has no GTiff driver");
+  const char* const creation_options[] = {"COMPRESS=DEFLATE", "TILED=YES", nullptr};
+  DatasetPtr dataset(driver->Create(path.c_str(), grid.columns, grid.rows, static_cast<int>(bands.size()),
+                                    GDT_Float32, const_cast<char**>(creation_options)));
+  if (!dataset) throw Error("geotiff '" + path.string() + "': cannot create" + last_gdal_message());
+  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
+  dataset->SetGeoTransform(transform);
+  OGRSpatialReference reference;
+  reference.importFromWkt(crs_wkt.c_str());
+  dataset->SetSpatialRef(&reference);
+  constexpr float kNodata = -9999.0f;
+  std::vector<float> buffer(grid.cell_count());
+  for (std::size_t b = 0; b < bands.size(); ++b) {
+    const auto& values = *bands[b];
+    for (std::size_t i = 0; i < buffer.size(); ++i) buffer[i] = std::isfinite(values[i]) ? values[i] : kNodata;
+    GDALRasterBand* band = dataset->GetRasterBand(static_cast<int>(b) + 1);
+    band->SetNoDataValue(kNodata);
+    if (b < band_names.size()) band->SetDescription(band_names[b].c_str());
+    if (band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, buffer.data(), grid.columns, grid.rows, GDT_Float32,
+                       0, 0) != CE_None)
+      throw Error("geotiff '" + path.string() + "': cannot write" + last_gdal_message());
+  }
+  dataset.reset();
+  if (CPLGetLastErrorType() == CE_Failure) throw Error("geotiff '" + path.string() + "': write failed" + last_gdal_message());
+}
+
+}  // namespace runout::io

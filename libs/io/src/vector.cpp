@@ -1,0 +1,142 @@
+#include "runout/io/vector.hpp"
+
+#include <cpl_error.h>
+#include <gdal_priv.h>
+#include <ogrsf_frmts.h>
+
+#include <memory>
+
+#include "runout/core/error.hpp"
+#include "runout/io/crs.hpp"
+#include "runout/io/raster.hpp"
+
+namespace runout::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct DatasetCloser {
+  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
+};
+
+void append_line(const OGRLineString& line, std::vector<std::array<double, 3>>& part) {
+  for (int i = 0; i < line.getNumPoints(); ++i) part.push_back({line.getX(i), line.getY(i), line.getZ(i)});
+}
+
+/// Appends the parts of `geometry` to `feature`; returns false for an unsupported type.
+bool flatten(const OGRGeometry& geometry, VectorFeature& feature) {
+  const auto type = wkbFlatten(geometry.getGeometryType());
+  switch (type) {
+    case wkbPoint: {
+      const auto& point = *geometry.toPoint();
+      feature.kind = GeometryKind::point;
+      feature.parts.push_back({{point.getX(), point.getY(), point.getZ()}});
+      return true;
+    }
+    case wkbLineString:
+    case wkbLinearRing: {
+      feature.kind = GeometryKind::line;
+      feature.parts.emplace_back();
+      append_line(*geometry.toLineString(), feature.parts.back());
+      return true;
+    }
+    case wkbPolygon: {
+      feature.kind = GeometryKind::polygon;
+      for (const auto* ring : *geometry.toPolygon()) {
+        feature.parts.emplace_back();
+        append_line(*ring, feature.parts.back());
+      }
+      return true;
+    }
+    case wkbMultiPoint:
+    case wkbMultiLineString:
+    case wkbMultiPolygon:
+    case wkbGeometryCollection: {
+      for (const auto* member : *geometry.toGeometryCollection())
+        if (!flatten(*member, feature)) return false;
+      return true;
+    }
+    default: return false;
+  }
+}
+
+}  // namespace
+
+VectorData read_vector(const fs::path& path, const std::string& role, const VectorReadOptions& options) {
+  initialise_gdal();
+  const std::string where = role + " '" + path.string() + "'";
+  std::error_code code;
+  if (!fs::exists(path, code)) throw InputDataError(where + ": file not found");
+  std::unique_ptr<GDALDataset, DatasetCloser> dataset(
+      GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  if (!dataset) throw InputDataError(where + ": not a vector file GDAL/OGR can read");
+  OGRLayer* layer = nullptr;
+  if (!options.layer.empty()) {
+    layer = dataset->GetLayerByName(options.layer.c_str());
+    if (layer == nullptr) throw InputDataError(where + ": has no layer '" + options.layer + "'");
+  } else if (dataset->GetLayerCount() == 1) {
+    layer = dataset->GetLayer(0);
+  } else if (dataset->GetLayerCount() == 0) {
+    throw InputDataError(where + ": has no layers");
+  } else {
+    std::string names;
+    for (int i = 0; i < dataset->GetLayerCount(); ++i) names += (i ? ", " : "") + std::string(dataset->GetLayer(i)->GetName());
+    throw InputDataError(where + ": has several layers (" + names + "); name one");
+  }
+  const OGRSpatialReference* reference = layer->GetSpatialRef();
+  if (reference == nullptr || reference->IsEmpty()) throw InputDataError(where + ": has no coordinate reference system");
+  char* wkt_text = nullptr;
+  const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
+  reference->exportToWkt(&wkt_text, wkt_options);
+  VectorData data;
+  data.crs_wkt = wkt_text != nullptr ? wkt_text : "";
+  CPLFree(wkt_text);
+  data.layer_name = layer->GetName();
+
+  int field_index = -1;
+  if (!options.value_field.empty()) {
+    OGRFeatureDefn* definition = layer->GetLayerDefn();
+    field_index = definition->GetFieldIndex(options.value_field.c_str());
+    if (field_index < 0) {
+      std::string names;
+      for (int i = 0; i < definition->GetFieldCount(); ++i)
+        names += (i ? ", " : "") + std::string(definition->GetFieldDefn(i)->GetNameRef());
+      throw InputDataError(where + ": has no field '" + options.value_field + "' (fields: " +
+                           (names.empty() ? "none" : names) + ")");
+    }
+    const OGRFieldType type = definition->GetFieldDefn(field_index)->GetType();
+    if (type != OFTInteger && type != OFTInteger64 && type != OFTReal)
+      throw InputDataError(where + ": field '" + options.value_field + "' is not numeric");
+  }
+
+  layer->ResetReading();
+  for (auto& feature : *layer) {
+    const OGRGeometry* geometry = feature->GetGeometryRef();
+    if (geometry == nullptr || geometry->IsEmpty()) continue;
+    VectorFeature flat;
+    flat.feature_id = feature->GetFID();
+    flat.has_z = geometry->Is3D() != 0;
+    if (!flatten(*geometry, flat))
+      throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has unsupported geometry " +
+                           geometry->getGeometryName());
+    if (field_index >= 0) {
+      if (!feature->IsFieldSetAndNotNull(field_index))
+        throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has no value in field '" +
+                             options.value_field + "'");
+      flat.value = feature->GetFieldAsDouble(field_index);
+    }
+    data.features.push_back(std::move(flat));
+  }
+  if (data.features.empty()) throw InputDataError(where + ": has no features with geometry");
+
+  if (!options.target_crs_wkt.empty() && !same_crs(data.crs_wkt, options.target_crs_wkt)) {
+    const CoordinateTransform transform(data.crs_wkt, options.target_crs_wkt);
+    for (auto& feature : data.features)
+      for (auto& part : feature.parts) transform.apply(part);
+    data.crs_wkt = options.target_crs_wkt;
+  }
+  return data;
+}
+
+}  // namespace runout::io

@@ -1,0 +1,30 @@
+# runout_add_test(<name> LABEL unit|regression|app FILES ... [LINK ...])
+# Builds one GoogleTest executable, links the support library, registers each of its tests
+# with CTest (so `ctest -j` spreads them over the cores) and labels them.
+include(GoogleTest)
+function(runout_add_test name)
+  cmake_parse_arguments(ARG "" "LABEL" "FILES;LINK" ${ARGN})
+  add_executable(${name} ${ARG_FILES})
+  target_link_libraries(${name} PRIVATE runout_test_support ${ARG_LINK} GTest::gtest_main runout_warnings)
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+                       PROPERTIES LABELS ${ARG_LABEL} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+configure_file(support/test_config.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/runout_test_config.hpp @ONLY)
+add_library(runout_test_support STATIC support/support.cpp)
+target_include_directories(runout_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(runout_test_support PUBLIC runout::core runout::io GTest::gtest GDAL::GDAL PRIVATE runout_warnings)
+
+runout_add_test(core_test LABEL unit
+  FILES core/options_test.cpp core/output_folder_test.cpp core/progress_test.cpp)
+runout_add_test(io_test LABEL unit
+  FILES io/terrain_file_test.cpp io/raster_test.cpp
+  LINK VTK::IOXML VTK::CommonDataModel)
+runout_add_test(terrain_unit_test LABEL unit
+  FILES terrain/polygon_test.cpp terrain/nodata_test.cpp
+  LINK runout::terrain)
+runout_add_test(terrain_regression_test LABEL regression
+  FILES regression/terrain_analytic_test.cpp regression/terrain_real_dem_test.cpp regression/terrain_contours_test.cpp
+  LINK runout::terrain)
+runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp)
+add_dependencies(app_test runout)

@@ -1,0 +1,162 @@
+// The real `runout` binary: exit codes, one-line errors that name the file and the problem,
+// and no output left behind after bad input.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using runout::test::run_runout;
+
+runout::io::GridGeometry grid_100() {
+  runout::io::GridGeometry grid;
+  grid.columns = grid.rows = 100;
+  grid.cell_width = grid.cell_height = 2.0;
+  grid.origin_x = 300000.0;
+  grid.origin_y = 4000200.0;
+  return grid;
+}
+
+double slope(double x, double y) { return 0.1 * (x - 300000.0) + 0.05 * (y - 4000000.0) + 0.3 * std::sin(x / 7.0); }
+
+/// Expects exit code 2, exactly one line on stderr containing every `fragments`, and no `output`.
+void expect_input_error(const std::vector<std::string>& arguments, const std::vector<std::string>& fragments,
+                        const fs::path& output) {
+  const auto result = run_runout(arguments);
+  EXPECT_EQ(result.exit_code, 2) << result.errors;
+  EXPECT_EQ(std::count(result.errors.begin(), result.errors.end(), '\n'), 1) << result.errors;
+  for (const auto& fragment : fragments) EXPECT_NE(result.errors.find(fragment), std::string::npos) << result.errors;
+  EXPECT_FALSE(fs::exists(output)) << "output left behind";
+}
+
+TEST(RunoutApp, VersionHelpAndInfoExitZero) {
+  const auto version = run_runout({"--version"});
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_EQ(version.output.rfind("runout 0.", 0), 0u) << version.output;
+  EXPECT_EQ(run_runout({"--help"}).exit_code, 0);
+  EXPECT_EQ(run_runout({"terrain", "--help"}).exit_code, 0);
+  const auto info = run_runout({"--info"});
+  ASSERT_EQ(info.exit_code, 0);
+  const auto parsed = nlohmann::json::parse(info.output);
+  EXPECT_EQ(parsed["stages"][0]["name"], "terrain");
+  const auto schema = run_runout({"terrain", "--schema"});
+  ASSERT_EQ(schema.exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(schema.output)["properties"]["tolerance_m"]["default"], 0.5);
+}
+
+TEST(RunoutApp, StageDocsListEveryDeclaredOptionWithItsDefault) {
+  const auto schema = nlohmann::json::parse(run_runout({"terrain", "--schema"}).output);
+  std::ifstream stream(runout::test::source_path("docs/stages/terrain.md"));
+  const std::string page((std::istreambuf_iterator<char>(stream)), std::istreambuf_iterator<char>());
+  for (const auto& [name, property] : schema["properties"].items()) {
+    const std::string row = "| `" + name + "` | " + property["type"].get<std::string>() + " | ";
+    const auto at = page.find(row);
+    ASSERT_NE(at, std::string::npos) << "docs/stages/terrain.md lacks option " << name;
+    if (property.contains("default")) {
+      EXPECT_EQ(page.compare(at + row.size(), property["default"].dump().size(), property["default"].dump()), 0)
+          << "default of " << name << " differs from the declaration";
+    }
+  }
+}
+
+TEST(RunoutApp, UnknownSubcommandAndOptionAreUsageErrors) {
+  const auto unknown = run_runout({"simulate-everything"});
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_NE(unknown.errors.find("not recognized"), std::string::npos) << unknown.errors;
+  EXPECT_EQ(run_runout({"terrain", "--no-such-option", "1"}).exit_code, 2);
+  EXPECT_EQ(run_runout({}).exit_code, 2);
+}
+
+TEST(RunoutApp, TerrainRunsOnTheBundledDemAndWritesEverything) {
+  const auto folder = runout::test::temp_path("app_frasse");
+  const auto dem = runout::test::data_path("frasse-kotropi-landslides/Frasse_Landslide_data.tif");
+  const auto result = run_runout({"terrain", "--dem", dem.string(), "--tolerance-m", "2", "-o", (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = nlohmann::json::parse(std::ifstream(folder / "out" / "terrain.json"));
+  for (const auto& file : summary["files"]) EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
+  EXPECT_EQ(summary["files"].size(), 5u);  // log, h5, vtp, tif, json
+  for (const auto& entry : fs::directory_iterator(folder / "out"))
+    EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << entry.path();
+  EXPECT_LE(summary["figures"]["error"]["max_m"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(summary["parameters"]["tolerance_m"].get<double>(), 2.0);
+}
+
+TEST(RunoutApp, ConfigFileAndSetOverrides) {
+  const auto folder = runout::test::temp_path("app_config");
+  runout::test::write_test_geotiff(folder / "dem.tif", grid_100(), 32633, slope);
+  std::ofstream(folder / "terrain.json") << nlohmann::json{{"dem", (folder / "dem.tif").string()}, {"tolerance_m", 0.05}}.dump();
+  const auto result = run_runout({"terrain", "-c", (folder / "terrain.json").string(), "--set", "tolerance_m=0.25", "-o",
+                                  (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = nlohmann::json::parse(std::ifstream(folder / "out" / "terrain.json"));
+  EXPECT_DOUBLE_EQ(summary["parameters"]["tolerance_m"].get<double>(), 0.25);
+  expect_input_error({"terrain", "-c", (folder / "terrain.json").string(), "--set", "tolerence_m=1", "-o", (folder / "bad").string()},
+                     {"unknown option 'tolerence_m'"}, folder / "bad");
+}
+
+TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
+  const auto folder = runout::test::temp_path("app_bad_inputs");
+  const auto out = folder / "out";
+  const auto grid = grid_100();
+  runout::test::write_test_geotiff(folder / "good.tif", grid, 32633, slope);
+  runout::test::write_test_geotiff(folder / "no_crs.tif", grid, 0, slope);
+  runout::test::write_test_geotiff(folder / "all_nodata.tif", grid, 32633, slope, [](double, double) { return true; });
+  std::ofstream(folder / "not_a_raster.tif") << "elevation,1,2,3\n";
+
+  expect_input_error({"terrain", "--dem", (folder / "missing.tif").string(), "-o", out.string()},
+                     {"missing.tif", "file not found"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "not_a_raster.tif").string(), "-o", out.string()},
+                     {"not_a_raster.tif", "not a raster"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "no_crs.tif").string(), "-o", out.string()},
+                     {"no_crs.tif", "no coordinate reference system"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "all_nodata.tif").string(), "-o", out.string()},
+                     {"all_nodata.tif", "no data"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--tolerance-m", "0", "-o", out.string()},
+                     {"/tolerance_m", "must be > 0"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--tolerance-m", "-1", "-o", out.string()},
+                     {"/tolerance_m", "must be > 0"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--tolerance-m", "half", "-o", out.string()},
+                     {"--tolerance_m", "not a finite number"}, out);
+  expect_input_error({"terrain", "-o", out.string()}, {"give a dem, contours, or both"}, out);
+}
+
+TEST(RunoutApp, BadContoursGiveOneLineErrorsAndNoOutput) {
+  const auto folder = runout::test::temp_path("app_bad_contours");
+  const auto out = folder / "out";
+  const auto write = [&](const std::string& name, const std::string& features) {
+    std::ofstream(folder / name) << R"({"type":"FeatureCollection","crs":{"type":"name","properties":{"name":"EPSG:32633"}},"features":[)"
+                                 << features << "]}";
+  };
+  const auto line = [](int elevation, const std::string& coordinates) {
+    return R"({"type":"Feature","properties":{"ELEV":)" + std::to_string(elevation) +
+           R"(},"geometry":{"type":"LineString","coordinates":)" + coordinates + "}}";
+  };
+  write("good.geojson", line(10, "[[300000,4000000],[300100,4000000]]") + "," + line(20, "[[300000,4000050],[300100,4000060]]") +
+                            "," + line(30, "[[300000,4000100],[300100,4000120]]"));
+  write("mutual.geojson", line(10, "[[300000,4000000],[300100,4000000]]") + "," + line(20, "[[300000,4000050],[300100,3999990]]"));
+  write("self.geojson", line(10, "[[300000,4000000],[300100,4000100],[300100,4000000],[300000,4000100]]"));
+
+  expect_input_error({"terrain", "--contours", (folder / "good.geojson").string(), "--contour-elevation-field", "height",
+                      "-o", out.string()},
+                     {"good.geojson", "no field 'height'", "ELEV"}, out);
+  expect_input_error({"terrain", "--contours", (folder / "good.geojson").string(), "-o", out.string()},
+                     {"/contour_elevation_field", "required with contours"}, out);
+  expect_input_error({"terrain", "--contours", (folder / "mutual.geojson").string(), "--contour-elevation-field", "ELEV",
+                      "-o", out.string()},
+                     {"mutual.geojson", "crosses feature"}, out);
+  expect_input_error({"terrain", "--contours", (folder / "self.geojson").string(), "--contour-elevation-field", "ELEV",
+                      "-o", out.string()},
+                     {"self.geojson", "crosses itself"}, out);
+  // The good file works.
+  const auto result = run_runout({"terrain", "--contours", (folder / "good.geojson").string(), "--contour-elevation-field",
+                                  "ELEV", "-o", out.string()});
+  EXPECT_EQ(result.exit_code, 0) << result.errors;
+}
+
+}  // namespace

@@ -1,0 +1,57 @@
+#pragma once
+/// \file
+/// Helpers shared by the tests: where data and scratch space are, synthetic GeoTIFFs,
+/// an independent evaluator of a TIN, and running the real `runout` binary.
+
+#include <array>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "runout/core/triangle_mesh.hpp"
+#include "runout/io/raster.hpp"
+
+namespace runout::test {
+
+/// A file of the bundled data folder (`data/` in the repository).
+std::filesystem::path data_path(const std::string& relative);
+/// A file of the repository (for checks on docs/).
+std::filesystem::path source_path(const std::string& relative);
+/// A fresh, empty scratch folder for one test, under the build tree.
+std::filesystem::path temp_path(const std::string& name);
+
+/// Writes a Float32 GeoTIFF whose cell (c, r) holds `height(x, y)` at its centre (world
+/// coordinates), with CRS `epsg` (0: none) and NoData `nodata` where `is_nodata(x, y)`.
+void write_test_geotiff(const std::filesystem::path& path, const io::GridGeometry& grid, int epsg,
+                        const std::function<double(double, double)>& height,
+                        const std::function<bool(double, double)>& is_nodata = {});
+
+/// Evaluates a TIN at arbitrary points by brute-force search over a bucket grid of its
+/// triangles and barycentric interpolation: deliberately a different algorithm from the
+/// library's scan-line rasteriser, so tests check the library against something else.
+class TinSampler {
+ public:
+  explicit TinSampler(const TriangleMesh& mesh);
+  /// Height at world (x, y), or nothing outside every triangle.
+  std::optional<double> height_at(double x, double y) const;
+
+ private:
+  const TriangleMesh& mesh_;
+  double min_x_ = 0, min_y_ = 0, bucket_ = 1;
+  int columns_ = 1, rows_ = 1;
+  std::vector<std::vector<std::uint32_t>> buckets_;
+};
+
+/// Result of running a command.
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  ///< stdout
+  std::string errors;  ///< stderr
+};
+
+/// Runs the built `runout` binary with `arguments` (shell-quoted here).
+CommandResult run_runout(const std::vector<std::string>& arguments);
+
+}  // namespace runout::test
