@@ -25,6 +25,7 @@ runout_add_test(terrain_unit_test LABEL unit
   LINK runout::terrain)
 runout_add_test(terrain_regression_test LABEL regression
   FILES regression/terrain_analytic_test.cpp regression/terrain_real_dem_test.cpp regression/terrain_contours_test.cpp
+        regression/terrain_constraints_test.cpp
   LINK runout::terrain)
 runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp)
 add_dependencies(app_test runout)

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <queue>
 #include <sstream>
 #include <unordered_map>
@@ -228,6 +229,72 @@ VertexHandle insert_vertex(Triangulation& triangulation, const std::array<double
   return vertex;
 }
 
+/// Constrained neighbours of a vertex.
+std::vector<VertexHandle> constrained_neighbours(const Triangulation& triangulation, const VertexHandle& vertex) {
+  std::vector<VertexHandle> neighbours;
+  auto edge = triangulation.incident_edges(vertex);
+  const auto end = edge;
+  do {
+    if (!triangulation.is_infinite(*edge) && triangulation.is_constrained(*edge)) {
+      const FaceHandle face = edge->first;
+      const int i = edge->second;
+      const VertexHandle a = face->vertex(Triangulation::cw(i)), b = face->vertex(Triangulation::ccw(i));
+      neighbours.push_back(a == vertex ? b : a);
+    }
+  } while (++edge != end);
+  return neighbours;
+}
+
+/// True if a and b lie on opposite sides of p on one straight line. Crossing points are
+/// rounded constructions, so collinearity holds to ~1e-9 relative, not exactly.
+bool opposite_on_line(const Point& a, const Point& p, const Point& b) {
+  const double ax = a.x() - p.x(), ay = a.y() - p.y(), bx = b.x() - p.x(), by = b.y() - p.y();
+  return std::abs(ax * by - ay * bx) <= 1e-7 * std::hypot(ax, ay) * std::hypot(bx, by) && ax * bx + ay * by < 0;
+}
+
+/// From `at`, walks away from `from` along the constrained line through both, past other
+/// crossing vertices, to the first vertex that carries data.
+VertexHandle data_end(const Triangulation& triangulation, VertexHandle from, VertexHandle at) {
+  const auto crossing = static_cast<std::uint8_t>(VertexSource::intersection);
+  for (int step = 0; step < 64 && at->info().source == crossing; ++step) {
+    VertexHandle next;
+    for (const auto& candidate : constrained_neighbours(triangulation, at))
+      if (candidate != from && opposite_on_line(from->point(), at->point(), candidate->point())) next = candidate;
+    if (next == VertexHandle()) break;
+    from = at;
+    at = next;
+  }
+  return at;
+}
+
+/// Where a contour or breakline crosses the domain boundary, CGAL gives the new vertex the
+/// mean height of the two segments; but the boundary's height there is only an interpolation
+/// between its own vertices, while the line's is data. Re-height such vertices along the line.
+void repair_boundary_crossings(Triangulation& triangulation) {
+  const auto boundary = static_cast<std::uint8_t>(VertexSource::boundary);
+  for (auto vertex = triangulation.finite_vertices_begin(); vertex != triangulation.finite_vertices_end(); ++vertex) {
+    if (vertex->info().source != static_cast<std::uint8_t>(VertexSource::intersection)) continue;
+    const std::vector<VertexHandle> neighbours = constrained_neighbours(triangulation, vertex);
+    const Point p = vertex->point();
+    bool boundary_passes = false;
+    std::optional<std::pair<VertexHandle, VertexHandle>> line;
+    for (std::size_t i = 0; i < neighbours.size(); ++i) {
+      for (std::size_t j = i + 1; j < neighbours.size(); ++j) {
+        if (!opposite_on_line(neighbours[i]->point(), p, neighbours[j]->point())) continue;
+        if (neighbours[i]->info().source == boundary && neighbours[j]->info().source == boundary)
+          boundary_passes = true;
+        else
+          line = {neighbours[i], neighbours[j]};
+      }
+    }
+    if (!boundary_passes || !line) continue;
+    const Point a = data_end(triangulation, vertex, line->first)->point();
+    const Point b = data_end(triangulation, vertex, line->second)->point();
+    const double to_a = std::hypot(a.x() - p.x(), a.y() - p.y()), to_b = std::hypot(b.x() - p.x(), b.y() - p.y());
+    vertex->set_point(Point(p.x(), p.y(), a.z() + to_a / (to_a + to_b) * (b.z() - a.z())));
+  }
+}
+
 }  // namespace
 
 double sample_bilinear(const io::Raster& raster, double x, double y) {
@@ -290,6 +357,7 @@ TinBuildResult build_tin(const TinBuildInput& input, core::Log& log) {
       if (a != b) triangulation.insert_constraint(a, b);
     }
   }
+  repair_boundary_crossings(triangulation);
   statistics.constraint_vertices = triangulation.number_of_vertices();
   if (triangulation.dimension() < 2)
     throw InputDataError("terrain: fewer than three non-collinear points to triangulate");
