@@ -20,6 +20,7 @@ include(deps)
 add_subdirectory(libs/core)
 add_subdirectory(libs/io)
 add_subdirectory(libs/terrain)
+add_subdirectory(libs/fill)
 
 if(RUNOUT_BUILD_APPS)
   add_subdirectory(apps/runout)

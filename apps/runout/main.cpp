@@ -18,6 +18,7 @@
 #include "runout/core/stage.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/raster.hpp"
+#include "runout/fill/fill_stage.hpp"
 #include "runout/terrain/terrain_stage.hpp"
 
 namespace {
@@ -90,6 +91,7 @@ nlohmann::json build_config(const StageCommand& command, std::string& source) {
 int main(int argc, char** argv) {
   runout::core::StageRegistry registry;
   runout::terrain::register_stages(registry);
+  runout::fill::register_stages(registry);
   runout::io::initialise_gdal();
 
   CLI::App app{"runout: fluidized-landslide runout simulation over real terrain (SPH, Liang et al. 2017)", "runout"};

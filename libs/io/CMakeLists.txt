@@ -4,6 +4,7 @@ add_library(runout_io
   src/crs.cpp
   src/raster.cpp
   src/vector.cpp
+  src/particle_file.cpp
   src/terrain_file.cpp
   src/vtk_writer.cpp)
 add_library(runout::io ALIAS runout_io)

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "runout/io/crs.hpp"
 #include "runout_test_config.hpp"
 
 namespace runout::test {
@@ -55,6 +56,26 @@ void write_test_geotiff(const fs::path& path, const io::GridGeometry& grid, int 
   if (band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, values.data(), grid.columns, grid.rows, GDT_Float32, 0, 0) != CE_None)
     throw std::runtime_error("cannot write " + path.string());
   GDALClose(dataset);
+}
+
+TriangleMesh grid_mesh(double x0, double y0, int columns, int rows, double step,
+                       const std::function<double(double, double)>& height, const std::array<double, 3>& origin, int epsg) {
+  TriangleMesh mesh;
+  mesh.origin = origin;
+  mesh.crs_wkt = io::crs_wkt_from_epsg(epsg);
+  for (int j = 0; j <= rows; ++j)
+    for (int i = 0; i <= columns; ++i) {
+      const double x = x0 + i * step, y = y0 + j * step;
+      mesh.vertices.push_back({x, y, height(x, y)});
+      mesh.vertex_source.push_back(0);
+    }
+  const auto id = [&](int i, int j) { return static_cast<std::uint32_t>(j * (columns + 1) + i); };
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < columns; ++i) {
+      mesh.triangles.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      mesh.triangles.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return mesh;
 }
 
 TinSampler::TinSampler(const TriangleMesh& mesh) : mesh_(mesh) {

@@ -28,6 +28,11 @@ void write_test_geotiff(const std::filesystem::path& path, const io::GridGeometr
                         const std::function<double(double, double)>& height,
                         const std::function<bool(double, double)>& is_nodata = {});
 
+/// A TIN over a regular grid of (columns + 1) x (rows + 1) vertices, spacing `step` [m],
+/// local corner (x0, y0), heights `height(local x, local y)`, world origin `origin`, CRS `epsg`.
+TriangleMesh grid_mesh(double x0, double y0, int columns, int rows, double step,
+                       const std::function<double(double, double)>& height, const std::array<double, 3>& origin, int epsg);
+
 /// Evaluates a TIN at arbitrary points by brute-force search over a bucket grid of its
 /// triangles and barycentric interpolation: deliberately a different algorithm from the
 /// library's scan-line rasteriser, so tests check the library against something else.

@@ -67,7 +67,8 @@ std::string number_text(double value) {
 std::string bound_text(const OptionSpec& spec) {
   std::string text;
   if (spec.minimum) text += std::string(spec.minimum_exclusive ? "> " : ">= ") + number_text(*spec.minimum);
-  if (spec.maximum) text += std::string(text.empty() ? "" : " and ") + "<= " + number_text(*spec.maximum);
+  if (spec.maximum)
+    text += std::string(text.empty() ? "" : " and ") + (spec.maximum_exclusive ? "< " : "<= ") + number_text(*spec.maximum);
   return text;
 }
 
@@ -87,7 +88,7 @@ nlohmann::json OptionSet::validate(const nlohmann::json& config, std::string_vie
     if (spec->type == OptionType::integer || spec->type == OptionType::number) {
       const double number = value.get<double>();
       const bool below = spec->minimum && (spec->minimum_exclusive ? number <= *spec->minimum : number < *spec->minimum);
-      const bool above = spec->maximum && number > *spec->maximum;
+      const bool above = spec->maximum && (spec->maximum_exclusive ? number >= *spec->maximum : number > *spec->maximum);
       if (below || above)
         throw ConfigError(where + ": /" + key + ": must be " + bound_text(*spec) + " (got " + value.dump() + ")");
     }
@@ -151,7 +152,7 @@ nlohmann::json OptionSet::json_schema() const {
     nlohmann::json property = {{"type", json_type_name(spec.type)}, {"description", spec.description}};
     if (!spec.default_value.is_null()) property["default"] = spec.default_value;
     if (spec.minimum) property[spec.minimum_exclusive ? "exclusiveMinimum" : "minimum"] = *spec.minimum;
-    if (spec.maximum) property["maximum"] = *spec.maximum;
+    if (spec.maximum) property[spec.maximum_exclusive ? "exclusiveMaximum" : "maximum"] = *spec.maximum;
     if (!spec.choices.empty()) property["enum"] = spec.choices;
     properties[spec.name] = property;
     if (spec.required) required.push_back(spec.name);

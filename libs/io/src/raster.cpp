@@ -116,7 +116,9 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
 
   // Decide the working CRS: never triangulate in degrees, never in feet.
   std::string target_wkt;
-  if (options.target_epsg) {
+  if (!options.target_crs_wkt.empty()) {
+    if (!same_crs(source_wkt, options.target_crs_wkt)) target_wkt = options.target_crs_wkt;
+  } else if (options.target_epsg) {
     target_wkt = crs_wkt_from_epsg(*options.target_epsg);
   } else if (source_crs.geographic) {
     const double centre_x = transform[0] + 0.5 * dataset->GetRasterXSize() * transform[1];
@@ -149,7 +151,11 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
     add_side(p1, l0, p1, l1);
     add_side(p1, l1, p0, l1);
     add_side(p0, l1, p0, l0);
-    CoordinateTransform(source_wkt, target_wkt).apply(ring);
+    try {
+      CoordinateTransform(source_wkt, target_wkt).apply(ring);
+    } catch (const InputDataError& error) {
+      throw InputDataError(where + ": cannot be reprojected to '" + describe_crs(target_wkt).name + "' (" + error.what() + ")");
+    }
     for (const auto& point : ring) report.footprint.push_back({point[0], point[1]});
   }
 

@@ -3,17 +3,49 @@
 #include <vtkCellArray.h>
 #include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
+#include <vtkIntArray.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
-#include <vtkStringArray.h>
+#include <vtkSmartPointer.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkXMLPolyDataWriter.h>
+
+#include <algorithm>
 
 #include "runout/core/error.hpp"
 
 namespace runout::io {
+
+namespace {
+
+/// Adds the origin (so ParaView users can recover world coordinates) and writes the file.
+void write_poly_data(const std::filesystem::path& path, vtkPolyData* poly, const std::array<double, 3>& world_origin) {
+  vtkNew<vtkDoubleArray> origin;
+  origin->SetName("origin_m");
+  origin->SetNumberOfValues(3);
+  for (int k = 0; k < 3; ++k) origin->SetValue(k, world_origin[k]);
+  poly->GetFieldData()->AddArray(origin);
+  vtkNew<vtkXMLPolyDataWriter> writer;
+  writer->SetFileName(path.c_str());
+  writer->SetInputData(poly);
+  writer->SetDataModeToBinary();
+  writer->SetCompressorTypeToZLib();
+  if (writer->Write() != 1) throw Error("vtp '" + path.string() + "': VTK could not write the file");
+}
+
+/// A named double array of `components` per tuple, filled from `values` (size = tuples * components).
+vtkSmartPointer<vtkDoubleArray> double_array(const char* name, int components, const double* values, std::size_t tuples) {
+  auto array = vtkSmartPointer<vtkDoubleArray>::New();
+  array->SetName(name);
+  array->SetNumberOfComponents(components);
+  array->SetNumberOfTuples(static_cast<vtkIdType>(tuples));
+  std::copy(values, values + tuples * components, array->GetPointer(0));
+  return array;
+}
+
+}  // namespace
 
 void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, const std::vector<PointScalars>& extra) {
   vtkNew<vtkPoints> points;
@@ -52,19 +84,38 @@ void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, cons
     for (std::size_t i = 0; i < values.size(); ++i) array->SetValue(static_cast<vtkIdType>(i), values[i]);
     poly->GetPointData()->AddArray(array);
   }
-  // The origin travels with the file so a ParaView user can recover world coordinates.
-  vtkNew<vtkDoubleArray> origin;
-  origin->SetName("origin_m");
-  origin->SetNumberOfValues(3);
-  for (int k = 0; k < 3; ++k) origin->SetValue(k, mesh.origin[k]);
-  poly->GetFieldData()->AddArray(origin);
+  write_poly_data(path, poly, mesh.origin);
+}
 
-  vtkNew<vtkXMLPolyDataWriter> writer;
-  writer->SetFileName(path.c_str());
-  writer->SetInputData(poly);
-  writer->SetDataModeToBinary();
-  writer->SetCompressorTypeToZLib();
-  if (writer->Write() != 1) throw Error("vtp '" + path.string() + "': VTK could not write the file");
+void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles) {
+  const std::size_t count = particles.size();
+  vtkNew<vtkPoints> points;
+  points->SetDataTypeToDouble();
+  points->SetNumberOfPoints(static_cast<vtkIdType>(count));
+  for (std::size_t i = 0; i < count; ++i)
+    points->SetPoint(static_cast<vtkIdType>(i), particles.position[i][0], particles.position[i][1], particles.position[i][2]);
+  vtkNew<vtkCellArray> vertices;
+  vertices->AllocateExact(static_cast<vtkIdType>(count), static_cast<vtkIdType>(count));
+  for (std::size_t i = 0; i < count; ++i) {
+    const vtkIdType id = static_cast<vtkIdType>(i);
+    vertices->InsertNextCell(1, &id);
+  }
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(points);
+  poly->SetVerts(vertices);
+  auto* data = poly->GetPointData();
+  data->AddArray(double_array("volume_m3", 1, particles.volume.data(), count));
+  data->AddArray(double_array("mass_kg", 1, particles.mass.data(), count));
+  data->AddArray(double_array("density_kg_m3", 1, particles.density.data(), count));
+  data->AddArray(double_array("m0", 1, particles.initial_solid_fraction.data(), count));
+  data->AddArray(double_array("stress_Pa", 6, particles.stress.data()->data(), count));
+  data->AddArray(double_array("pore_pressure_Pa", 1, particles.pore_pressure.data(), count));
+  vtkNew<vtkIntArray> material;
+  material->SetName("material");
+  material->SetNumberOfValues(static_cast<vtkIdType>(count));
+  for (std::size_t i = 0; i < count; ++i) material->SetValue(static_cast<vtkIdType>(i), particles.material[i]);
+  data->AddArray(material);
+  write_poly_data(path, poly, particles.origin);
 }
 
 }  // namespace runout::io

@@ -179,7 +179,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
       throw InputDataError("dem '" + *dem_path + "': more than 4.29e9 cells");
     crs_wkt = dem->crs_wkt;
     if (dem_report.reprojected)
-      log.info("terrain: DEM reprojected from '" + dem_report.source_crs_name + "' to '" + dem_report.crs_name + "'");
+      log.debug("terrain: DEM reprojected from '" + dem_report.source_crs_name + "' to '" + dem_report.crs_name + "'");
     inputs["dem"] = {{"path", *dem_path},
                      {"driver", dem_report.driver},
                      {"band", read_options.band},
@@ -426,7 +426,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
     message << "terrain: building TIN ";
     if (dem) message << "within " << tolerance_m << " m of the DEM (" << dem->grid.columns << " x " << dem->grid.rows << " cells)";
     else message << "from " << constraints.size() << " contour lines";
-    log.info(message.str());
+    log.debug(message.str());
   }
   TinBuildResult result = build_tin(build, log);
   result.mesh.origin = origin;
@@ -504,6 +504,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   summary["seconds"]["total"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::ostringstream done;
   done << "terrain: " << stats.triangles << " triangles, " << stats.vertices << " vertices";
+  if (dem_report.reprojected) done << " (DEM reprojected from '" << dem_report.source_crs_name << "' to '" << dem_report.crs_name << "')";
   if (dem) done << ", max error " << stats.max_error_m << " m, RMS " << stats.rms_error_m << " m";
   log.info(done.str());
   core::write_json_file(folder.stage("terrain.json"), summary);

@@ -28,7 +28,8 @@ struct OptionSpec {
   bool required = false;
   std::optional<double> minimum;  ///< numeric lower bound
   bool minimum_exclusive = false;
-  std::optional<double> maximum;  ///< numeric upper bound (inclusive)
+  std::optional<double> maximum;  ///< numeric upper bound
+  bool maximum_exclusive = false;
   std::vector<std::string> choices;  ///< allowed values of a string option; empty = any
 
   OptionSpec& set_default(nlohmann::json value) { default_value = std::move(value); return *this; }
@@ -38,7 +39,11 @@ struct OptionSpec {
     minimum_exclusive = exclusive;
     return *this;
   }
-  OptionSpec& set_maximum(double value) { maximum = value; return *this; }
+  OptionSpec& set_maximum(double value, bool exclusive = false) {
+    maximum = value;
+    maximum_exclusive = exclusive;
+    return *this;
+  }
   OptionSpec& set_choices(std::vector<std::string> values) { choices = std::move(values); return *this; }
 };
 

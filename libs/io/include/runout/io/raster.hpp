@@ -46,6 +46,7 @@ struct Raster {
 struct RasterReadOptions {
   int band = 1;                     ///< 1-based band number
   std::optional<int> target_epsg;   ///< reproject to this CRS; default: UTM for degrees, else keep
+  std::string target_crs_wkt;       ///< reproject to this CRS unless the raster is in it already (wins over target_epsg)
   std::optional<double> target_cell_size_m;  ///< cell size after reprojection; default: GDAL's choice
 };
 

@@ -1,0 +1,44 @@
+#pragma once
+/// \file
+/// Soil particles as the fill stage writes them and the solver reads them: one array per
+/// field (structure of arrays) so that the solver streams what it needs and files map 1:1
+/// onto HDF5 datasets (docs/formats/particles_h5.md). Free of third-party types.
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace runout {
+
+/// Particles of the soil mass. All vectors have size(); SI units; stress sign convention of
+/// MODEL.md (tension positive, compression negative).
+struct ParticleSet {
+  std::vector<std::array<double, 3>> position;  ///< relative to `origin` [m]
+  std::vector<double> volume;                   ///< [m^3]
+  std::vector<double> mass;                     ///< [kg]
+  std::vector<double> density;                  ///< [kg/m^3]
+  std::vector<double> initial_solid_fraction;   ///< m0 [-]
+  std::vector<std::int32_t> material;           ///< material id (index into the material table)
+  /// Total Cauchy stress, Voigt order xx, yy, zz, xy, yz, zx [Pa].
+  std::vector<std::array<double, 6>> stress;
+  std::vector<double> pore_pressure;            ///< u_f [Pa], <= 0 (compression negative)
+  std::array<double, 3> origin{0.0, 0.0, 0.0};  ///< world position of the local origin [m]
+  std::string crs_wkt;
+  double lattice_spacing = 0.0;                 ///< dx [m]
+
+  std::size_t size() const { return position.size(); }
+  void reserve(std::size_t count) {
+    position.reserve(count);
+    volume.reserve(count);
+    mass.reserve(count);
+    density.reserve(count);
+    initial_solid_fraction.reserve(count);
+    material.reserve(count);
+    stress.reserve(count);
+    pore_pressure.reserve(count);
+  }
+};
+
+}  // namespace runout

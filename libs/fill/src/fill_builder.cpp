@@ -1,0 +1,170 @@
+#include "runout/fill/fill_builder.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "runout/core/error.hpp"
+#include "runout/core/progress.hpp"
+
+namespace runout::fill {
+
+namespace {
+
+/// One lattice column with fill.
+struct Column {
+  double x, y;
+  double base;       ///< base height at the column centre [m]
+  double thickness;  ///< mean fill thickness over the cross-section [m]
+  double water;      ///< water-table height [m] (NaN: dry)
+  bool raised;       ///< staggered lattice: heights shifted by dx/2
+};
+
+}  // namespace
+
+ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core::Log& log) {
+  const auto start = std::chrono::steady_clock::now();
+  const double dx = input.spacing;
+  const int s = input.sub_samples;
+  const long long i0 = static_cast<long long>(std::floor(input.min_x / dx));
+  const long long i1 = static_cast<long long>(std::ceil(input.max_x / dx));
+  const long long j0 = static_cast<long long>(std::floor(input.min_y / dx));
+  const long long j1 = static_cast<long long>(std::ceil(input.max_y / dx));
+  statistics = FillStatistics{};
+
+  // Pass 1: the columns and their thickness.
+  std::vector<Column> columns;
+  core::ProgressReporter column_progress(log, "fill: columns", "rows", static_cast<double>(j1 - j0));
+  for (long long j = j0; j < j1; ++j) {
+    for (long long i = i0; i < i1; ++i) {
+      const double cx = (static_cast<double>(i) + 0.5) * dx, cy = (static_cast<double>(j) + 0.5) * dx;
+      double sum = 0.0, filled_x = 0.0, filled_y = 0.0;
+      std::array<double, 2> first_filled{};
+      int filled = 0;
+      for (int a = 0; a < s; ++a) {
+        for (int b = 0; b < s; ++b) {
+          const double x = cx + ((a + 0.5) / s - 0.5) * dx, y = cy + ((b + 0.5) / s - 0.5) * dx;
+          if (input.inside && !input.inside(x, y)) continue;
+          const double bottom = input.base->height(x, y), top = input.top->height(x, y);
+          if (std::isnan(bottom) || std::isnan(top)) {
+            if (input.claims_fill && input.claims_fill(x, y)) {
+              if (statistics.samples_beyond_base++ == 0) statistics.first_beyond_base = {x, y};
+            }
+            continue;
+          }
+          if (top > bottom) {
+            if (filled == 0) first_filled = {x, y};
+            sum += top - bottom;
+            filled_x += x;
+            filled_y += y;
+            ++filled;
+          }
+        }
+      }
+      const double thickness = sum / (s * s);
+      if (!(thickness > 0.0)) continue;
+      // The particles stand at the column centre, or, in an edge column whose centre lies
+      // outside the fill's domain, at the centroid of its filled samples (inside the domain).
+      double px = cx, py = cy;
+      const bool centre_usable = (!input.inside || input.inside(cx, cy)) && !std::isnan(input.top->height(cx, cy));
+      double base = centre_usable ? input.base->height(cx, cy) : std::numeric_limits<double>::quiet_NaN();
+      if (std::isnan(base)) {
+        px = filled_x / filled;
+        py = filled_y / filled;
+        base = input.base->height(px, py);
+      }
+      if (std::isnan(base) || (input.inside && !input.inside(px, py))) {
+        // A non-convex edge put the centroid outside: use a filled sample, inside by construction.
+        px = first_filled[0];
+        py = first_filled[1];
+        base = input.base->height(px, py);
+      }
+      double water = std::numeric_limits<double>::quiet_NaN();
+      switch (input.water_table) {
+        case WaterTable::fill_surface: water = base + thickness; break;
+        case WaterTable::elevation: water = input.water_elevation; break;
+        case WaterTable::raster: water = input.water_surface->height(px, py); break;
+        case WaterTable::dry: break;
+      }
+      if (input.water_table == WaterTable::raster && std::isnan(water)) {
+        std::ostringstream message;
+        message << "fill: the water-table raster does not cover the fill at local (" << px << ", " << py << ")";
+        throw InputDataError(message.str());
+      }
+      columns.push_back({px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0});
+      statistics.max_thickness_m = std::max(statistics.max_thickness_m, thickness);
+    }
+    column_progress.update(static_cast<double>(j - j0 + 1));
+  }
+  if (statistics.samples_beyond_base > 0) {
+    std::ostringstream message;
+    message << "fill: the fill reaches beyond the terrain (" << statistics.samples_beyond_base
+            << " sample points, e.g. near local (" << statistics.first_beyond_base[0] << ", "
+            << statistics.first_beyond_base[1] << ") m); extend the terrain or clip the source";
+    throw InputDataError(message.str());
+  }
+  if (columns.empty()) throw InputDataError("fill: the fill is empty (the top surface is nowhere above the base)");
+  if (statistics.max_thickness_m < dx) {
+    std::ostringstream message;
+    message << "fill: dx_m = " << dx << " m is larger than the thickest part of the fill (" << statistics.max_thickness_m
+            << " m); use a smaller spacing";
+    throw InputDataError(message.str());
+  }
+
+  // Pass 2: particles, their volumes and the geostatic state.
+  const FillMaterial& material = input.material;
+  const double rho0 = material.mixture_density();
+  const double g = input.gravity;
+  const double k0 = material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad);
+  std::size_t expected = 0;
+  for (const auto& column : columns) expected += static_cast<std::size_t>(column.thickness / dx) + 1;
+  ParticleSet particles;
+  particles.reserve(expected);
+  particles.lattice_spacing = dx;
+  statistics.min_particle_volume_m3 = std::numeric_limits<double>::infinity();
+  std::vector<double> heights;
+  for (const auto& column : columns) {
+    const double bottom = column.base, top = column.base + column.thickness;
+    const double shift = column.raised ? 0.5 * dx : 0.0;
+    // Lattice heights z_k = (k + 1/2) dx + shift inside [bottom, top].
+    heights.clear();
+    for (long long k = static_cast<long long>(std::ceil((bottom - shift) / dx - 0.5));; ++k) {
+      const double z = (static_cast<double>(k) + 0.5) * dx + shift;
+      if (z > top) break;
+      if (z >= bottom) heights.push_back(z);
+    }
+    if (heights.empty()) heights.push_back(0.5 * (bottom + top));
+    statistics.max_layers = std::max(statistics.max_layers, heights.size());
+    for (std::size_t k = 0; k < heights.size(); ++k) {
+      const double z = heights[k];
+      const double lower = k == 0 ? bottom : 0.5 * (heights[k - 1] + z);
+      const double upper = k + 1 == heights.size() ? top : 0.5 * (z + heights[k + 1]);
+      const double volume = dx * dx * (upper - lower);
+      // Geostatic total stress; water standing above the fill surface adds its weight.
+      const double depth = top - z;
+      const double ponded = std::isnan(column.water) ? 0.0 : std::max(column.water - top, 0.0);
+      const double sigma_zz = -rho0 * g * depth - material.water_density * g * ponded;
+      const double pore = std::isnan(column.water) ? 0.0 : -material.water_density * g * std::max(column.water - z, 0.0);
+      const double sigma_h = material.k0_on_effective_stress ? k0 * (sigma_zz - pore) + pore : k0 * sigma_zz;
+      particles.position.push_back({column.x, column.y, z});
+      particles.volume.push_back(volume);
+      particles.mass.push_back(rho0 * volume);
+      particles.density.push_back(rho0);
+      particles.initial_solid_fraction.push_back(material.initial_solid_fraction);
+      particles.material.push_back(material.material_id);
+      particles.stress.push_back({sigma_h, sigma_h, sigma_zz, 0.0, 0.0, 0.0});
+      particles.pore_pressure.push_back(pore);
+      statistics.volume_m3 += volume;
+      statistics.min_particle_volume_m3 = std::min(statistics.min_particle_volume_m3, volume);
+      statistics.max_particle_volume_m3 = std::max(statistics.max_particle_volume_m3, volume);
+    }
+  }
+  statistics.columns = columns.size();
+  statistics.particles = particles.size();
+  statistics.mass_kg = rho0 * statistics.volume_m3;
+  statistics.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return particles;
+}
+
+}  // namespace runout::fill

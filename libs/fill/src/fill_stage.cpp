@@ -1,0 +1,370 @@
+#include "runout/fill/fill_stage.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <optional>
+#include <sstream>
+
+#include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
+#include "runout/core/output_folder.hpp"
+#include "runout/core/units.hpp"
+#include "runout/core/version.hpp"
+#include "runout/fill/fill_builder.hpp"
+#include "runout/fill/height_field.hpp"
+#include "runout/io/crs.hpp"
+#include "runout/io/particle_file.hpp"
+#include "runout/io/raster.hpp"
+#include "runout/io/terrain_file.hpp"
+#include "runout/io/vector.hpp"
+#include "runout/io/vtk_writer.hpp"
+#include "runout/terrain/polygon.hpp"
+
+namespace runout::fill {
+
+namespace {
+
+namespace fs = std::filesystem;
+using core::OptionType;
+using nlohmann::json;
+
+core::OptionSet declare_options() {
+  core::OptionSet options("fill");
+  options.add("output", OptionType::path, "Output folder (created if missing)").set_required();
+  options.add("terrain", OptionType::path, "terrain.h5 written by `runout terrain`: the CRS, the origin and the ground").set_required();
+  options.add("top_surface", OptionType::path, "Way 1: raster of the top of the fill (post-fill DEM); fill where it is above the base");
+  options.add("base_surface", OptionType::path, "Way 1: raster of the base (pre-fill ground); default: the terrain");
+  options.add("thickness", OptionType::path, "Way 2: raster of vertical fill thickness over the terrain [m]; NoData = none");
+  options.add("source_polygon", OptionType::path,
+              "Way 3: polygon(s) of the source (with depth_m or failure_surface); with ways 1-2 it clips the fill");
+  options.add("depth_m", OptionType::number, "Way 3: constant vertical depth of the source below the terrain [m]").set_minimum(0.0, true);
+  options.add("failure_surface", OptionType::path, "Way 3: raster of the failure surface below the source");
+  options.add("dx_m", OptionType::number, "Particle spacing dx [m] (Liang et al. 2017: 5 m)").set_default(5.0).set_minimum(0.0, true);
+  options.add("lattice", OptionType::string, "cubic, or staggered (every other column raised by dx/2)")
+      .set_default("cubic")
+      .set_choices({"cubic", "staggered"});
+  options.add("sub_samples", OptionType::integer, "Thickness samples per column side (s x s per column)")
+      .set_default(4)
+      .set_minimum(1)
+      .set_maximum(32);
+  options.add("m0", OptionType::number, "Initial solid volume fraction m0 (Liang et al. Table 1: 0.57)")
+      .set_default(0.57)
+      .set_minimum(0.0, true)
+      .set_maximum(1.0, true);
+  options.add("solid_density_kg_m3", OptionType::number, "Grain density rho_s").set_default(2650.0).set_minimum(0.0, true);
+  options.add("water_density_kg_m3", OptionType::number, "Pore water density rho_w").set_default(1000.0).set_minimum(0.0, true);
+  options.add("friction_angle_deg", OptionType::number, "Friction angle phi, for K0 = 1 - sin(phi)")
+      .set_default(30.0)
+      .set_minimum(0.0)
+      .set_maximum(89.0);
+  options.add("k0", OptionType::number, "Earth pressure coefficient at rest; default 1 - sin(phi)").set_minimum(0.0, true);
+  options.add("k0_on", OptionType::string, "Apply K0 to the total stress (MODEL.md) or to the effective stress")
+      .set_default("total")
+      .set_choices({"total", "effective"});
+  options.add("water_table", OptionType::string, "fill_surface, elevation, raster or dry")
+      .set_default("fill_surface")
+      .set_choices({"fill_surface", "elevation", "raster", "dry"});
+  options.add("water_table_elevation_m", OptionType::number, "Water-table elevation for water_table = elevation [m]");
+  options.add("water_table_raster", OptionType::path, "Water-table raster for water_table = raster");
+  options.add("gravity_m_s2", OptionType::number, "Gravitational acceleration |g|").set_default(9.81).set_minimum(0.0, true);
+  options.add("write_vtk", OptionType::boolean, "Also write particles.vtp for ParaView").set_default(true);
+  return options;
+}
+
+std::optional<std::string> text_option(const json& config, const char* key) {
+  if (!config.contains(key)) return std::nullopt;
+  return config.at(key).get<std::string>();
+}
+
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return text;
+}
+
+struct Box {
+  double min_x = -INFINITY, min_y = -INFINITY, max_x = INFINITY, max_y = INFINITY;
+  void intersect(const Box& other) {
+    min_x = std::max(min_x, other.min_x);
+    min_y = std::max(min_y, other.min_y);
+    max_x = std::min(max_x, other.max_x);
+    max_y = std::min(max_y, other.max_y);
+  }
+  bool empty() const { return !(min_x < max_x && min_y < max_y); }
+};
+
+Box box_of(const io::GridGeometry& grid) {
+  return {grid.centre_x(0), grid.centre_y(grid.rows - 1), grid.centre_x(grid.columns - 1), grid.centre_y(0)};
+}
+
+/// Reads a raster onto the terrain's CRS and local frame. \throws InputDataError if it
+/// cannot be reprojected or does not overlap the terrain.
+RasterHeightField read_surface(const std::string& path, const std::string& role, const TriangleMesh& terrain,
+                               const Box& terrain_box, json& inputs) {
+  io::RasterReadOptions options;
+  options.target_crs_wkt = terrain.crs_wkt;
+  io::RasterProvenance report;
+  io::Raster raster = io::read_elevation_raster(path, role, options, &report);
+  raster.grid.origin_x -= terrain.origin[0];
+  raster.grid.origin_y -= terrain.origin[1];
+  Box box = box_of(raster.grid);
+  box.intersect(terrain_box);
+  if (box.empty()) throw InputDataError(role + " '" + path + "': does not overlap the terrain");
+  inputs[role] = {{"path", path}, {"source_crs", report.source_crs_name}, {"reprojected", report.reprojected},
+                  {"size", {raster.grid.columns, raster.grid.rows}}, {"nodata_cells", report.nodata_cells}};
+  return RasterHeightField(std::move(raster));
+}
+
+class FillStage final : public core::Stage {
+ public:
+  FillStage() : options_(declare_options()) {}
+  std::string name() const override { return "fill"; }
+  std::string description() const override {
+    return "Source volume -> SPH particles with a geostatic initial state (particles.h5, particles.vtp, fill.json)";
+  }
+  const core::OptionSet& options() const override { return options_; }
+  json run(const json& raw_config, core::RunContext& context) const override;
+
+ private:
+  core::OptionSet options_;
+};
+
+json FillStage::run(const json& raw_config, core::RunContext& context) const {
+  core::Log& log = context.log;
+  const auto start = std::chrono::steady_clock::now();
+  const json config = options_.validate(raw_config, context.config_source);
+  const std::string where = context.config_source + ": fill";
+
+  // ---- 1. The configuration as a whole. --------------------------------------------------
+  const auto top_path = text_option(config, "top_surface");
+  const auto base_path = text_option(config, "base_surface");
+  const auto thickness_path = text_option(config, "thickness");
+  const auto polygon_path = text_option(config, "source_polygon");
+  const auto failure_path = text_option(config, "failure_surface");
+  const bool has_depth = config.contains("depth_m");
+  const int ways = (top_path ? 1 : 0) + (thickness_path ? 1 : 0) + (has_depth ? 1 : 0) + (failure_path ? 1 : 0);
+  if (ways != 1)
+    throw ConfigError(where + ": give exactly one of top_surface, thickness, depth_m, failure_surface (got " +
+                      std::to_string(ways) + ")");
+  if (base_path && !top_path) throw ConfigError(where + ": /base_surface: only with top_surface");
+  if ((has_depth || failure_path) && !polygon_path)
+    throw ConfigError(where + ": /source_polygon: required with " + std::string(has_depth ? "depth_m" : "failure_surface"));
+  const std::string water_mode = config.at("water_table").get<std::string>();
+  if ((water_mode == "elevation") != config.contains("water_table_elevation_m"))
+    throw ConfigError(where + ": /water_table_elevation_m: needed exactly when water_table = elevation");
+  if ((water_mode == "raster") != config.contains("water_table_raster"))
+    throw ConfigError(where + ": /water_table_raster: needed exactly when water_table = raster");
+  const fs::path output = config.at("output").get<std::string>();
+  const double dx = config.at("dx_m").get<double>();
+
+  // ---- 2. Read and check every input. ------------------------------------------------------
+  json inputs = json::object();
+  const std::string terrain_path = config.at("terrain").get<std::string>();
+  const TriangleMesh terrain = io::read_terrain_hdf5(terrain_path);
+  const TinHeightField ground(terrain);
+  const Box terrain_box{ground.min_x(), ground.min_y(), ground.max_x(), ground.max_y()};
+  inputs["terrain"] = {{"path", terrain_path}, {"triangles", terrain.triangles.size()}, {"crs", io::describe_crs(terrain.crs_wkt).name}};
+
+  std::optional<terrain::PolygonSet> polygon;
+  Box extent = terrain_box;
+  if (polygon_path) {
+    io::VectorReadOptions read_options;
+    read_options.target_crs_wkt = terrain.crs_wkt;
+    const io::VectorData data = io::read_vector(*polygon_path, "source_polygon", read_options);
+    std::vector<terrain::Ring> rings;
+    Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
+    for (const auto& feature : data.features) {
+      if (feature.kind != io::GeometryKind::polygon)
+        throw InputDataError("source_polygon '" + *polygon_path + "': feature " + std::to_string(feature.feature_id) + " is not a polygon");
+      for (const auto& part : feature.parts) {
+        terrain::Ring ring;
+        for (const auto& p : part) {
+          ring.push_back({p[0] - terrain.origin[0], p[1] - terrain.origin[1]});
+          box.min_x = std::min(box.min_x, ring.back()[0]);
+          box.min_y = std::min(box.min_y, ring.back()[1]);
+          box.max_x = std::max(box.max_x, ring.back()[0]);
+          box.max_y = std::max(box.max_y, ring.back()[1]);
+        }
+        rings.push_back(std::move(ring));
+      }
+    }
+    polygon.emplace(std::move(rings));
+    extent.intersect(box);
+    if (extent.empty()) throw InputDataError("source_polygon '" + *polygon_path + "': lies outside the terrain");
+    inputs["source_polygon"] = {{"path", *polygon_path}, {"rings", polygon->rings().size()}, {"area_m2", polygon->area()}};
+  }
+
+  std::optional<RasterHeightField> top_raster, base_raster, thickness_raster, failure_raster, water_raster;
+  std::optional<OffsetHeightField> offset_base;
+  std::optional<ThickenedHeightField> thickened_top;
+  FillInput fill;
+  std::string way;
+  std::optional<double> reference_volume;
+  std::string reference_method;
+  if (top_path) {
+    way = "top and base surfaces";
+    top_raster.emplace(read_surface(*top_path, "top_surface", terrain, terrain_box, inputs));
+    if (base_path) base_raster.emplace(read_surface(*base_path, "base_surface", terrain, terrain_box, inputs));
+    fill.top = &*top_raster;
+    fill.base = base_raster ? static_cast<const HeightField*>(&*base_raster) : &ground;
+    extent.intersect(box_of(top_raster->raster().grid));
+  } else if (thickness_path) {
+    way = "thickness raster";
+    thickness_raster.emplace(read_surface(*thickness_path, "thickness", terrain, terrain_box, inputs));
+    std::size_t negative = 0;
+    for (const float value : thickness_raster->raster().values) negative += value < 0.0f;
+    if (negative > 0)
+      throw InputDataError("thickness '" + *thickness_path + "': " + std::to_string(negative) + " cells hold a negative thickness");
+    thickened_top.emplace(ground, *thickness_raster);
+    fill.base = &ground;
+    fill.top = &*thickened_top;
+    const RasterHeightField* thickness = &*thickness_raster;
+    fill.claims_fill = [thickness](double x, double y) { return thickness->height(x, y) > 0.0; };
+    extent.intersect(box_of(thickness_raster->raster().grid));
+    if (!polygon) {
+      reference_volume = thickness_raster->positive_volume();
+      reference_method = "exact integral of the thickness raster as a piecewise-linear surface";
+    }
+  } else if (has_depth) {
+    way = "source polygon with constant depth";
+    offset_base.emplace(ground, -config.at("depth_m").get<double>());
+    fill.base = &*offset_base;
+    fill.top = &ground;
+    reference_volume = config.at("depth_m").get<double>() * polygon->area();
+    reference_method = "depth_m times the polygon's area";
+  } else {
+    way = "source polygon over a failure surface";
+    failure_raster.emplace(read_surface(*failure_path, "failure_surface", terrain, terrain_box, inputs));
+    fill.base = &*failure_raster;
+    fill.top = &ground;
+  }
+  if (polygon) {
+    const terrain::PolygonSet* shape = &*polygon;
+    fill.inside = [shape](double x, double y) { return shape->contains(x, y); };
+    if (has_depth || failure_path) fill.claims_fill = [](double, double) { return true; };
+  }
+  if (water_mode == "raster") {
+    water_raster.emplace(read_surface(config.at("water_table_raster").get<std::string>(), "water_table_raster", terrain,
+                                      terrain_box, inputs));
+    fill.water_surface = &*water_raster;
+  }
+  if (extent.empty()) throw InputDataError("fill: the source does not overlap the terrain");
+
+  fill.min_x = extent.min_x;
+  fill.min_y = extent.min_y;
+  fill.max_x = extent.max_x;
+  fill.max_y = extent.max_y;
+  fill.spacing = dx;
+  fill.lattice = config.at("lattice") == "staggered" ? Lattice::staggered : Lattice::cubic;
+  fill.sub_samples = config.at("sub_samples").get<int>();
+  fill.gravity = config.at("gravity_m_s2").get<double>();
+  fill.material.initial_solid_fraction = config.at("m0").get<double>();
+  fill.material.solid_density = config.at("solid_density_kg_m3").get<double>();
+  fill.material.water_density = config.at("water_density_kg_m3").get<double>();
+  fill.material.friction_angle_rad = units::deg_to_rad(config.at("friction_angle_deg").get<double>());
+  if (config.contains("k0")) fill.material.k0 = config.at("k0").get<double>();
+  fill.material.k0_on_effective_stress = config.at("k0_on") == "effective";
+  fill.water_table = water_mode == "fill_surface" ? WaterTable::fill_surface
+                     : water_mode == "elevation"  ? WaterTable::elevation
+                     : water_mode == "raster"     ? WaterTable::raster
+                                                  : WaterTable::dry;
+  if (fill.water_table == WaterTable::elevation)
+    fill.water_elevation = config.at("water_table_elevation_m").get<double>() - terrain.origin[2];
+
+  // ---- 3. Work. --------------------------------------------------------------------------
+  log.debug("fill: " + way + ", dx = " + std::to_string(dx) + " m");
+  FillStatistics stats;
+  ParticleSet particles = build_fill(fill, stats, log);
+  particles.origin = terrain.origin;
+  particles.crs_wkt = terrain.crs_wkt;
+  if (!reference_volume) {
+    // Independent of the particles' 4 x 4 per-column sampling: 16 x 16 per dx^2, capped at
+    // 5e7 samples over the lattice extent.
+    const double area = (extent.max_x - extent.min_x) * (extent.max_y - extent.min_y);
+    const double step = std::max(dx / 16.0, std::sqrt(area / 5e7));
+    double sum = 0.0;
+    for (double y = extent.min_y - dx + 0.5 * step; y < extent.max_y + dx; y += step)
+      for (double x = extent.min_x - dx + 0.5 * step; x < extent.max_x + dx; x += step) {
+        if (fill.inside && !fill.inside(x, y)) continue;
+        const double bottom = fill.base->height(x, y), top = fill.top->height(x, y);
+        if (!std::isnan(bottom) && !std::isnan(top)) sum += std::max(top - bottom, 0.0);
+      }
+    reference_volume = sum * step * step;
+    std::ostringstream method;
+    method << "midpoint quadrature of max(top - base, 0) on a " << step << " m grid";
+    reference_method = method.str();
+  }
+  const double difference_percent = 100.0 * (stats.volume_m3 - *reference_volume) / *reference_volume;
+  if (std::abs(difference_percent) > 1.0)
+    log.warning("fill: particle volume differs from the reference by " + std::to_string(difference_percent) +
+                "% (thin fill or coarse dx: the bound holds from 5 dx of thickness)");
+
+  double min_z = INFINITY, max_z = -INFINITY;
+  double min_x = INFINITY, max_x = -INFINITY, min_y = INFINITY, max_y = -INFINITY;
+  for (const auto& p : particles.position) {
+    min_x = std::min(min_x, p[0] + terrain.origin[0]);
+    max_x = std::max(max_x, p[0] + terrain.origin[0]);
+    min_y = std::min(min_y, p[1] + terrain.origin[1]);
+    max_y = std::max(max_y, p[1] + terrain.origin[1]);
+    min_z = std::min(min_z, p[2]);
+    max_z = std::max(max_z, p[2]);
+  }
+
+  // ---- 4. Outputs, staged then renamed. ----------------------------------------------------
+  core::OutputFolder folder(output);
+  log.attach_file(folder.stage("fill.log").string());
+  io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
+  if (config.at("write_vtk").get<bool>()) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
+  const double k0 = fill.material.k0 ? *fill.material.k0 : 1.0 - std::sin(fill.material.friction_angle_rad);
+  json summary = {
+      {"stage", "fill"},
+      {"runout", version_line()},
+      {"created_utc", utc_now()},
+      {"config_source", context.config_source},
+      {"inputs", inputs},
+      {"parameters", config},
+      {"way", way},
+      {"material",
+       {{"m0", fill.material.initial_solid_fraction},
+        {"mixture_density_kg_m3", fill.material.mixture_density()},
+        {"k0", k0},
+        {"k0_on", config.at("k0_on")},
+        {"water_table", water_mode}}},
+      {"figures",
+       {{"particles", stats.particles},
+        {"columns", stats.columns},
+        {"max_layers", stats.max_layers},
+        {"max_thickness_m", stats.max_thickness_m},
+        {"volume_particles_m3", stats.volume_m3},
+        {"volume_reference_m3", *reference_volume},
+        {"volume_reference_method", reference_method},
+        {"volume_difference_percent", difference_percent},
+        {"mass_kg", stats.mass_kg},
+        {"particle_volume_m3", {{"min", stats.min_particle_volume_m3}, {"max", stats.max_particle_volume_m3}, {"lattice", dx * dx * dx}}},
+        {"bounds_m", {{"min_x", min_x}, {"max_x", max_x}, {"min_y", min_y}, {"max_y", max_y}, {"min_z", min_z}, {"max_z", max_z}}}}},
+      {"seconds", {{"build", stats.seconds}}}};
+  json files = json::array();
+  folder.stage("fill.json");
+  for (const auto& name : folder.file_names()) files.push_back((output / name).string());
+  summary["files"] = files;
+  summary["seconds"]["total"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::ostringstream done;
+  done << "fill: " << way << ", dx " << dx << " m: " << stats.particles << " particles, volume " << stats.volume_m3 << " m^3 (reference " << *reference_volume
+       << ", " << difference_percent << "%), mass " << stats.mass_kg << " kg";
+  log.info(done.str());
+  core::write_json_file(folder.stage("fill.json"), summary);
+  log.detach_file();
+  folder.commit();
+  return summary;
+}
+
+}  // namespace
+
+void register_stages(core::StageRegistry& registry) { registry.add(std::make_unique<FillStage>()); }
+
+}  // namespace runout::fill

@@ -1,0 +1,137 @@
+#pragma once
+// Private HDF5 helpers of the io library: RAII handles and typed dataset/attribute access
+// with errors that name the file.
+
+#include <hdf5.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "runout/core/error.hpp"
+
+namespace runout::io::hdf5 {
+
+/// Closes an HDF5 handle with the right function when it goes out of scope.
+class Handle {
+ public:
+  Handle(hid_t id, herr_t (*closer)(hid_t)) : id_(id), closer_(closer) {}
+  ~Handle() {
+    if (id_ >= 0) closer_(id_);
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*closer_)(hid_t);
+};
+
+inline void check(herr_t status, const std::string& what) {
+  if (status < 0) throw Error(what);
+}
+
+inline void write_dataset(hid_t file, const char* name, hid_t type, const std::vector<hsize_t>& dims, const void* data,
+                   const std::string& where) {
+  Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
+  Handle dataset(H5Dcreate2(file, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+  if (!dataset.valid()) throw Error(where + ": cannot create dataset " + name);
+  if (dims[0] > 0) check(H5Dwrite(dataset.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + ": cannot write " + name);
+}
+
+inline void write_string_attribute(hid_t object, const char* name, const std::string& value, const std::string& where) {
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(type.get(), value.empty() ? 1 : value.size());
+  H5Tset_strpad(type.get(), H5T_STR_NULLTERM);
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+  Handle attribute(H5Acreate2(object, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  check(H5Awrite(attribute.get(), type.get(), value.empty() ? "" : value.c_str()), where + ": cannot write attribute " + name);
+}
+
+inline void write_numeric_attribute(hid_t object, const char* name, hid_t type, hsize_t count, const void* data,
+                             const std::string& where) {
+  Handle space(H5Screate_simple(1, &count, nullptr), H5Sclose);
+  Handle attribute(H5Acreate2(object, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  check(H5Awrite(attribute.get(), type, data), where + ": cannot write attribute " + name);
+}
+
+inline std::string read_string_attribute(hid_t object, const char* name, const std::string& where) {
+  if (H5Aexists(object, name) <= 0) throw InputDataError(where + ": attribute '" + std::string(name) + "' missing");
+  Handle attribute(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
+  Handle type(H5Aget_type(attribute.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != H5T_STRING) throw InputDataError(where + ": attribute '" + std::string(name) + "' is not a string");
+  std::string value(H5Tget_size(type.get()), '\0');
+  Handle memory_type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_size(memory_type.get(), value.size());
+  check(H5Aread(attribute.get(), memory_type.get(), value.data()), where + ": cannot read attribute " + name);
+  value.resize(value.find('\0') == std::string::npos ? value.size() : value.find('\0'));
+  return value;
+}
+
+template <typename T>
+std::vector<T> read_numeric_attribute(hid_t object, const char* name, hid_t memory_type, std::size_t count,
+                                      const std::string& where) {
+  if (H5Aexists(object, name) <= 0) throw InputDataError(where + ": attribute '" + std::string(name) + "' missing");
+  Handle attribute(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
+  Handle space(H5Aget_space(attribute.get()), H5Sclose);
+  if (static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.get())) != count)
+    throw InputDataError(where + ": attribute '" + std::string(name) + "' has the wrong size");
+  std::vector<T> values(count);
+  check(H5Aread(attribute.get(), memory_type, values.data()), where + ": cannot read attribute " + name);
+  return values;
+}
+
+/// Reads a dataset of shape [rows, columns] (columns = 0: one-dimensional) into `values`.
+template <typename T>
+std::size_t read_dataset(hid_t file, const char* name, hid_t memory_type, std::size_t columns, std::vector<T>& values,
+                         const std::string& where) {
+  if (H5Lexists(file, name, H5P_DEFAULT) <= 0) throw InputDataError(where + ": dataset '" + std::string(name) + "' missing");
+  Handle dataset(H5Dopen2(file, name, H5P_DEFAULT), H5Dclose);
+  Handle space(H5Dget_space(dataset.get()), H5Sclose);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  hsize_t dims[2] = {0, 0};
+  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+  const bool shape_ok = columns == 0 ? rank == 1 : (rank == 2 && dims[1] == columns);
+  if (!shape_ok) throw InputDataError(where + ": dataset '" + std::string(name) + "' has the wrong shape");
+  values.resize(dims[0] * (columns == 0 ? 1 : columns));
+  if (dims[0] > 0)
+    check(H5Dread(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()),
+          where + ": cannot read dataset " + name);
+  return dims[0];
+}
+
+/// Writes the attributes every runout HDF5 file starts with.
+inline void write_header(hid_t file, const std::string& format, int version, const std::string& created_by,
+                         const std::string& where) {
+  write_string_attribute(file, "format", format, where);
+  write_numeric_attribute(file, "format_version", H5T_NATIVE_INT, 1, &version, where);
+  write_string_attribute(file, "created_by", created_by, where);
+}
+
+/// Opens a runout HDF5 file read-only and checks its format tag and version.
+/// \throws InputDataError naming the file: missing, not HDF5, another format or version.
+inline hid_t open_checked(const std::filesystem::path& path, const std::string& format, int version,
+                          const std::string& where) {
+  std::error_code code;
+  if (!std::filesystem::exists(path, code)) throw InputDataError(where + ": file not found");
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  if (H5Fis_hdf5(path.c_str()) <= 0) throw InputDataError(where + ": not an HDF5 file");
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) throw InputDataError(where + ": cannot open");
+  try {
+    if (read_string_attribute(file, "format", where) != format)
+      throw InputDataError(where + ": not a " + format + " file (format attribute)");
+    const auto found = read_numeric_attribute<int>(file, "format_version", H5T_NATIVE_INT, 1, where);
+    if (found[0] != version)
+      throw InputDataError(where + ": format_version " + std::to_string(found[0]) + " not supported (expected " +
+                           std::to_string(version) + ")");
+  } catch (...) {
+    H5Fclose(file);
+    throw;
+  }
+  return file;
+}
+
+}  // namespace runout::io::hdf5

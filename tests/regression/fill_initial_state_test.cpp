@@ -1,0 +1,140 @@
+// Fill stage: the geostatic initial state of a flat saturated layer against the analytic
+// column (MODEL.md, "Initial state"; Liang et al. 2017, Eq. 11 for the mixture density).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "fill_run.hpp"
+#include "runout/io/terrain_file.hpp"
+#include "support.hpp"
+
+namespace {
+
+constexpr double kX0 = 500000.0, kY0 = 4000000.0;
+constexpr double kG = 9.81;
+constexpr double kRhoW = 1000.0;
+constexpr double kRho0 = 2650.0 * 0.57 + 1000.0 * 0.43;  // Eq. 11 with the paper's m0 = 0.57: 1940.5 kg/m^3
+constexpr double kThickness = 20.0;
+constexpr double kGround = 100.0;
+
+struct Layer {
+  std::filesystem::path terrain, thickness, folder;
+};
+
+/// A flat terrain at 100 m with a uniform 20 m layer on local [20, 180] x [20, 130].
+Layer flat_layer(const std::string& name) {
+  Layer layer;
+  layer.folder = runout::test::temp_path(name);
+  const auto mesh = runout::test::grid_mesh(0.0, 0.0, 20, 15, 10.0, [](double, double) { return kGround; }, {kX0, kY0, 0.0}, 32633);
+  runout::io::write_terrain_hdf5(layer.folder / "terrain.h5", mesh, "test");
+  runout::io::GridGeometry grid;
+  grid.columns = 170;
+  grid.rows = 120;
+  grid.cell_width = grid.cell_height = 1.0;
+  grid.origin_x = kX0 + 15.0;
+  grid.origin_y = kY0 + 135.0;
+  runout::test::write_test_geotiff(layer.folder / "thickness.tif", grid, 32633, [](double x, double y) {
+    const double u = x - kX0, v = y - kY0;
+    return (u >= 20 && u <= 180 && v >= 20 && v <= 130) ? kThickness : 0.0;
+  });
+  layer.terrain = layer.folder / "terrain.h5";
+  layer.thickness = layer.folder / "thickness.tif";
+  return layer;
+}
+
+/// Particles of the layer's interior, away from its sloping edges (the raster's last 1 m).
+template <typename TVisit>
+void for_each_interior(const runout::ParticleSet& particles, TVisit&& visit) {
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    const auto& p = particles.position[i];
+    if (p[0] > 30 && p[0] < 170 && p[1] > 30 && p[1] < 120) visit(i);
+  }
+}
+
+TEST(FillInitialState, SaturatedLayerMatchesTheAnalyticColumn) {
+  const auto layer = flat_layer("fill_state_saturated");
+  const auto run = runout::test::run_fill(
+      {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}}, layer.folder / "out");
+  const auto& particles = run.particles;
+  const double k0 = 1.0 - std::sin(30.0 * std::numbers::pi / 180.0);  // Jaky: 0.5
+  EXPECT_NEAR(run.summary["material"]["mixture_density_kg_m3"].get<double>(), 1940.5, 1e-9);
+  std::size_t checked = 0;
+  for_each_interior(particles, [&](std::size_t i) {
+    const double depth = kGround + kThickness - particles.position[i][2];
+    ASSERT_GT(depth, 0.0);
+    const double sigma_zz = -kRho0 * kG * depth;
+    EXPECT_NEAR(particles.stress[i][2], sigma_zz, 1e-9 * std::abs(sigma_zz) + 1e-9);
+    EXPECT_NEAR(particles.stress[i][0], k0 * sigma_zz, 1e-9 * std::abs(sigma_zz) + 1e-9);
+    EXPECT_NEAR(particles.stress[i][1], k0 * sigma_zz, 1e-9 * std::abs(sigma_zz) + 1e-9);
+    EXPECT_EQ(particles.stress[i][3], 0.0);
+    EXPECT_NEAR(particles.pore_pressure[i], -kRhoW * kG * depth, 1e-9 * kRhoW * kG * depth + 1e-9);
+    EXPECT_DOUBLE_EQ(particles.density[i], kRho0);
+    EXPECT_NEAR(particles.mass[i], kRho0 * particles.volume[i], 1e-9 * particles.mass[i]);
+    // MODEL.md's caps hold from the start: u_f <= 0 and u_f >= the total mean stress.
+    const double mean = (particles.stress[i][0] + particles.stress[i][1] + particles.stress[i][2]) / 3.0;
+    EXPECT_GE(particles.pore_pressure[i], mean);
+    ++checked;
+  });
+  EXPECT_GT(checked, 1000u);
+}
+
+TEST(FillInitialState, VerticalStressGradientBalancesGravity) {
+  // d(sigma_zz)/dz = rho0 g between vertical neighbours: the static balance div(sigma) + rho0 g = 0
+  // of a laterally uniform layer (the SPH divergence is checked with the solver's kernels, issue 4).
+  const auto layer = flat_layer("fill_state_balance");
+  const auto run = runout::test::run_fill(
+      {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}}, layer.folder / "out");
+  std::map<std::pair<long long, long long>, std::vector<std::size_t>> columns;
+  for_each_interior(run.particles, [&](std::size_t i) {
+    const auto& p = run.particles.position[i];
+    columns[{std::llround(p[0] * 8), std::llround(p[1] * 8)}].push_back(i);
+  });
+  std::size_t pairs = 0;
+  for (auto& [key, members] : columns) {
+    std::sort(members.begin(), members.end(),
+              [&](std::size_t a, std::size_t b) { return run.particles.position[a][2] < run.particles.position[b][2]; });
+    for (std::size_t k = 1; k < members.size(); ++k) {
+      const auto lower = members[k - 1], upper = members[k];
+      const double gradient = (run.particles.stress[upper][2] - run.particles.stress[lower][2]) /
+                              (run.particles.position[upper][2] - run.particles.position[lower][2]);
+      EXPECT_NEAR(gradient, kRho0 * kG, 1e-9 * kRho0 * kG);
+      ++pairs;
+    }
+    // Layers are dx apart and the column's particle volumes add up to its thickness.
+    double volume = 0.0;
+    for (const auto i : members) volume += run.particles.volume[i];
+    EXPECT_NEAR(volume, 2.0 * 2.0 * kThickness, 1e-9);
+  }
+  EXPECT_GT(pairs, 1000u);
+}
+
+TEST(FillInitialState, GivenK0DryAndLoweredWaterTables) {
+  const auto layer = flat_layer("fill_state_options");
+  const nlohmann::json base = {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}};
+  auto given_k0 = base;
+  given_k0["k0"] = 0.7;
+  given_k0["water_table"] = "dry";
+  const auto dry = runout::test::run_fill(given_k0, layer.folder / "dry");
+  for_each_interior(dry.particles, [&](std::size_t i) {
+    EXPECT_EQ(dry.particles.pore_pressure[i], 0.0);
+    EXPECT_NEAR(dry.particles.stress[i][0], 0.7 * dry.particles.stress[i][2], 1e-9 * std::abs(dry.particles.stress[i][2]) + 1e-9);
+  });
+  auto lowered = base;
+  lowered["water_table"] = "elevation";
+  lowered["water_table_elevation_m"] = kGround + 8.0;
+  lowered["k0_on"] = "effective";
+  const auto wet = runout::test::run_fill(lowered, layer.folder / "lowered");
+  const double k0 = 0.5;
+  for_each_interior(wet.particles, [&](std::size_t i) {
+    const double z = wet.particles.position[i][2];
+    const double pore = -kRhoW * kG * std::max(kGround + 8.0 - z, 0.0);
+    EXPECT_NEAR(wet.particles.pore_pressure[i], pore, 1e-6);
+    // K0 on the effective stress: sigma_h - u = K0 (sigma_v - u).
+    const double sigma_v = wet.particles.stress[i][2];
+    EXPECT_NEAR(wet.particles.stress[i][0] - pore, k0 * (sigma_v - pore), 1e-9 * std::abs(sigma_v) + 1e-6);
+  });
+}
+
+}  // namespace
