@@ -41,10 +41,13 @@ cmake --build build --parallel "$jobs"
 case "${1:-build}" in
   build) ;;
   demo)
-    # The terrain stage on the bundled La Frasse DEM (1 arc-second, WGS 84 -> UTM 32N).
+    # The chain so far on the bundled La Frasse DEM (1 arc-second, WGS 84 -> UTM 32N):
+    # terrain (error-bounded TIN), then fill (a source area 8 m deep as 5 m particles).
     rm -rf out/demo
     ./build/apps/runout/runout terrain --config pipelines/demo_terrain.json
-    echo "setup: demo written to out/demo/ (terrain.json has the figures; open terrain.vtp in ParaView)"
+    ./build/apps/runout/runout fill --config pipelines/demo_fill.json
+    echo "setup: demo written to out/demo/ (terrain/terrain.json and fill/fill.json have the figures;"
+    echo "       open terrain/terrain.vtp and fill/particles.vtp in ParaView)"
     ;;
   test)
     ctest --test-dir build --output-on-failure --parallel "$jobs"

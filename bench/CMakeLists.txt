@@ -1,3 +1,7 @@
 add_executable(runout_bench_terrain terrain_benchmark.cpp)
 target_link_libraries(runout_bench_terrain PRIVATE runout::core runout::io CGAL::CGAL runout_warnings)
 target_compile_definitions(runout_bench_terrain PRIVATE RUNOUT_BINARY="$<TARGET_FILE:runout>")
+
+add_executable(runout_bench_fill fill_benchmark.cpp)
+target_link_libraries(runout_bench_fill PRIVATE runout::core runout::io runout_warnings)
+target_compile_definitions(runout_bench_fill PRIVATE RUNOUT_BINARY="$<TARGET_FILE:runout>")

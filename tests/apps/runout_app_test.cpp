@@ -51,16 +51,18 @@ TEST(RunoutApp, VersionHelpAndInfoExitZero) {
 }
 
 TEST(RunoutApp, StageDocsListEveryDeclaredOptionWithItsDefault) {
-  const auto schema = nlohmann::json::parse(run_runout({"terrain", "--schema"}).output);
-  std::ifstream stream(runout::test::source_path("docs/stages/terrain.md"));
-  const std::string page((std::istreambuf_iterator<char>(stream)), std::istreambuf_iterator<char>());
-  for (const auto& [name, property] : schema["properties"].items()) {
-    const std::string row = "| `" + name + "` | " + property["type"].get<std::string>() + " | ";
-    const auto at = page.find(row);
-    ASSERT_NE(at, std::string::npos) << "docs/stages/terrain.md lacks option " << name;
-    if (property.contains("default")) {
-      EXPECT_EQ(page.compare(at + row.size(), property["default"].dump().size(), property["default"].dump()), 0)
-          << "default of " << name << " differs from the declaration";
+  for (const std::string stage : {"terrain", "fill"}) {
+    const auto schema = nlohmann::json::parse(run_runout({stage, "--schema"}).output);
+    std::ifstream stream(runout::test::source_path("docs/stages/" + stage + ".md"));
+    const std::string page((std::istreambuf_iterator<char>(stream)), std::istreambuf_iterator<char>());
+    for (const auto& [name, property] : schema["properties"].items()) {
+      const std::string row = "| `" + name + "` | " + property["type"].get<std::string>() + " | ";
+      const auto at = page.find(row);
+      ASSERT_NE(at, std::string::npos) << "docs/stages/" << stage << ".md lacks option " << name;
+      if (property.contains("default")) {
+        EXPECT_EQ(page.compare(at + row.size(), property["default"].dump().size(), property["default"].dump()), 0)
+            << "default of " << stage << "." << name << " differs from the declaration";
+      }
     }
   }
 }

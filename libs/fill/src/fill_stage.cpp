@@ -18,7 +18,6 @@
 #include "runout/io/particle_file.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/io/terrain_file.hpp"
-#include "runout/io/vector.hpp"
 #include "runout/io/vtk_writer.hpp"
 #include "runout/terrain/polygon.hpp"
 
@@ -173,24 +172,15 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   std::optional<terrain::PolygonSet> polygon;
   Box extent = terrain_box;
   if (polygon_path) {
-    io::VectorReadOptions read_options;
-    read_options.target_crs_wkt = terrain.crs_wkt;
-    const io::VectorData data = io::read_vector(*polygon_path, "source_polygon", read_options);
-    std::vector<terrain::Ring> rings;
+    std::vector<terrain::Ring> rings = terrain::read_polygon_rings(*polygon_path, "source_polygon", terrain.crs_wkt);
     Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
-    for (const auto& feature : data.features) {
-      if (feature.kind != io::GeometryKind::polygon)
-        throw InputDataError("source_polygon '" + *polygon_path + "': feature " + std::to_string(feature.feature_id) + " is not a polygon");
-      for (const auto& part : feature.parts) {
-        terrain::Ring ring;
-        for (const auto& p : part) {
-          ring.push_back({p[0] - terrain.origin[0], p[1] - terrain.origin[1]});
-          box.min_x = std::min(box.min_x, ring.back()[0]);
-          box.min_y = std::min(box.min_y, ring.back()[1]);
-          box.max_x = std::max(box.max_x, ring.back()[0]);
-          box.max_y = std::max(box.max_y, ring.back()[1]);
-        }
-        rings.push_back(std::move(ring));
+    for (auto& ring : rings) {
+      for (auto& p : ring) {
+        p = {p[0] - terrain.origin[0], p[1] - terrain.origin[1]};
+        box.min_x = std::min(box.min_x, p[0]);
+        box.min_y = std::min(box.min_y, p[1]);
+        box.max_x = std::max(box.max_x, p[0]);
+        box.max_y = std::max(box.max_y, p[1]);
       }
     }
     polygon.emplace(std::move(rings));

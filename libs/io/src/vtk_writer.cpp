@@ -21,7 +21,10 @@ namespace runout::io {
 namespace {
 
 /// Adds the origin (so ParaView users can recover world coordinates) and writes the file.
-void write_poly_data(const std::filesystem::path& path, vtkPolyData* poly, const std::array<double, 3>& world_origin) {
+/// \param[in] fast_compression LZ4 instead of zlib: ~4x faster to write for millions of
+/// particles, files ~30% larger; ParaView reads both.
+void write_poly_data(const std::filesystem::path& path, vtkPolyData* poly, const std::array<double, 3>& world_origin,
+                     bool fast_compression) {
   vtkNew<vtkDoubleArray> origin;
   origin->SetName("origin_m");
   origin->SetNumberOfValues(3);
@@ -31,7 +34,8 @@ void write_poly_data(const std::filesystem::path& path, vtkPolyData* poly, const
   writer->SetFileName(path.c_str());
   writer->SetInputData(poly);
   writer->SetDataModeToBinary();
-  writer->SetCompressorTypeToZLib();
+  if (fast_compression) writer->SetCompressorTypeToLZ4();
+  else writer->SetCompressorTypeToZLib();
   if (writer->Write() != 1) throw Error("vtp '" + path.string() + "': VTK could not write the file");
 }
 
@@ -84,7 +88,7 @@ void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, cons
     for (std::size_t i = 0; i < values.size(); ++i) array->SetValue(static_cast<vtkIdType>(i), values[i]);
     poly->GetPointData()->AddArray(array);
   }
-  write_poly_data(path, poly, mesh.origin);
+  write_poly_data(path, poly, mesh.origin, false);
 }
 
 void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles) {
@@ -115,7 +119,7 @@ void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& p
   material->SetNumberOfValues(static_cast<vtkIdType>(count));
   for (std::size_t i = 0; i < count; ++i) material->SetValue(static_cast<vtkIdType>(i), particles.material[i]);
   data->AddArray(material);
-  write_poly_data(path, poly, particles.origin);
+  write_poly_data(path, poly, particles.origin, true);
 }
 
 }  // namespace runout::io

@@ -102,30 +102,6 @@ struct Bounds {
   bool empty() const { return !(min_x <= max_x); }
 };
 
-/// Polygons of a vector file, in the working CRS. \throws InputDataError if it has other geometry.
-std::vector<Ring> read_rings(const fs::path& path, const std::string& role, const std::string& crs_wkt) {
-  io::VectorReadOptions options;
-  options.target_crs_wkt = crs_wkt;
-  const io::VectorData data = io::read_vector(path, role, options);
-  std::vector<Ring> rings;
-  for (const auto& feature : data.features) {
-    // Boundaries often come as closed lines (a KML LineString that returns to its start).
-    const bool closed_lines = feature.kind == io::GeometryKind::line &&
-                              std::all_of(feature.parts.begin(), feature.parts.end(), [](const auto& part) {
-                                return part.size() >= 4 && part.front()[0] == part.back()[0] && part.front()[1] == part.back()[1];
-                              });
-    if (feature.kind != io::GeometryKind::polygon && !closed_lines)
-      throw InputDataError(role + " '" + path.string() + "': feature " + std::to_string(feature.feature_id) +
-                           " is neither a polygon nor a closed line");
-    for (const auto& part : feature.parts) {
-      Ring ring;
-      for (const auto& point : part) ring.push_back({point[0], point[1]});
-      rings.push_back(std::move(ring));
-    }
-  }
-  return rings;
-}
-
 class TerrainStage final : public core::Stage {
  public:
   TerrainStage() : options_(declare_options()) {}
@@ -316,11 +292,11 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
 
   std::vector<Ring> aoi_rings, refine_rings;
   if (const auto path = text_option(config, "aoi")) {
-    aoi_rings = read_rings(*path, "aoi", crs_wkt);
+    aoi_rings = read_polygon_rings(*path, "aoi", crs_wkt);
     inputs["aoi"] = {{"path", *path}, {"rings", aoi_rings.size()}, {"area_m2", PolygonSet(aoi_rings).area()}};
   }
   if (refine_path) {
-    refine_rings = read_rings(*refine_path, "refine", crs_wkt);
+    refine_rings = read_polygon_rings(*refine_path, "refine", crs_wkt);
     inputs["refine"] = {{"path", *refine_path}, {"rings", refine_rings.size()}, {"area_m2", PolygonSet(refine_rings).area()}};
   }
 

@@ -20,7 +20,7 @@ using PointScalars = std::pair<std::string, std::vector<double>>;
 /// \throws Error if VTK cannot write the file.
 void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, const std::vector<PointScalars>& extra = {});
 
-/// Writes particles as VTK PolyData vertices (`.vtp`, binary, zlib) with every per-particle
+/// Writes particles as VTK PolyData vertices (`.vtp`, binary, LZ4) with every per-particle
 /// field: volume_m3, mass_kg, density_kg_m3, m0, material, stress_Pa (6 components, Voigt xx yy
 /// zz xy yz zx), pore_pressure_Pa; positions minus the origin, `origin_m` in field data.
 /// \throws Error if VTK cannot write the file.

@@ -6,7 +6,9 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "runout/io/raster.hpp"
@@ -32,6 +34,11 @@ class PolygonSet {
  private:
   std::vector<Ring> rings_;  ///< open rings (last vertex != first)
 };
+
+/// Rings of the polygons of a vector file, in the CRS `crs_wkt` (world coordinates). Closed
+/// lines count as rings: boundaries often come as a KML LineString that returns to its start.
+/// \throws InputDataError naming `role` and the file for any other geometry.
+std::vector<Ring> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt);
 
 /// Two polylines that cross or touch, with where.
 struct PolylineCrossing {
