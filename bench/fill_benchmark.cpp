@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "runout/core/triangle_mesh.hpp"
+#include "bench_support.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/io/terrain_file.hpp"
@@ -30,33 +31,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-
-struct ProcessRun {
-  int exit_code = -1;
-  double wall_s = 0.0;
-  double peak_rss_bytes = 0.0;
-};
-
-ProcessRun run_process(const std::vector<std::string>& arguments, const fs::path& log) {
-  const auto start = std::chrono::steady_clock::now();
-  const pid_t child = fork();
-  if (child == 0) {
-    std::vector<char*> argv;
-    for (const auto& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
-    argv.push_back(nullptr);
-    if (std::freopen(log.c_str(), "w", stderr) == nullptr) _exit(127);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  rusage usage{};
-  wait4(child, &status, 0, &usage);
-  ProcessRun run;
-  run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.peak_rss_bytes = static_cast<double>(usage.ru_maxrss) * 1024.0;  // KiB on Linux
-  return run;
-}
 
 constexpr double kBytesPerParticle = 3 * 8 + 4 * 8 + 4 + 6 * 8 + 8;  // ParticleSet arrays: 116 B
 constexpr double kThickness = 20.0;                                   // [m]
@@ -121,7 +95,7 @@ int main(int argc, char** argv) {
     std::ostringstream spacing;
     spacing.precision(10);
     spacing << dx;
-    const ProcessRun run = run_process({RUNOUT_BINARY, "fill", "--terrain", (work / "terrain.h5").string(), "--thickness",
+    const runout::bench::ProcessRun run = runout::bench::run_process({RUNOUT_BINARY, "fill", "--terrain", (work / "terrain.h5").string(), "--thickness",
                                         (work / "thickness.tif").string(), "--dx-m", spacing.str(), "--write-vtk",
                                         vtk ? "true" : "false", "-o", output.string()},
                                        work / (name + ".log"));

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/raster.hpp"
 
@@ -62,33 +63,6 @@ double synthetic_height(double x, double y) {
     amplitude /= 2.0;
   }
   return z;
-}
-
-struct ProcessRun {
-  int exit_code = -1;
-  double wall_s = 0.0;
-  double peak_rss_mb = 0.0;
-};
-
-ProcessRun run_process(const std::vector<std::string>& arguments, const fs::path& log) {
-  const auto start = std::chrono::steady_clock::now();
-  const pid_t child = fork();
-  if (child == 0) {
-    std::vector<char*> argv;
-    for (const auto& argument : arguments) argv.push_back(const_cast<char*>(argument.c_str()));
-    argv.push_back(nullptr);
-    if (std::freopen(log.c_str(), "w", stderr) == nullptr) _exit(127);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  int status = 0;
-  rusage usage{};
-  wait4(child, &status, 0, &usage);
-  ProcessRun run;
-  run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  run.peak_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
-  return run;
 }
 
 double full_resolution_baseline(const runout::io::Raster& dem, std::size_t& triangles) {
@@ -155,7 +129,7 @@ int main(int argc, char** argv) {
     name << "tin_" << tolerance;
     const fs::path output = work / name.str();
     fs::remove_all(output);
-    const ProcessRun run = run_process({RUNOUT_BINARY, "terrain", "--dem", dem_path.string(), "--tolerance-m",
+    const runout::bench::ProcessRun run = runout::bench::run_process({RUNOUT_BINARY, "terrain", "--dem", dem_path.string(), "--tolerance-m",
                                         std::to_string(tolerance), "--write-raster", "false", "-o", output.string()},
                                        work / (name.str() + ".log"));
     if (run.exit_code != 0) {
@@ -167,10 +141,10 @@ int main(int argc, char** argv) {
     const double triangles = figures["triangles"].get<double>();
     std::printf("| %.2g | %.0f | %.4f | %.3f | %.3f | %.2f | %.0f | %.3g | %.2f |\n", tolerance, triangles,
                 triangles / static_cast<double>(full_triangles), figures["error"]["max_m"].get<double>(),
-                figures["error"]["rms_m"].get<double>(), run.wall_s, run.peak_rss_mb, cells / run.wall_s,
+                figures["error"]["rms_m"].get<double>(), run.wall_s, run.peak_rss_bytes / 1e6, cells / run.wall_s,
                 run.wall_s / full_seconds);
     results.push_back({{"tolerance_m", tolerance}, {"triangles", triangles}, {"max_error_m", figures["error"]["max_m"]},
-                       {"rms_error_m", figures["error"]["rms_m"]}, {"wall_s", run.wall_s}, {"peak_rss_mb", run.peak_rss_mb},
+                       {"rms_error_m", figures["error"]["rms_m"]}, {"wall_s", run.wall_s}, {"peak_rss_mb", run.peak_rss_bytes / 1e6},
                        {"build_s", summary["seconds"]["build"]}});
   }
   const nlohmann::json report = {{"dem_cells", cells}, {"full_delaunay_s", full_seconds}, {"full_triangles", full_triangles}, {"runs", results}};

@@ -26,7 +26,7 @@ runout_add_test(terrain_unit_test LABEL unit
 runout_add_test(terrain_regression_test LABEL regression
   FILES regression/terrain_analytic_test.cpp regression/terrain_real_dem_test.cpp regression/terrain_contours_test.cpp
         regression/terrain_constraints_test.cpp
-  LINK runout::terrain)
+  LINK runout::terrain runout::fill)
 runout_add_test(fill_unit_test LABEL unit FILES fill/height_field_test.cpp LINK runout::fill)
 runout_add_test(fill_regression_test LABEL regression
   FILES regression/fill_volume_test.cpp regression/fill_initial_state_test.cpp regression/fill_real_dem_test.cpp

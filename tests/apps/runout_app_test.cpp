@@ -12,6 +12,7 @@
 namespace {
 
 namespace fs = std::filesystem;
+using runout::test::expect_input_error;
 using runout::test::run_runout;
 
 runout::io::GridGeometry grid_100() {
@@ -24,16 +25,6 @@ runout::io::GridGeometry grid_100() {
 }
 
 double slope(double x, double y) { return 0.1 * (x - 300000.0) + 0.05 * (y - 4000000.0) + 0.3 * std::sin(x / 7.0); }
-
-/// Expects exit code 2, exactly one line on stderr containing every `fragments`, and no `output`.
-void expect_input_error(const std::vector<std::string>& arguments, const std::vector<std::string>& fragments,
-                        const fs::path& output) {
-  const auto result = run_runout(arguments);
-  EXPECT_EQ(result.exit_code, 2) << result.errors;
-  EXPECT_EQ(std::count(result.errors.begin(), result.errors.end(), '\n'), 1) << result.errors;
-  for (const auto& fragment : fragments) EXPECT_NE(result.errors.find(fragment), std::string::npos) << result.errors;
-  EXPECT_FALSE(fs::exists(output)) << "output left behind";
-}
 
 TEST(RunoutApp, VersionHelpAndInfoExitZero) {
   const auto version = run_runout({"--version"});

@@ -13,6 +13,7 @@
 namespace {
 
 namespace fs = std::filesystem;
+using runout::test::expect_input_error;
 using runout::test::run_runout;
 
 constexpr double kX0 = 500000.0, kY0 = 4000000.0;
@@ -38,14 +39,6 @@ Scene scene(const std::string& name) {
   s.terrain = s.folder / "terrain.h5";
   s.thickness = s.folder / "thickness.tif";
   return s;
-}
-
-void expect_input_error(const std::vector<std::string>& arguments, const std::vector<std::string>& fragments, const fs::path& output) {
-  const auto result = run_runout(arguments);
-  EXPECT_EQ(result.exit_code, 2) << result.errors;
-  EXPECT_EQ(std::count(result.errors.begin(), result.errors.end(), '\n'), 1) << result.errors;
-  for (const auto& fragment : fragments) EXPECT_NE(result.errors.find(fragment), std::string::npos) << result.errors;
-  EXPECT_FALSE(fs::exists(output)) << "output left behind";
 }
 
 TEST(RunoutFillApp, FillsALayerAndWritesEverything) {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <map>
 
-#include "fill_run.hpp"
+#include "stage_run.hpp"
 #include "runout/io/terrain_file.hpp"
 #include "support.hpp"
 

@@ -7,9 +7,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "fill_run.hpp"
+#include "stage_run.hpp"
 #include "support.hpp"
-#include "terrain_run.hpp"
 
 namespace {
 

@@ -10,10 +10,9 @@
 #include <iostream>
 #include <numbers>
 
-#include "fill_run.hpp"
+#include "stage_run.hpp"
 #include "runout/io/terrain_file.hpp"
 #include "support.hpp"
-#include "terrain_run.hpp"
 
 namespace {
 

@@ -10,7 +10,7 @@
 
 #include "runout/core/error.hpp"
 #include "support.hpp"
-#include "terrain_run.hpp"
+#include "stage_run.hpp"
 
 namespace {
 

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "support.hpp"
-#include "terrain_run.hpp"
+#include "stage_run.hpp"
 
 namespace {
 

@@ -9,7 +9,7 @@
 
 #include "runout/io/crs.hpp"
 #include "support.hpp"
-#include "terrain_run.hpp"
+#include "stage_run.hpp"
 
 namespace {
 

@@ -4,6 +4,9 @@
 #include <ogr_spatialref.h>
 #include <sys/wait.h>
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -163,6 +166,15 @@ CommandResult run_runout(const std::vector<std::string>& arguments) {
   fs::remove(scratch.string() + ".out");
   fs::remove(scratch.string() + ".err");
   return result;
+}
+
+void expect_input_error(const std::vector<std::string>& arguments, const std::vector<std::string>& fragments,
+                        const fs::path& output) {
+  const auto result = run_runout(arguments);
+  EXPECT_EQ(result.exit_code, 2) << result.errors;
+  EXPECT_EQ(std::count(result.errors.begin(), result.errors.end(), '\n'), 1) << result.errors;
+  for (const auto& fragment : fragments) EXPECT_NE(result.errors.find(fragment), std::string::npos) << result.errors;
+  EXPECT_FALSE(fs::exists(output)) << "output left behind";
 }
 
 }  // namespace runout::test

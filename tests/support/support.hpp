@@ -59,4 +59,9 @@ struct CommandResult {
 /// Runs the built `runout` binary with `arguments` (shell-quoted here).
 CommandResult run_runout(const std::vector<std::string>& arguments);
 
+/// Runs the binary and expects the project's input-error contract: exit code 2, exactly one
+/// line on stderr containing every one of `fragments`, and no `output` left behind.
+void expect_input_error(const std::vector<std::string>& arguments, const std::vector<std::string>& fragments,
+                        const std::filesystem::path& output);
+
 }  // namespace runout::test

@@ -34,6 +34,8 @@ const char* level_tag(LogLevel level) {
   return "";
 }
 
+}  // namespace
+
 std::string utc_timestamp() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm utc{};
@@ -42,8 +44,6 @@ std::string utc_timestamp() {
   std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
   return text;
 }
-}  // namespace
-
 void Log::attach_file(const std::string& path) {
   std::lock_guard lock(mutex_);
   file_.close();

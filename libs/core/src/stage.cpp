@@ -3,8 +3,27 @@
 #include <stdexcept>
 
 #include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
+#include "runout/core/version.hpp"
 
 namespace runout::core {
+
+nlohmann::json summary_header(const std::string& stage, const RunContext& context) {
+  return {{"stage", stage}, {"runout", version_line()}, {"created_utc", utc_timestamp()}, {"config_source", context.config_source}};
+}
+
+void finish_stage(OutputFolder& folder, nlohmann::json& summary, Log& log, const std::string& stage,
+                  std::chrono::steady_clock::time_point start) {
+  const std::string summary_name = stage + ".json";
+  folder.stage(summary_name);
+  nlohmann::json files = nlohmann::json::array();
+  for (const auto& name : folder.file_names()) files.push_back(folder.final_path(name).string());
+  summary["files"] = files;
+  summary["seconds"]["total"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  write_json_file(folder.stage(summary_name), summary);
+  log.detach_file();
+  folder.commit();
+}
 
 void StageRegistry::add(std::unique_ptr<Stage> stage) {
   for (const auto& existing : stages_)

@@ -3,15 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <optional>
 #include <sstream>
 
 #include "runout/core/error.hpp"
-#include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
-#include "runout/core/units.hpp"
 #include "runout/core/version.hpp"
+#include "runout/core/units.hpp"
 #include "runout/fill/fill_builder.hpp"
 #include "runout/fill/height_field.hpp"
 #include "runout/io/crs.hpp"
@@ -72,20 +70,6 @@ core::OptionSet declare_options() {
   return options;
 }
 
-std::optional<std::string> text_option(const json& config, const char* key) {
-  if (!config.contains(key)) return std::nullopt;
-  return config.at(key).get<std::string>();
-}
-
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char text[32];
-  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
-}
-
 struct Box {
   double min_x = -INFINITY, min_y = -INFINITY, max_x = INFINITY, max_y = INFINITY;
   void intersect(const Box& other) {
@@ -140,11 +124,11 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   const std::string where = context.config_source + ": fill";
 
   // ---- 1. The configuration as a whole. --------------------------------------------------
-  const auto top_path = text_option(config, "top_surface");
-  const auto base_path = text_option(config, "base_surface");
-  const auto thickness_path = text_option(config, "thickness");
-  const auto polygon_path = text_option(config, "source_polygon");
-  const auto failure_path = text_option(config, "failure_surface");
+  const auto top_path = core::optional_text(config, "top_surface");
+  const auto base_path = core::optional_text(config, "base_surface");
+  const auto thickness_path = core::optional_text(config, "thickness");
+  const auto polygon_path = core::optional_text(config, "source_polygon");
+  const auto failure_path = core::optional_text(config, "failure_surface");
   const bool has_depth = config.contains("depth_m");
   const int ways = (top_path ? 1 : 0) + (thickness_path ? 1 : 0) + (has_depth ? 1 : 0) + (failure_path ? 1 : 0);
   if (ways != 1)
@@ -311,11 +295,8 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
   if (config.at("write_vtk").get<bool>()) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
   const double k0 = fill.material.k0 ? *fill.material.k0 : 1.0 - std::sin(fill.material.friction_angle_rad);
-  json summary = {
-      {"stage", "fill"},
-      {"runout", version_line()},
-      {"created_utc", utc_now()},
-      {"config_source", context.config_source},
+  json summary = core::summary_header("fill", context);
+  summary.update({
       {"inputs", inputs},
       {"parameters", config},
       {"way", way},
@@ -337,19 +318,12 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
         {"mass_kg", stats.mass_kg},
         {"particle_volume_m3", {{"min", stats.min_particle_volume_m3}, {"max", stats.max_particle_volume_m3}, {"lattice", dx * dx * dx}}},
         {"bounds_m", {{"min_x", min_x}, {"max_x", max_x}, {"min_y", min_y}, {"max_y", max_y}, {"min_z", min_z}, {"max_z", max_z}}}}},
-      {"seconds", {{"build", stats.seconds}}}};
-  json files = json::array();
-  folder.stage("fill.json");
-  for (const auto& name : folder.file_names()) files.push_back((output / name).string());
-  summary["files"] = files;
-  summary["seconds"]["total"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      {"seconds", {{"build", stats.seconds}}}});
   std::ostringstream done;
   done << "fill: " << way << ", dx " << dx << " m: " << stats.particles << " particles, volume " << stats.volume_m3 << " m^3 (reference " << *reference_volume
        << ", " << difference_percent << "%), mass " << stats.mass_kg << " kg";
   log.info(done.str());
-  core::write_json_file(folder.stage("fill.json"), summary);
-  log.detach_file();
-  folder.commit();
+  core::finish_stage(folder, summary, log, "fill", start);
   return summary;
 }
 

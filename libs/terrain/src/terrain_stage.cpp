@@ -3,14 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <filesystem>
 #include <limits>
 #include <optional>
 #include <sstream>
 
 #include "runout/core/error.hpp"
-#include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/crs.hpp"
@@ -68,20 +66,6 @@ core::OptionSet declare_options() {
   return options;
 }
 
-std::optional<std::string> text_option(const json& config, const char* key) {
-  if (!config.contains(key)) return std::nullopt;
-  return config.at(key).get<std::string>();
-}
-
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char text[32];
-  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return text;
-}
-
 /// Removes repeated consecutive points (in xy); true if at least two distinct points remain.
 bool tidy(std::vector<std::array<double, 3>>& points) {
   points.erase(std::unique(points.begin(), points.end(),
@@ -123,9 +107,9 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   const std::string where = context.config_source + ": terrain";
 
   // ---- 1. Validate the configuration as a whole. -----------------------------------------
-  const auto dem_path = text_option(config, "dem");
-  const auto contours_path = text_option(config, "contours");
-  const auto refine_path = text_option(config, "refine");
+  const auto dem_path = core::optional_text(config, "dem");
+  const auto contours_path = core::optional_text(config, "contours");
+  const auto refine_path = core::optional_text(config, "refine");
   if (!dem_path && !contours_path) throw ConfigError(where + ": give a dem, contours, or both");
   if (contours_path && !config.contains("contour_elevation_field"))
     throw ConfigError(where + ": /contour_elevation_field: required with contours");
@@ -247,7 +231,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   }
 
   std::vector<std::array<double, 3>> spot_heights;
-  if (const auto path = text_option(config, "spot_heights")) {
+  if (const auto path = core::optional_text(config, "spot_heights")) {
     io::VectorReadOptions read_options;
     read_options.value_field = config.value("spot_height_field", std::string());
     read_options.target_crs_wkt = crs_wkt;
@@ -270,7 +254,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   }
 
   std::vector<ConstraintLine> breaklines;
-  if (const auto path = text_option(config, "breaklines")) {
+  if (const auto path = core::optional_text(config, "breaklines")) {
     io::VectorReadOptions read_options;
     read_options.target_crs_wkt = crs_wkt;
     const io::VectorData data = io::read_vector(*path, "breaklines", read_options);
@@ -291,7 +275,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   }
 
   std::vector<Ring> aoi_rings, refine_rings;
-  if (const auto path = text_option(config, "aoi")) {
+  if (const auto path = core::optional_text(config, "aoi")) {
     aoi_rings = read_polygon_rings(*path, "aoi", crs_wkt);
     inputs["aoi"] = {{"path", *path}, {"rings", aoi_rings.size()}, {"area_m2", PolygonSet(aoi_rings).area()}};
   }
@@ -444,11 +428,8 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
                       {"tin_elevation_m", "tin_minus_dem_m"});
   }
   const io::CrsInfo crs_info = io::describe_crs(crs_wkt);
-  json summary = {
-      {"stage", "terrain"},
-      {"runout", version_line()},
-      {"created_utc", utc_now()},
-      {"config_source", context.config_source},
+  json summary = core::summary_header("terrain", context);
+  summary.update({
       {"inputs", inputs},
       {"parameters", config},
       {"crs", {{"name", crs_info.name}, {"epsg", crs_info.epsg ? json(*crs_info.epsg) : json(nullptr)}, {"wkt", crs_wkt}}},
@@ -462,7 +443,7 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
         {"area_m2", area},
         {"extent_m", {{"min_x", mesh_bounds.min_x}, {"min_y", mesh_bounds.min_y}, {"max_x", mesh_bounds.max_x}, {"max_y", mesh_bounds.max_y}}},
         {"elevation_m", {{"min", min_z}, {"max", max_z}}}}},
-      {"seconds", {{"build", stats.seconds}}}};
+      {"seconds", {{"build", stats.seconds}}}});
   if (dem) {
     summary["figures"]["error"] = {{"cells_evaluated", stats.cells_evaluated},
                                    {"max_m", stats.max_error_m},
@@ -473,19 +454,12 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
                                    {"cells_conflicting_with_constraints", stats.cells_conflicting},
                                    {"measured_against", "every DEM cell centre in the domain, NoData-filled cells excluded"}};
   }
-  json files = json::array();
-  folder.stage("terrain.json");
-  for (const auto& name : folder.file_names()) files.push_back((output / name).string());
-  summary["files"] = files;
-  summary["seconds"]["total"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::ostringstream done;
   done << "terrain: " << stats.triangles << " triangles, " << stats.vertices << " vertices";
   if (dem_report.reprojected) done << " (DEM reprojected from '" << dem_report.source_crs_name << "' to '" << dem_report.crs_name << "')";
   if (dem) done << ", max error " << stats.max_error_m << " m, RMS " << stats.rms_error_m << " m";
   log.info(done.str());
-  core::write_json_file(folder.stage("terrain.json"), summary);
-  log.detach_file();
-  folder.commit();
+  core::finish_stage(folder, summary, log, "terrain", start);
   return summary;
 }
 

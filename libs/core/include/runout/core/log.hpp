@@ -18,6 +18,9 @@ enum class LogLevel { debug = 0, info = 1, warning = 2, error = 3, quiet = 4 };
 /// \throws ConfigError for any other text, listing the valid names.
 LogLevel parse_log_level(std::string_view name);
 
+/// Current UTC time as ISO 8601, e.g. "2026-12-14T18:22:06Z".
+std::string utc_timestamp();
+
 /// Thread-safe line logger with a level threshold for the terminal; the log file gets every
 /// line at info and above so a run can be diagnosed afterwards.
 class Log {

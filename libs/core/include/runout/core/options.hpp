@@ -82,4 +82,10 @@ class OptionSet {
   std::vector<OptionSpec> specs_;
 };
 
+/// The string value of `key` in a validated configuration, or nothing if absent.
+inline std::optional<std::string> optional_text(const nlohmann::json& config, const char* key) {
+  if (!config.contains(key)) return std::nullopt;
+  return config.at(key).get<std::string>();
+}
+
 }  // namespace runout::core

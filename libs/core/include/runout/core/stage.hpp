@@ -4,6 +4,7 @@
 /// options, validates a configuration completely, and only then does its work; the CLI and,
 /// later, the pipeline runner find stages by name here.
 
+#include <chrono>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -12,6 +13,7 @@
 
 #include "runout/core/log.hpp"
 #include "runout/core/options.hpp"
+#include "runout/core/output_folder.hpp"
 
 namespace runout::core {
 
@@ -38,6 +40,15 @@ class Stage {
   /// (before any output exists), Error on a runtime failure.
   virtual nlohmann::json run(const nlohmann::json& config, RunContext& context) const = 0;
 };
+
+/// Fields every `<stage>.json` starts with: stage, runout version, created_utc, config_source.
+nlohmann::json summary_header(const std::string& stage, const RunContext& context);
+
+/// Ends a stage's run: adds the list of files (including `<stage>.json` itself) and the total
+/// time since `start` to `summary`, writes it as `<stage>.json` into `folder`, closes the log
+/// file and makes every staged file visible at once.
+void finish_stage(OutputFolder& folder, nlohmann::json& summary, Log& log, const std::string& stage,
+                  std::chrono::steady_clock::time_point start);
 
 /// Stages by name.
 class StageRegistry {
