@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <map>
+#include <numbers>
 
 #include "stage_run.hpp"
 #include "runout/io/terrain_file.hpp"
+#include "runout/core/error.hpp"
 #include "support.hpp"
 
 namespace {
@@ -59,7 +62,7 @@ TEST(FillInitialState, SaturatedLayerMatchesTheAnalyticColumn) {
       {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}}, layer.folder / "out");
   const auto& particles = run.particles;
   const double k0 = 1.0 - std::sin(30.0 * std::numbers::pi / 180.0);  // Jaky: 0.5
-  EXPECT_NEAR(run.summary["material"]["mixture_density_kg_m3"].get<double>(), 1940.5, 1e-9);
+  EXPECT_NEAR(run.summary["materials"][0]["mixture_density_kg_m3"].get<double>(), 1940.5, 1e-9);
   std::size_t checked = 0;
   for_each_interior(particles, [&](std::size_t i) {
     const double depth = kGround + kThickness - particles.position[i][2];
@@ -135,6 +138,51 @@ TEST(FillInitialState, GivenK0DryAndLoweredWaterTables) {
     const double sigma_v = wet.particles.stress[i][2];
     EXPECT_NEAR(wet.particles.stress[i][0] - pore, k0 * (sigma_v - pore), 1e-9 * std::abs(sigma_v) + 1e-6);
   });
+}
+
+TEST(FillInitialState, MaterialZonesCarryTheirOwnDensityAndK0) {
+  const auto layer = flat_layer("fill_state_zones");
+  // East half (local x > 100): a dense zone, m0 = 0.64 (rho0 = 2650 0.64 + 1000 0.36 = 2056 kg/m^3),
+  // phi = 40 deg (K0 = 1 - sin 40 = 0.3572).
+  std::ofstream(layer.folder / "zones.geojson")
+      << R"({"type":"FeatureCollection","crs":{"type":"name","properties":{"name":"EPSG:32633"}},"features":[)"
+      << R"({"type":"Feature","properties":{"m0":0.64,"phi":40},"geometry":{"type":"Polygon","coordinates":[[[500100,4000000],[500300,4000000],[500300,4000200],[500100,4000200],[500100,4000000]]]}}]})";
+  const auto run = runout::test::run_fill({{"terrain", layer.terrain.string()},
+                                           {"thickness", layer.thickness.string()},
+                                           {"dx_m", 2.0},
+                                           {"zones", (layer.folder / "zones.geojson").string()},
+                                           {"zone_m0_field", "m0"},
+                                           {"zone_friction_angle_field", "phi"}},
+                                          layer.folder / "out");
+  const double dense_rho0 = 2650.0 * 0.64 + 1000.0 * 0.36;
+  const double dense_k0 = 1.0 - std::sin(40.0 * std::numbers::pi / 180.0);
+  std::size_t loose = 0, dense = 0;
+  for_each_interior(run.particles, [&](std::size_t i) {
+    const bool east = run.particles.position[i][0] > 100.0;
+    const double rho0 = east ? dense_rho0 : kRho0;
+    const double depth = kGround + kThickness - run.particles.position[i][2];
+    EXPECT_EQ(run.particles.material[i], east ? 1 : 0);
+    EXPECT_DOUBLE_EQ(run.particles.initial_solid_fraction[i], east ? 0.64 : 0.57);
+    EXPECT_NEAR(run.particles.stress[i][2], -rho0 * kG * depth, 1e-9 * rho0 * kG * depth + 1e-9);
+    EXPECT_NEAR(run.particles.stress[i][0], (east ? dense_k0 : 0.5) * run.particles.stress[i][2], 1e-6);
+    (east ? dense : loose)++;
+  });
+  EXPECT_GT(loose, 1000u);
+  EXPECT_GT(dense, 1000u);
+  const auto& materials = run.summary["materials"];
+  ASSERT_EQ(materials.size(), 2u);
+  EXPECT_NEAR(materials[1]["mixture_density_kg_m3"].get<double>(), dense_rho0, 1e-9);
+  EXPECT_EQ(materials[0]["particles"].get<std::size_t>() + materials[1]["particles"].get<std::size_t>(), run.particles.size());
+  // A zone with m0 outside (0, 1) is an input error.
+  std::ofstream(layer.folder / "bad_zones.geojson")
+      << R"({"type":"FeatureCollection","crs":{"type":"name","properties":{"name":"EPSG:32633"}},"features":[)"
+      << R"({"type":"Feature","properties":{"m0":1.3},"geometry":{"type":"Polygon","coordinates":[[[500100,4000000],[500300,4000000],[500300,4000200],[500100,4000000]]]}}]})";
+  EXPECT_THROW(runout::test::run_fill({{"terrain", layer.terrain.string()},
+                                       {"thickness", layer.thickness.string()},
+                                       {"zones", (layer.folder / "bad_zones.geojson").string()},
+                                       {"zone_m0_field", "m0"}},
+                                      layer.folder / "bad"),
+               runout::InputDataError);
 }
 
 }  // namespace

@@ -19,6 +19,7 @@ struct Column {
   double thickness;  ///< mean fill thickness over the cross-section [m]
   double water;      ///< water-table height [m] (NaN: dry)
   bool raised;       ///< staggered lattice: heights shifted by dx/2
+  std::size_t material;  ///< index into FillInput::materials
 };
 
 }  // namespace
@@ -92,7 +93,8 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
         message << "fill: the water-table raster does not cover the fill at local (" << px << ", " << py << ")";
         throw InputDataError(message.str());
       }
-      columns.push_back({px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0});
+      const std::size_t material = input.zone_at ? input.zone_at(px, py) : 0;
+      columns.push_back({px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0, material});
       statistics.max_thickness_m = std::max(statistics.max_thickness_m, thickness);
     }
     column_progress.update(static_cast<double>(j - j0 + 1));
@@ -113,10 +115,9 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
   }
 
   // Pass 2: particles, their volumes and the geostatic state.
-  const FillMaterial& material = input.material;
-  const double rho0 = material.mixture_density();
   const double g = input.gravity;
-  const double k0 = material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad);
+  statistics.particles_per_material.assign(input.materials.size(), 0);
+  statistics.volume_per_material_m3.assign(input.materials.size(), 0.0);
   std::size_t expected = 0;
   for (const auto& column : columns) expected += static_cast<std::size_t>(column.thickness / dx) + 1;
   ParticleSet particles;
@@ -125,6 +126,9 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
   statistics.min_particle_volume_m3 = std::numeric_limits<double>::infinity();
   std::vector<double> heights;
   for (const auto& column : columns) {
+    const FillMaterial& material = input.materials[column.material];
+    const double rho0 = material.mixture_density();
+    const double k0 = material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad);
     const double bottom = column.base, top = column.base + column.thickness;
     const double shift = column.raised ? 0.5 * dx : 0.0;
     // Lattice heights z_k = (k + 1/2) dx + shift inside [bottom, top].
@@ -156,13 +160,15 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
       particles.stress.push_back({sigma_h, sigma_h, sigma_zz, 0.0, 0.0, 0.0});
       particles.pore_pressure.push_back(pore);
       statistics.volume_m3 += volume;
+      statistics.mass_kg += rho0 * volume;
+      ++statistics.particles_per_material[column.material];
+      statistics.volume_per_material_m3[column.material] += volume;
       statistics.min_particle_volume_m3 = std::min(statistics.min_particle_volume_m3, volume);
       statistics.max_particle_volume_m3 = std::max(statistics.max_particle_volume_m3, volume);
     }
   }
   statistics.columns = columns.size();
   statistics.particles = particles.size();
-  statistics.mass_kg = rho0 * statistics.volume_m3;
   statistics.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return particles;
 }

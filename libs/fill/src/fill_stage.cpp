@@ -16,6 +16,7 @@
 #include "runout/io/particle_file.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/io/terrain_file.hpp"
+#include "runout/io/vector.hpp"
 #include "runout/io/vtk_writer.hpp"
 #include "runout/terrain/polygon.hpp"
 
@@ -60,6 +61,11 @@ core::OptionSet declare_options() {
   options.add("k0_on", OptionType::string, "Apply K0 to the total stress (MODEL.md) or to the effective stress")
       .set_default("total")
       .set_choices({"total", "effective"});
+  options.add("zones", OptionType::path,
+              "Polygons of material zones (first match wins); particles outside every zone take the options above");
+  options.add("zone_m0_field", OptionType::string, "Numeric attribute of the zones holding their m0; default: m0 for all");
+  options.add("zone_friction_angle_field", OptionType::string,
+              "Numeric attribute of the zones holding their friction angle [deg] (for K0); default: friction_angle_deg");
   options.add("water_table", OptionType::string, "fill_surface, elevation, raster or dry")
       .set_default("fill_surface")
       .set_choices({"fill_surface", "elevation", "raster", "dry"});
@@ -142,6 +148,9 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
     throw ConfigError(where + ": /water_table_elevation_m: needed exactly when water_table = elevation");
   if ((water_mode == "raster") != config.contains("water_table_raster"))
     throw ConfigError(where + ": /water_table_raster: needed exactly when water_table = raster");
+  const auto zones_path = core::optional_text(config, "zones");
+  if (!zones_path && (config.contains("zone_m0_field") || config.contains("zone_friction_angle_field")))
+    throw ConfigError(where + ": /zone_m0_field, /zone_friction_angle_field: only with zones");
   const fs::path output = config.at("output").get<std::string>();
   const double dx = config.at("dx_m").get<double>();
 
@@ -237,12 +246,61 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   fill.lattice = config.at("lattice") == "staggered" ? Lattice::staggered : Lattice::cubic;
   fill.sub_samples = config.at("sub_samples").get<int>();
   fill.gravity = config.at("gravity_m_s2").get<double>();
-  fill.material.initial_solid_fraction = config.at("m0").get<double>();
-  fill.material.solid_density = config.at("solid_density_kg_m3").get<double>();
-  fill.material.water_density = config.at("water_density_kg_m3").get<double>();
-  fill.material.friction_angle_rad = units::deg_to_rad(config.at("friction_angle_deg").get<double>());
-  if (config.contains("k0")) fill.material.k0 = config.at("k0").get<double>();
-  fill.material.k0_on_effective_stress = config.at("k0_on") == "effective";
+  FillMaterial base_material;
+  base_material.initial_solid_fraction = config.at("m0").get<double>();
+  base_material.solid_density = config.at("solid_density_kg_m3").get<double>();
+  base_material.water_density = config.at("water_density_kg_m3").get<double>();
+  base_material.friction_angle_rad = units::deg_to_rad(config.at("friction_angle_deg").get<double>());
+  if (config.contains("k0")) base_material.k0 = config.at("k0").get<double>();
+  base_material.k0_on_effective_stress = config.at("k0_on") == "effective";
+  fill.materials = {base_material};
+  std::vector<std::string> material_sources = {"default (outside every zone)"};
+  std::vector<terrain::PolygonSet> zones;
+  if (zones_path) {
+    // Zone k (file order) is material k + 1, with its own m0 and friction angle if the fields say.
+    const auto read_field = [&](const char* key) {
+      io::VectorReadOptions read_options;
+      read_options.target_crs_wkt = terrain.crs_wkt;
+      read_options.value_field = config.value(key, std::string());
+      return io::read_vector(*zones_path, "zones", read_options);
+    };
+    const io::VectorData by_m0 = read_field("zone_m0_field");
+    const io::VectorData by_friction = read_field("zone_friction_angle_field");
+    const std::string where_zones = "zones '" + *zones_path + "'";
+    for (std::size_t k = 0; k < by_m0.features.size(); ++k) {
+      const auto& feature = by_m0.features[k];
+      const std::string which = where_zones + ": feature " + std::to_string(feature.feature_id);
+      if (feature.kind != io::GeometryKind::polygon) throw InputDataError(which + " is not a polygon");
+      std::vector<terrain::Ring> rings;
+      for (const auto& part : feature.parts) {
+        terrain::Ring ring;
+        for (const auto& p : part) ring.push_back({p[0] - terrain.origin[0], p[1] - terrain.origin[1]});
+        rings.push_back(std::move(ring));
+      }
+      zones.emplace_back(std::move(rings));
+      FillMaterial material = base_material;
+      material.material_id = static_cast<std::int32_t>(k + 1);
+      if (feature.value) {
+        if (!(*feature.value > 0.0 && *feature.value < 1.0))
+          throw InputDataError(which + ": m0 = " + std::to_string(*feature.value) + " is outside (0, 1)");
+        material.initial_solid_fraction = *feature.value;
+      }
+      if (const auto& angle = by_friction.features[k].value) {
+        if (!(*angle >= 0.0 && *angle <= 89.0))
+          throw InputDataError(which + ": friction angle " + std::to_string(*angle) + " deg is outside [0, 89]");
+        material.friction_angle_rad = units::deg_to_rad(*angle);
+      }
+      fill.materials.push_back(material);
+      material_sources.push_back("zone feature " + std::to_string(feature.feature_id));
+    }
+    const std::vector<terrain::PolygonSet>* zone_shapes = &zones;
+    fill.zone_at = [zone_shapes](double x, double y) -> std::size_t {
+      for (std::size_t k = 0; k < zone_shapes->size(); ++k)
+        if ((*zone_shapes)[k].contains(x, y)) return k + 1;
+      return 0;
+    };
+    inputs["zones"] = {{"path", *zones_path}, {"zones", zones.size()}};
+  }
   fill.water_table = water_mode == "fill_surface" ? WaterTable::fill_surface
                      : water_mode == "elevation"  ? WaterTable::elevation
                      : water_mode == "raster"     ? WaterTable::raster
@@ -294,18 +352,24 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   log.attach_file(folder.stage("fill.log").string());
   io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
   if (config.at("write_vtk").get<bool>()) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
-  const double k0 = fill.material.k0 ? *fill.material.k0 : 1.0 - std::sin(fill.material.friction_angle_rad);
+  json materials = json::array();
+  for (std::size_t k = 0; k < fill.materials.size(); ++k) {
+    const FillMaterial& material = fill.materials[k];
+    materials.push_back({{"id", material.material_id},
+                         {"source", material_sources[k]},
+                         {"m0", material.initial_solid_fraction},
+                         {"mixture_density_kg_m3", material.mixture_density()},
+                         {"k0", material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad)},
+                         {"particles", stats.particles_per_material[k]},
+                         {"volume_m3", stats.volume_per_material_m3[k]}});
+  }
   json summary = core::summary_header("fill", context);
   summary.update({
       {"inputs", inputs},
       {"parameters", config},
       {"way", way},
-      {"material",
-       {{"m0", fill.material.initial_solid_fraction},
-        {"mixture_density_kg_m3", fill.material.mixture_density()},
-        {"k0", k0},
-        {"k0_on", config.at("k0_on")},
-        {"water_table", water_mode}}},
+      {"materials", materials},
+      {"initial_state", {{"k0_on", config.at("k0_on")}, {"water_table", water_mode}}},
       {"figures",
        {{"particles", stats.particles},
         {"columns", stats.columns},

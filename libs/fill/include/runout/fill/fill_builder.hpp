@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <functional>
 #include <optional>
+#include <vector>
 
 #include "runout/core/log.hpp"
 #include "runout/core/particle_set.hpp"
@@ -62,7 +63,12 @@ struct FillInput {
   double spacing = 5.0;                                ///< dx [m]
   Lattice lattice = Lattice::cubic;
   int sub_samples = 4;  ///< s: s x s thickness samples per column
-  FillMaterial material;
+  /// Materials: index 0 outside every zone, then one per zone. At least one entry.
+  std::vector<FillMaterial> materials{FillMaterial{}};
+  /// Optional: the index into `materials` of the zone at (x, y); empty = material 0 everywhere.
+  /// Zones are polygons in plan, so a column has one material and its column of soil above
+  /// every particle is of one density.
+  std::function<std::size_t(double, double)> zone_at;
   WaterTable water_table = WaterTable::fill_surface;
   double water_elevation = 0.0;                 ///< local z for WaterTable::elevation [m]
   const HeightField* water_surface = nullptr;   ///< for WaterTable::raster
@@ -82,6 +88,8 @@ struct FillStatistics {
   std::size_t samples_beyond_base = 0;    ///< thickness samples claimed by the data where the base is undefined
   std::array<double, 2> first_beyond_base{};  ///< one such point (local) for messages
   double seconds = 0.0;
+  std::vector<std::size_t> particles_per_material;
+  std::vector<double> volume_per_material_m3;
 };
 
 /// Fills the volume. \throws InputDataError if the fill is empty, thinner everywhere than
