@@ -21,6 +21,7 @@ add_subdirectory(libs/core)
 add_subdirectory(libs/io)
 add_subdirectory(libs/terrain)
 add_subdirectory(libs/fill)
+add_subdirectory(libs/material)
 
 if(RUNOUT_BUILD_APPS)
   add_subdirectory(apps/runout)

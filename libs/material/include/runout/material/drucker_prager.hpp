@@ -1,0 +1,47 @@
+#pragma once
+/// \file
+/// Elastic-perfectly plastic Drucker-Prager soil as Bui, Fukagawa, Sako & Ohno (2008) use it in
+/// SPH: "Lagrangian meshfree particles method (SPH) for large deformation and failure flows of
+/// geomaterial using elastic-plastic soil constitutive model", Int. J. Numer. Anal. Meth.
+/// Geomech. 32:1537-1570, doi:10.1002/nag.688.
+///
+/// Yield function (tension positive): f = alpha I1 + sqrt(J2) - k_c, with the plane-strain
+/// match to Mohr-Coulomb alpha = tan(phi) / sqrt(9 + 12 tan^2 phi), k_c = 3 c / sqrt(9 + 12 tan^2 phi).
+///
+/// Return mapping (Bui et al. 2008, section 3.3): after an elastic predictor with the Jaumann
+/// rate, (1) tension cracking: if I1 > k_c / alpha, the stress is shifted hydrostatically to the
+/// cone's apex, sigma_ii -= (I1 - k_c / alpha) / 3; (2) stress scaling: if sqrt(J2) > k_c - alpha I1,
+/// the deviatoric stress is scaled by r = (k_c - alpha I1) / sqrt(J2). The mean stress is kept,
+/// so the plastic flow this implies is deviatoric (no dilatancy), and f = 0 holds exactly after
+/// the correction.
+
+#include "runout/material/constitutive_model.hpp"
+
+namespace runout::material {
+
+class DruckerPrager final : public ConstitutiveModel {
+ public:
+  static constexpr const char* kMethodName = "drucker_prager";
+  /// \param[in] friction_angle_rad phi in [0, pi/2), \param[in] cohesion c [Pa] >= 0.
+  DruckerPrager(double bulk_modulus, double shear_modulus, double density, double friction_angle_rad, double cohesion);
+  static core::OptionSet declare_parameters();
+  static DruckerPrager from_parameters(const nlohmann::json& parameters);
+
+  std::string method_name() const override { return kMethodName; }
+  void update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const override;
+  double wave_speed(const MaterialPoint& point) const override;
+  double reference_density() const override { return density_; }
+
+  /// f of a stress state (<= 0 inside the cone) [Pa].
+  double yield_function(const Matrix3& stress) const;
+  /// Applies the two corrections above to `stress`; true if it changed it.
+  bool return_to_cone(Matrix3& stress) const;
+  double alpha() const { return alpha_; }
+  double k_c() const { return k_c_; }
+
+ private:
+  double bulk_modulus_, shear_modulus_, density_;
+  double alpha_, k_c_;
+};
+
+}  // namespace runout::material

@@ -1,0 +1,35 @@
+#pragma once
+/// \file
+/// Isotropic linear elasticity in rate form with the Jaumann stress rate (hypoelastic):
+///   sigma' = (W sigma - sigma W) + K tr(D) I + 2 G dev(D).
+
+#include "runout/material/constitutive_model.hpp"
+
+namespace runout::material {
+
+/// Hypoelastic isotropic solid; see e.g. Gray, Monaghan & Swift (2001), CMAME 190:6641,
+/// doi:10.1016/S0045-7825(01)00254-7, for its use in SPH.
+class LinearElastic final : public ConstitutiveModel {
+ public:
+  static constexpr const char* kMethodName = "linear_elastic";
+  /// \param[in] bulk_modulus K [Pa] > 0, \param[in] shear_modulus G [Pa] > 0, \param[in] density rho0 > 0.
+  LinearElastic(double bulk_modulus, double shear_modulus, double density);
+  static core::OptionSet declare_parameters();
+  static LinearElastic from_parameters(const nlohmann::json& parameters);
+
+  std::string method_name() const override { return kMethodName; }
+  void update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const override;
+  double wave_speed(const MaterialPoint& point) const override;
+  double reference_density() const override { return density_; }
+  double bulk_modulus() const { return bulk_modulus_; }
+  double shear_modulus() const { return shear_modulus_; }
+
+ private:
+  double bulk_modulus_, shear_modulus_, density_;
+};
+
+/// Bulk and shear moduli from Young's modulus E and Poisson's ratio nu.
+inline double bulk_from_young(double young, double poisson) { return young / (3.0 * (1.0 - 2.0 * poisson)); }
+inline double shear_from_young(double young, double poisson) { return young / (2.0 * (1.0 + poisson)); }
+
+}  // namespace runout::material

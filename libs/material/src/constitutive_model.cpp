@@ -1,0 +1,46 @@
+#include "runout/material/constitutive_model.hpp"
+
+#include "runout/core/error.hpp"
+#include "runout/material/drucker_prager.hpp"
+#include "runout/material/linear_elastic.hpp"
+#include "runout/material/newtonian_fluid.hpp"
+
+namespace runout::material {
+
+void ModelRegistry::add(const std::string& name, core::OptionSet parameters, Creator creator) {
+  entries_.push_back({name, std::move(parameters), std::move(creator)});
+}
+
+const ModelRegistry::Entry& ModelRegistry::find(const std::string& name) const {
+  std::string known;
+  for (const auto& entry : entries_) {
+    if (entry.name == name) return entry;
+    known += (known.empty() ? "" : ", ") + entry.name;
+  }
+  throw ConfigError("material model '" + name + "' not recognized (known: " + known + ")");
+}
+
+std::unique_ptr<ConstitutiveModel> ModelRegistry::create(const std::string& name, const nlohmann::json& parameters,
+                                                         const std::string& source) const {
+  const Entry& entry = find(name);
+  return entry.creator(entry.parameters.validate(parameters, source));
+}
+
+std::vector<std::string> ModelRegistry::names() const {
+  std::vector<std::string> result;
+  for (const auto& entry : entries_) result.push_back(entry.name);
+  return result;
+}
+
+const core::OptionSet& ModelRegistry::parameters(const std::string& name) const { return find(name).parameters; }
+
+void register_models(ModelRegistry& registry) {
+  registry.add(LinearElastic::kMethodName, LinearElastic::declare_parameters(),
+               [](const nlohmann::json& p) { return std::make_unique<LinearElastic>(LinearElastic::from_parameters(p)); });
+  registry.add(DruckerPrager::kMethodName, DruckerPrager::declare_parameters(),
+               [](const nlohmann::json& p) { return std::make_unique<DruckerPrager>(DruckerPrager::from_parameters(p)); });
+  registry.add(NewtonianFluid::kMethodName, NewtonianFluid::declare_parameters(),
+               [](const nlohmann::json& p) { return std::make_unique<NewtonianFluid>(NewtonianFluid::from_parameters(p)); });
+}
+
+}  // namespace runout::material

@@ -1,0 +1,82 @@
+#include "runout/material/drucker_prager.hpp"
+
+#include <cmath>
+
+#include "runout/core/error.hpp"
+#include "runout/core/units.hpp"
+#include "runout/material/linear_elastic.hpp"
+
+namespace runout::material {
+
+DruckerPrager::DruckerPrager(double bulk_modulus, double shear_modulus, double density, double friction_angle_rad,
+                             double cohesion)
+    : bulk_modulus_(bulk_modulus), shear_modulus_(shear_modulus), density_(density) {
+  if (!(bulk_modulus > 0) || !(shear_modulus > 0) || !(density > 0))
+    throw ConfigError("drucker_prager: moduli and density must be positive");
+  if (!(friction_angle_rad >= 0) || !(friction_angle_rad < units::deg_to_rad(90.0)) || !(cohesion >= 0))
+    throw ConfigError("drucker_prager: friction angle must be in [0, 90) deg and cohesion >= 0");
+  const double t = std::tan(friction_angle_rad);
+  const double root = std::sqrt(9.0 + 12.0 * t * t);
+  alpha_ = t / root;
+  k_c_ = 3.0 * cohesion / root;
+}
+
+core::OptionSet DruckerPrager::declare_parameters() {
+  core::OptionSet options(kMethodName);
+  options.add("young_modulus_pa", core::OptionType::number, "Young's modulus E").set_required().set_minimum(0.0, true);
+  options.add("poisson_ratio", core::OptionType::number, "Poisson's ratio nu").set_required().set_minimum(-1.0, true).set_maximum(0.5, true);
+  options.add("density_kg_m3", core::OptionType::number, "Reference density rho0").set_required().set_minimum(0.0, true);
+  options.add("friction_angle_deg", core::OptionType::number, "Friction angle phi").set_required().set_minimum(0.0).set_maximum(90.0, true);
+  options.add("cohesion_pa", core::OptionType::number, "Cohesion c").set_default(0.0).set_minimum(0.0);
+  return options;
+}
+
+DruckerPrager DruckerPrager::from_parameters(const nlohmann::json& p) {
+  const double young = p.at("young_modulus_pa").get<double>(), poisson = p.at("poisson_ratio").get<double>();
+  return DruckerPrager(bulk_from_young(young, poisson), shear_from_young(young, poisson), p.at("density_kg_m3").get<double>(),
+                       units::deg_to_rad(p.at("friction_angle_deg").get<double>()), p.at("cohesion_pa").get<double>());
+}
+
+double DruckerPrager::yield_function(const Matrix3& stress) const {
+  const double i1 = stress.trace();
+  const Matrix3 deviatoric = stress - i1 / 3.0 * Matrix3::Identity();
+  return alpha_ * i1 + std::sqrt(0.5 * deviatoric.squaredNorm()) - k_c_;
+}
+
+bool DruckerPrager::return_to_cone(Matrix3& stress) const {
+  bool changed = false;
+  double i1 = stress.trace();
+  // (1) Tension cracking: beyond the apex I1 = k_c / alpha, shift to it. Without friction the
+  // cone is a cylinder (alpha = 0) and has no apex.
+  if (alpha_ > 0.0 && i1 > k_c_ / alpha_) {
+    stress -= (i1 - k_c_ / alpha_) / 3.0 * Matrix3::Identity();
+    i1 = k_c_ / alpha_;
+    changed = true;
+  }
+  // (2) Stress scaling of the deviatoric part back onto the cone.
+  const Matrix3 deviatoric = stress - i1 / 3.0 * Matrix3::Identity();
+  const double root_j2 = std::sqrt(0.5 * deviatoric.squaredNorm());
+  const double limit = k_c_ - alpha_ * i1;  // >= 0 after (1)
+  if (root_j2 > limit) {
+    stress = deviatoric * (limit / root_j2) + i1 / 3.0 * Matrix3::Identity();
+    changed = true;
+  }
+  return changed;
+}
+
+void DruckerPrager::update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const {
+  Matrix3 strain_rate, spin;
+  split_velocity_gradient(velocity_gradient, strain_rate, spin);
+  const double volumetric = strain_rate.trace();
+  const Matrix3 deviatoric = strain_rate - volumetric / 3.0 * Matrix3::Identity();
+  point.stress += dt * (jaumann_spin_term(point.stress, spin) + bulk_modulus_ * volumetric * Matrix3::Identity() +
+                        2.0 * shear_modulus_ * deviatoric);
+  return_to_cone(point.stress);
+}
+
+double DruckerPrager::wave_speed(const MaterialPoint& point) const {
+  const double density = point.density > 0 ? point.density : density_;
+  return std::sqrt((bulk_modulus_ + 4.0 * shear_modulus_ / 3.0) / density);
+}
+
+}  // namespace runout::material

@@ -1,0 +1,42 @@
+#include "runout/material/linear_elastic.hpp"
+
+#include <cmath>
+
+#include "runout/core/error.hpp"
+
+namespace runout::material {
+
+LinearElastic::LinearElastic(double bulk_modulus, double shear_modulus, double density)
+    : bulk_modulus_(bulk_modulus), shear_modulus_(shear_modulus), density_(density) {
+  if (!(bulk_modulus > 0) || !(shear_modulus > 0) || !(density > 0))
+    throw ConfigError("linear_elastic: moduli and density must be positive");
+}
+
+core::OptionSet LinearElastic::declare_parameters() {
+  core::OptionSet options(kMethodName);
+  options.add("young_modulus_pa", core::OptionType::number, "Young's modulus E").set_required().set_minimum(0.0, true);
+  options.add("poisson_ratio", core::OptionType::number, "Poisson's ratio nu").set_required().set_minimum(-1.0, true).set_maximum(0.5, true);
+  options.add("density_kg_m3", core::OptionType::number, "Reference density rho0").set_required().set_minimum(0.0, true);
+  return options;
+}
+
+LinearElastic LinearElastic::from_parameters(const nlohmann::json& p) {
+  const double young = p.at("young_modulus_pa").get<double>(), poisson = p.at("poisson_ratio").get<double>();
+  return LinearElastic(bulk_from_young(young, poisson), shear_from_young(young, poisson), p.at("density_kg_m3").get<double>());
+}
+
+void LinearElastic::update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const {
+  Matrix3 strain_rate, spin;
+  split_velocity_gradient(velocity_gradient, strain_rate, spin);
+  const double volumetric = strain_rate.trace();
+  const Matrix3 deviatoric = strain_rate - volumetric / 3.0 * Matrix3::Identity();
+  point.stress += dt * (jaumann_spin_term(point.stress, spin) + bulk_modulus_ * volumetric * Matrix3::Identity() +
+                        2.0 * shear_modulus_ * deviatoric);
+}
+
+double LinearElastic::wave_speed(const MaterialPoint& point) const {
+  const double density = point.density > 0 ? point.density : density_;
+  return std::sqrt((bulk_modulus_ + 4.0 * shear_modulus_ / 3.0) / density);
+}
+
+}  // namespace runout::material

@@ -1,0 +1,48 @@
+#include "runout/material/newtonian_fluid.hpp"
+
+#include <cmath>
+
+#include "runout/core/error.hpp"
+
+namespace runout::material {
+
+NewtonianFluid::NewtonianFluid(double density, double sound_speed, double viscosity, double exponent)
+    : density_(density), sound_speed_(sound_speed), viscosity_(viscosity), exponent_(exponent) {
+  if (!(density > 0) || !(sound_speed > 0) || !(viscosity >= 0) || !(exponent >= 1))
+    throw ConfigError("newtonian_fluid: density and sound speed must be positive, viscosity >= 0, exponent >= 1");
+}
+
+core::OptionSet NewtonianFluid::declare_parameters() {
+  core::OptionSet options(kMethodName);
+  options.add("density_kg_m3", core::OptionType::number, "Reference density rho0").set_default(1000.0).set_minimum(0.0, true);
+  options.add("sound_speed_m_s", core::OptionType::number, "Numerical speed of sound c0 (>= 10 x the flow speed)")
+      .set_required()
+      .set_minimum(0.0, true);
+  options.add("viscosity_pa_s", core::OptionType::number, "Dynamic viscosity mu").set_default(1e-3).set_minimum(0.0);
+  options.add("exponent", core::OptionType::number, "Tait exponent gamma").set_default(7.0).set_minimum(1.0);
+  return options;
+}
+
+NewtonianFluid NewtonianFluid::from_parameters(const nlohmann::json& p) {
+  return NewtonianFluid(p.at("density_kg_m3").get<double>(), p.at("sound_speed_m_s").get<double>(),
+                        p.at("viscosity_pa_s").get<double>(), p.at("exponent").get<double>());
+}
+
+double NewtonianFluid::pressure(double density) const {
+  const double stiffness = density_ * sound_speed_ * sound_speed_ / exponent_;
+  return stiffness * (std::pow(density / density_, exponent_) - 1.0);
+}
+
+void NewtonianFluid::update(MaterialPoint& point, const Matrix3& velocity_gradient, double) const {
+  const Matrix3 strain_rate = 0.5 * (velocity_gradient + velocity_gradient.transpose());
+  const Matrix3 deviatoric = strain_rate - strain_rate.trace() / 3.0 * Matrix3::Identity();
+  point.stress = -pressure(point.density) * Matrix3::Identity() + 2.0 * viscosity_ * deviatoric;
+}
+
+double NewtonianFluid::wave_speed(const MaterialPoint& point) const {
+  // c = c0 (rho / rho0)^((gamma - 1) / 2), the Tait sound speed at the current density.
+  const double density = point.density > 0 ? point.density : density_;
+  return sound_speed_ * std::pow(density / density_, 0.5 * (exponent_ - 1.0));
+}
+
+}  // namespace runout::material
