@@ -22,6 +22,7 @@ add_subdirectory(libs/io)
 add_subdirectory(libs/terrain)
 add_subdirectory(libs/fill)
 add_subdirectory(libs/material)
+add_subdirectory(libs/sph)
 
 if(RUNOUT_BUILD_APPS)
   add_subdirectory(apps/runout)

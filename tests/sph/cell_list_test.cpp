@@ -1,0 +1,65 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "runout/sph/cell_list.hpp"
+
+namespace {
+
+using runout::sph::CellList;
+using runout::sph::NeighbourLists;
+using runout::sph::Vec3;
+
+std::vector<Vec3> random_points(std::size_t count, unsigned seed) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> x(-3.0, 5.0), y(10.0, 12.0), z(-1.0, 0.5);
+  std::vector<Vec3> points(count);
+  for (auto& p : points) p = {x(random), y(random), z(random)};
+  return points;
+}
+
+TEST(CellList, NeighboursEqualBruteForce) {
+  const auto points = random_points(3000, 7);
+  const double radius = 0.35;
+  CellList cells;
+  cells.build(points, radius);
+  NeighbourLists lists;
+  cells.neighbour_lists(points, radius, lists);
+  ASSERT_EQ(lists.start.size(), points.size() + 1);
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::vector<std::uint32_t> expected;
+    for (std::size_t j = 0; j < points.size(); ++j) {
+      if (j == i) continue;
+      const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
+      if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
+    }
+    const std::vector<std::uint32_t> found(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
+    EXPECT_EQ(found, expected) << "particle " << i;
+    total += expected.size();
+  }
+  EXPECT_EQ(lists.total(), total);
+  EXPECT_GT(total, points.size());  // the test exercises real neighbourhoods
+}
+
+TEST(CellList, CellOrderIsAPermutationGroupingCells) {
+  const auto points = random_points(5000, 11);
+  CellList cells;
+  cells.build(points, 0.5);
+  auto order = cells.cell_order();
+  ASSERT_EQ(order.size(), points.size());
+  std::sort(order.begin(), order.end());
+  for (std::size_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);
+}
+
+TEST(CellList, RejectsARadiusLargerThanTheCells) {
+  const auto points = random_points(10, 3);
+  CellList cells;
+  cells.build(points, 0.5);
+  NeighbourLists lists;
+  EXPECT_THROW(cells.neighbour_lists(points, 0.6, lists), std::invalid_argument);
+  EXPECT_THROW(cells.build(points, 0.0), std::invalid_argument);
+}
+
+}  // namespace
