@@ -1,0 +1,116 @@
+#pragma once
+/// \file
+/// The stress-based SPH solver (Bui et al. 2008, doi:10.1002/nag.688; Gray, Monaghan & Swift
+/// 2001, doi:10.1016/S0045-7825(01)00254-7), with the sign convention of MODEL.md (tension
+/// positive). Per soil particle i, with W_ij = W(|x_i - x_j|, h) and grad_i W_ij:
+///   continuity      d rho_i / dt = sum_j m_j (v_i - v_j) . grad_i W_ij  [+ delta h c D_i, see SolverSettings]
+///   velocity grad.  L_i = sum_j (m_j / rho_j) (v_j - v_i) (x) grad_i W_ij
+///   momentum        d v_i / dt = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2 - Pi_ij I) grad_i W_ij + g - xi v_i
+/// with Monaghan's artificial viscosity Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij for
+/// approaching pairs, mu_ij = h v_ij . x_ij / (|x_ij|^2 + 0.01 h^2), and an optional damping xi
+/// for dynamic relaxation. Stress follows the particle's constitutive model (Jaumann rate).
+///
+/// Time integration: kick-drift-kick leapfrog (second order in x and v): v half-step from
+/// a(n); x(n+1) from it; L and d rho/dt from the half-step velocity at x(n+1); rho and sigma
+/// advanced over dt; a(n+1) from sigma(n+1); second half kick. dt adapts to
+///   dt = min(C_cfl h / max(c_i + |v_i|), C_force sqrt(h / max |a_i|), C_visc h^2 rho / mu).
+///
+/// Walls: planes carried by fixed wall particles (several layers, Adami, Hu & Adams 2012,
+/// doi:10.1016/j.jcp.2012.05.005): each step they take the Shepard-weighted stress of their
+/// soil neighbours corrected by the hydrostatic term, sigma_w = (sum sigma_s W - I g . sum
+/// rho_s (x_w - x_s) W) / sum W, and a mirrored velocity (no-slip: -v~; free-slip: the normal
+/// part mirrored). On top, a hard guard moves any soil particle that ends a drift behind a
+/// wall plane back onto it and removes its inward normal velocity; such corrections are counted.
+
+#include <cstdint>
+#include <vector>
+
+#include "runout/material/constitutive_model.hpp"
+#include "runout/sph/cell_list.hpp"
+#include "runout/sph/particles.hpp"
+
+namespace runout::sph {
+
+/// A rigid plane. Soil stays on the side `normal` points to.
+struct PlaneWall {
+  Vec3 point{};
+  Vec3 normal{0, 0, 1};  ///< unit normal into the soil
+  bool free_slip = true;
+};
+
+/// Kernel choice.
+enum class KernelType { wendland_c2, cubic_spline };
+
+struct SolverSettings {
+  double smoothing_length = 0.0;   ///< h [m] (required)
+  KernelType kernel = KernelType::wendland_c2;
+  double cfl = 0.2;                ///< C_cfl
+  double force_factor = 0.25;      ///< C_force
+  double viscous_factor = 0.125;   ///< C_visc
+  double viscosity = 0.0;          ///< largest dynamic viscosity of any model [Pa s], for the viscous limit
+  double artificial_viscosity_alpha = 0.1;
+  double artificial_viscosity_beta = 0.0;
+  Vec3 gravity{0.0, 0.0, -9.81};   ///< [m/s^2]
+  double damping = 0.0;            ///< xi [1/s]; > 0 for dynamic relaxation
+  /// delta of the density diffusion term for weakly compressible fluids (Molteni & Colagrossi
+  /// 2009, doi:10.1016/j.cpc.2008.12.004, with the hydrostatic correction of Fourtakas et al.
+  /// 2019, doi:10.1016/j.compfluid.2019.06.009); 0 = off (soil), 0.1 usual for water.
+  double density_diffusion = 0.0;
+  double neighbour_skin = 0.2;     ///< extra search radius / h; lists are rebuilt once a particle moved half of it
+  double max_dt = 1e30;            ///< [s]
+};
+
+/// Figures of the current state.
+struct SolverStatus {
+  double time = 0.0;
+  double dt = 0.0;
+  std::uint64_t steps = 0;
+  std::uint64_t neighbour_rebuilds = 0;
+  std::uint64_t wall_corrections = 0;   ///< particles put back in front of a wall (want 0)
+  double kinetic_energy = 0.0;           ///< sum 1/2 m |v|^2 of soil [J]
+  double max_speed = 0.0;                ///< [m/s]
+  double mean_neighbours = 0.0;
+};
+
+class Solver {
+ public:
+  /// \param[in] models one per material index used by the soil particles (not owned).
+  /// \throws std::invalid_argument for a missing smoothing length, a material index without
+  /// a model, or a non-unit wall normal.
+  Solver(Particles particles, std::vector<const material::ConstitutiveModel*> models, std::vector<PlaneWall> walls,
+         SolverSettings settings);
+
+  /// Advances one adaptive step; returns dt [s].
+  double step();
+  /// Steps until `time` (the last step shortened to land on it).
+  void advance_to(double time);
+
+  const Particles& particles() const { return particles_; }
+  Particles& particles() { return particles_; }
+  const SolverStatus& status() const { return status_; }
+  SolverSettings& settings() { return settings_; }
+  /// The next step's dt from the current state [s].
+  double stable_dt() const;
+
+ private:
+  template <typename TKernel> void rates_of_deformation();
+  template <typename TKernel> void extrapolate_walls();
+  template <typename TKernel> void accelerations();
+  void update_neighbours(bool force);
+  void constitutive_update(double dt);
+  void enforce_walls();
+  void update_status();
+
+  Particles particles_;
+  std::vector<const material::ConstitutiveModel*> models_;
+  std::vector<PlaneWall> walls_;
+  SolverSettings settings_;
+  SolverStatus status_;
+  CellList cells_;
+  NeighbourLists neighbours_;
+  std::vector<Vec3> positions_at_build_;
+  std::vector<double> sound_speed_;
+  bool started_ = false;
+};
+
+}  // namespace runout::sph

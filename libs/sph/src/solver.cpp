@@ -1,0 +1,314 @@
+#include "runout/sph/solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "runout/sph/kernels.hpp"
+
+namespace runout::sph {
+
+using material::Matrix3;
+
+namespace {
+
+double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+}  // namespace
+
+Solver::Solver(Particles particles, std::vector<const material::ConstitutiveModel*> models, std::vector<PlaneWall> walls,
+               SolverSettings settings)
+    : particles_(std::move(particles)), models_(std::move(models)), walls_(std::move(walls)), settings_(settings) {
+  if (!(settings_.smoothing_length > 0)) throw std::invalid_argument("sph solver: smoothing length must be positive");
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    if (particles_.kind[i] == ParticleKind::soil && (particles_.material[i] >= models_.size() || models_[particles_.material[i]] == nullptr))
+      throw std::invalid_argument("sph solver: particle " + std::to_string(i) + " has no constitutive model");
+  for (const auto& wall : walls_)
+    if (std::abs(dot(wall.normal, wall.normal) - 1.0) > 1e-9) throw std::invalid_argument("sph solver: wall normal must be a unit vector");
+  sound_speed_.assign(particles_.size(), 0.0);
+}
+
+void Solver::update_neighbours(bool force) {
+  const double h = settings_.smoothing_length;
+  const double radius = (2.0 + settings_.neighbour_skin) * h;
+  if (!force) {
+    // Lists hold every pair within 2h + skin; they stay complete until two particles have
+    // closed the skin, i.e. until some particle moved more than half of it.
+    double largest = 0.0;
+    for (std::size_t i = 0; i < particles_.size(); ++i) {
+      const auto& x = particles_.position[i];
+      const auto& x0 = positions_at_build_[i];
+      largest = std::max(largest, (x[0] - x0[0]) * (x[0] - x0[0]) + (x[1] - x0[1]) * (x[1] - x0[1]) + (x[2] - x0[2]) * (x[2] - x0[2]));
+    }
+    if (std::sqrt(largest) < 0.5 * settings_.neighbour_skin * h) return;
+  }
+  // Reorder by cell for memory locality, then list neighbours on the reordered arrays.
+  cells_.build(particles_.position, radius);
+  const std::vector<std::uint32_t> order = cells_.cell_order();
+  particles_.permute(order);
+  std::vector<double> speeds(sound_speed_.size());
+  for (std::size_t i = 0; i < order.size(); ++i) speeds[i] = sound_speed_[order[i]];
+  sound_speed_.swap(speeds);
+  cells_.build(particles_.position, radius);
+  cells_.neighbour_lists(particles_.position, radius, neighbours_);
+  positions_at_build_ = particles_.position;
+  ++status_.neighbour_rebuilds;
+}
+
+template <typename TKernel>
+void Solver::rates_of_deformation() {
+  const double h = settings_.smoothing_length;
+  const double support = TKernel::kSupport * h;
+  const double diffusion = settings_.density_diffusion;
+  const Vec3& g = settings_.gravity;
+  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  auto& p = particles_;
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    Matrix3 gradient = Matrix3::Zero();
+    double density_rate = 0.0;
+    const Vec3& xi = p.position[i];
+    const Vec3& vi = p.velocity[i];
+    for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
+      const std::uint32_t j = neighbours_.neighbours[k];
+      const Vec3 rij = {xi[0] - p.position[j][0], xi[1] - p.position[j][1], xi[2] - p.position[j][2]};
+      const double r = std::sqrt(dot(rij, rij));
+      if (r >= support || r == 0.0) continue;
+      const double factor = TKernel::derivative(r, h) / r;
+      const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};
+      const Vec3 vji = {p.velocity[j][0] - vi[0], p.velocity[j][1] - vi[1], p.velocity[j][2] - vi[2]};
+      density_rate -= p.mass[j] * dot(vji, grad);
+      const double volume = p.mass[j] / p.density[j];
+      if (diffusion > 0.0 && p.kind[j] == ParticleKind::soil) {
+        // 2 delta h c sum_j V_j ((rho_i - rho_j) - (rho_i - rho_j)_hydrostatic) (x_ij . grad_i W) / |x_ij|^2,
+        // the hydrostatic difference rho0 g . x_ij / c^2 of a column at rest taken out.
+        const double c = sound_speed_[i];
+        const double hydrostatic = p.density[i] * dot(g, rij) / (c * c);
+        density_rate += 2.0 * diffusion * h * c * volume * ((p.density[i] - p.density[j]) - hydrostatic) *
+                        dot(rij, grad) / (r * r + 0.01 * h * h);
+      }
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) gradient(a, b) += volume * vji[a] * grad[b];
+    }
+    p.velocity_gradient[i] = gradient;
+    p.density_rate[i] = density_rate;
+  }
+}
+
+template <typename TKernel>
+void Solver::extrapolate_walls() {
+  const double h = settings_.smoothing_length;
+  const double support = TKernel::kSupport * h;
+  const Vec3& g = settings_.gravity;
+  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  auto& p = particles_;
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t w = 0; w < count; ++w) {
+    if (p.kind[w] != ParticleKind::wall) continue;
+    double weight = 0.0, density = 0.0, hydrostatic = 0.0;
+    Matrix3 stress = Matrix3::Zero();
+    Vec3 velocity = {0, 0, 0};
+    const Vec3& xw = p.position[w];
+    for (std::uint32_t k = neighbours_.start[w]; k < neighbours_.start[w + 1]; ++k) {
+      const std::uint32_t s = neighbours_.neighbours[k];
+      if (p.kind[s] != ParticleKind::soil) continue;
+      const Vec3 rws = {xw[0] - p.position[s][0], xw[1] - p.position[s][1], xw[2] - p.position[s][2]};
+      const double r = std::sqrt(dot(rws, rws));
+      if (r >= support) continue;
+      const double W = TKernel::value(r, h);
+      weight += W;
+      stress += W * p.stress[s];
+      density += W * p.density[s];
+      hydrostatic += W * p.density[s] * dot(g, rws);
+      for (int d = 0; d < 3; ++d) velocity[d] += W * p.velocity[s][d];
+    }
+    if (weight <= 0.0) {
+      p.stress[w] = Matrix3::Zero();
+      p.velocity[w] = {0, 0, 0};
+      continue;
+    }
+    // Adami et al. (2012), Eq. 27 generalised to the stress tensor (stationary wall).
+    p.stress[w] = (stress - hydrostatic * Matrix3::Identity()) / weight;
+    p.density[w] = density / weight;
+    const PlaneWall& plane = walls_[p.wall[w]];
+    for (int d = 0; d < 3; ++d) velocity[d] /= weight;
+    if (plane.free_slip) {
+      const double normal = dot(velocity, plane.normal);
+      for (int d = 0; d < 3; ++d) p.velocity[w][d] = velocity[d] - 2.0 * normal * plane.normal[d];
+    } else {
+      for (int d = 0; d < 3; ++d) p.velocity[w][d] = -velocity[d];
+    }
+  }
+}
+
+template <typename TKernel>
+void Solver::accelerations() {
+  const double h = settings_.smoothing_length;
+  const double support = TKernel::kSupport * h;
+  const double alpha = settings_.artificial_viscosity_alpha, beta = settings_.artificial_viscosity_beta;
+  const Vec3& g = settings_.gravity;
+  const double damping = settings_.damping;
+  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  auto& p = particles_;
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    const Vec3& xi = p.position[i];
+    const Vec3& vi = p.velocity[i];
+    const Matrix3 own = p.stress[i] / (p.density[i] * p.density[i]);
+    Vec3 a = {g[0] - damping * vi[0], g[1] - damping * vi[1], g[2] - damping * vi[2]};
+    for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
+      const std::uint32_t j = neighbours_.neighbours[k];
+      const Vec3 rij = {xi[0] - p.position[j][0], xi[1] - p.position[j][1], xi[2] - p.position[j][2]};
+      const double r2 = dot(rij, rij);
+      const double r = std::sqrt(r2);
+      if (r >= support || r == 0.0) continue;
+      const double factor = TKernel::derivative(r, h) / r;
+      const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};
+      Matrix3 term = own + p.stress[j] / (p.density[j] * p.density[j]);
+      const Vec3 vij = {vi[0] - p.velocity[j][0], vi[1] - p.velocity[j][1], vi[2] - p.velocity[j][2]};
+      const double approach = dot(vij, rij);
+      if (approach < 0.0) {
+        const double mu = h * approach / (r2 + 0.01 * h * h);
+        const double speed = p.kind[j] == ParticleKind::soil ? 0.5 * (sound_speed_[i] + sound_speed_[j]) : sound_speed_[i];
+        const double mean_density = 0.5 * (p.density[i] + p.density[j]);
+        const double viscous = (-alpha * speed * mu + beta * mu * mu) / mean_density;
+        term -= viscous * Matrix3::Identity();
+      }
+      const double mj = p.mass[j];
+      for (int d = 0; d < 3; ++d) a[d] += mj * (term(d, 0) * grad[0] + term(d, 1) * grad[1] + term(d, 2) * grad[2]);
+    }
+    p.acceleration[i] = a;
+  }
+}
+
+void Solver::constitutive_update(double dt) {
+  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  auto& p = particles_;
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    const material::ConstitutiveModel& model = *models_[p.material[i]];
+    material::MaterialPoint point;
+    point.stress = p.stress[i];
+    point.density = p.density[i];
+    model.update(point, p.velocity_gradient[i], dt);
+    p.stress[i] = point.stress;
+    sound_speed_[i] = model.wave_speed(point);
+  }
+}
+
+void Solver::enforce_walls() {
+  auto& p = particles_;
+  std::uint64_t corrections = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    for (const auto& wall : walls_) {
+      const Vec3 offset = {p.position[i][0] - wall.point[0], p.position[i][1] - wall.point[1], p.position[i][2] - wall.point[2]};
+      const double distance = dot(offset, wall.normal);
+      if (distance >= 0.0) continue;
+      for (int d = 0; d < 3; ++d) p.position[i][d] -= distance * wall.normal[d];
+      const double normal_speed = dot(p.velocity[i], wall.normal);
+      if (normal_speed < 0.0)
+        for (int d = 0; d < 3; ++d) p.velocity[i][d] -= normal_speed * wall.normal[d];
+      ++corrections;
+    }
+  }
+  status_.wall_corrections += corrections;
+}
+
+double Solver::stable_dt() const {
+  const auto& p = particles_;
+  const double h = settings_.smoothing_length;
+  double signal = 0.0, acceleration = 0.0, density = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    signal = std::max(signal, sound_speed_[i] + std::sqrt(dot(p.velocity[i], p.velocity[i])));
+    acceleration = std::max(acceleration, std::sqrt(dot(p.acceleration[i], p.acceleration[i])));
+    density = std::min(density, p.density[i]);
+  }
+  double dt = settings_.max_dt;
+  if (signal > 0) dt = std::min(dt, settings_.cfl * h / signal);
+  if (acceleration > 0) dt = std::min(dt, settings_.force_factor * std::sqrt(h / acceleration));
+  if (settings_.viscosity > 0) dt = std::min(dt, settings_.viscous_factor * h * h * density / settings_.viscosity);
+  return dt;
+}
+
+void Solver::update_status() {
+  const auto& p = particles_;
+  double energy = 0.0, speed = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    const double v2 = dot(p.velocity[i], p.velocity[i]);
+    energy += 0.5 * p.mass[i] * v2;
+    speed = std::max(speed, std::sqrt(v2));
+  }
+  status_.kinetic_energy = energy;
+  status_.max_speed = speed;
+  status_.mean_neighbours = p.size() > 0 ? static_cast<double>(neighbours_.total()) / static_cast<double>(p.size()) : 0.0;
+}
+
+namespace {
+template <typename TFunction>
+void with_kernel(KernelType kernel, TFunction&& function) {
+  if (kernel == KernelType::wendland_c2) function(WendlandC2<3>{});
+  else function(CubicSpline<3>{});
+}
+}  // namespace
+
+double Solver::step() {
+  with_kernel(settings_.kernel, [&](auto kernel) {
+    using Kernel = decltype(kernel);
+    if (!started_) {
+      update_neighbours(true);
+      constitutive_update(0.0);  // sound speeds of the initial state
+      extrapolate_walls<Kernel>();
+      accelerations<Kernel>();
+      started_ = true;
+    }
+  });
+  const double dt = stable_dt();
+  status_.dt = dt;
+  auto& p = particles_;
+  const auto count = p.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    for (int d = 0; d < 3; ++d) {
+      p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
+      p.position[i][d] += dt * p.velocity[i][d];
+    }
+  }
+  enforce_walls();
+  update_neighbours(false);
+  with_kernel(settings_.kernel, [&](auto kernel) {
+    using Kernel = decltype(kernel);
+    rates_of_deformation<Kernel>();
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.kind[i] == ParticleKind::soil) p.density[i] += dt * p.density_rate[i];
+    constitutive_update(dt);
+    extrapolate_walls<Kernel>();
+    accelerations<Kernel>();
+  });
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    for (int d = 0; d < 3; ++d) p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
+  }
+  status_.time += dt;
+  ++status_.steps;
+  update_status();
+  return dt;
+}
+
+void Solver::advance_to(double time) {
+  while (status_.time < time * (1.0 - 1e-12)) {
+    const double remaining = time - status_.time;
+    const double previous = settings_.max_dt;
+    if (stable_dt() > remaining) settings_.max_dt = remaining;
+    step();
+    settings_.max_dt = previous;
+  }
+}
+
+}  // namespace runout::sph
