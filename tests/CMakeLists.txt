@@ -34,7 +34,7 @@ runout_add_test(fill_regression_test LABEL regression
 runout_add_test(material_unit_test LABEL unit FILES material/models_test.cpp LINK runout::material)
 runout_add_test(sph_unit_test LABEL unit FILES sph/kernels_test.cpp sph/cell_list_test.cpp LINK runout::sph)
 runout_add_test(sph_regression_test LABEL regression
-  FILES regression/sph_hydrostatic_test.cpp regression/sph_dam_break_test.cpp
+  FILES regression/sph_hydrostatic_test.cpp regression/sph_dam_break_test.cpp regression/sph_elastic_column_test.cpp
   LINK runout::sph runout::material)
 runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp apps/runout_fill_app_test.cpp)
 add_dependencies(app_test runout)

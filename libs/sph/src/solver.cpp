@@ -27,6 +27,27 @@ Solver::Solver(Particles particles, std::vector<const material::ConstitutiveMode
   for (const auto& wall : walls_)
     if (std::abs(dot(wall.normal, wall.normal) - 1.0) > 1e-9) throw std::invalid_argument("sph solver: wall normal must be a unit vector");
   sound_speed_.assign(particles_.size(), 0.0);
+  if (settings_.artificial_stress > 0 && !(settings_.particle_spacing > 0))
+    throw std::invalid_argument("sph solver: the artificial stress needs the particle spacing");
+}
+
+void Solver::compute_artificial_stress() {
+  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  artificial_stress_.resize(particles_.size());
+  const double epsilon = settings_.artificial_stress;
+  auto& p = particles_;
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i) {
+    if (p.kind[i] != ParticleKind::soil) {
+      artificial_stress_[i].setZero();
+      continue;
+    }
+    const Eigen::SelfAdjointEigenSolver<Matrix3> principal(p.stress[i]);
+    Eigen::Vector3d r = Eigen::Vector3d::Zero();
+    for (int a = 0; a < 3; ++a)
+      if (principal.eigenvalues()(a) > 0.0) r(a) = -epsilon * principal.eigenvalues()(a) / (p.density[i] * p.density[i]);
+    artificial_stress_[i] = principal.eigenvectors() * r.asDiagonal() * principal.eigenvectors().transpose();
+  }
 }
 
 void Solver::update_neighbours(bool force) {
@@ -61,6 +82,7 @@ void Solver::rates_of_deformation() {
   const double h = settings_.smoothing_length;
   const double support = TKernel::kSupport * h;
   const double diffusion = settings_.density_diffusion;
+  const bool correct = settings_.velocity_gradient_correction;
   const Vec3& g = settings_.gravity;
   const auto count = static_cast<std::ptrdiff_t>(particles_.size());
   auto& p = particles_;
@@ -68,6 +90,7 @@ void Solver::rates_of_deformation() {
   for (std::ptrdiff_t i = 0; i < count; ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
     Matrix3 gradient = Matrix3::Zero();
+    Matrix3 moment = Matrix3::Zero();
     double density_rate = 0.0;
     const Vec3& xi = p.position[i];
     const Vec3& vi = p.velocity[i];
@@ -90,7 +113,15 @@ void Solver::rates_of_deformation() {
                         dot(rij, grad) / (r * r + 0.01 * h * h);
       }
       for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) gradient(a, b) += volume * vji[a] * grad[b];
+        for (int b = 0; b < 3; ++b) {
+          gradient(a, b) += volume * vji[a] * grad[b];
+          moment(a, b) -= volume * rij[a] * grad[b];  // (x_j - x_i) = -x_ij
+        }
+    }
+    if (correct) {
+      // L B with B = M^-1; a particle with too few neighbours for an invertible M keeps L.
+      const double determinant = moment.determinant();
+      if (std::abs(determinant) > 1e-3) gradient = gradient * moment.inverse();
     }
     p.velocity_gradient[i] = gradient;
     p.density_rate[i] = density_rate;
@@ -150,6 +181,10 @@ void Solver::accelerations() {
   const double alpha = settings_.artificial_viscosity_alpha, beta = settings_.artificial_viscosity_beta;
   const Vec3& g = settings_.gravity;
   const double damping = settings_.damping;
+  const bool with_artificial_stress = settings_.artificial_stress > 0.0;
+  if (with_artificial_stress) compute_artificial_stress();
+  const double reference_kernel = with_artificial_stress ? TKernel::value(settings_.particle_spacing, h) : 1.0;
+  const double exponent = settings_.artificial_stress_exponent;
   const auto count = static_cast<std::ptrdiff_t>(particles_.size());
   auto& p = particles_;
 #pragma omp parallel for schedule(static)
@@ -168,6 +203,8 @@ void Solver::accelerations() {
       const double factor = TKernel::derivative(r, h) / r;
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};
       Matrix3 term = own + p.stress[j] / (p.density[j] * p.density[j]);
+      if (with_artificial_stress && p.kind[j] == ParticleKind::soil)
+        term += std::pow(TKernel::value(r, h) / reference_kernel, exponent) * (artificial_stress_[i] + artificial_stress_[j]);
       const Vec3 vij = {vi[0] - p.velocity[j][0], vi[1] - p.velocity[j][1], vi[2] - p.velocity[j][2]};
       const double approach = dot(vij, rij);
       if (approach < 0.0) {
@@ -284,6 +321,10 @@ double Solver::step() {
   update_neighbours(false);
   with_kernel(settings_.kernel, [&](auto kernel) {
     using Kernel = decltype(kernel);
+    // Wall velocities from the half-step velocities first: the soil's velocity gradient next
+    // to a wall must see the wall's current mirror, not last step's (a lag that drives an
+    // instability in elastic solids).
+    extrapolate_walls<Kernel>();
     rates_of_deformation<Kernel>();
     for (std::size_t i = 0; i < p.size(); ++i)
       if (p.kind[i] == ParticleKind::soil) p.density[i] += dt * p.density_rate[i];

@@ -5,7 +5,8 @@
 /// positive). Per soil particle i, with W_ij = W(|x_i - x_j|, h) and grad_i W_ij:
 ///   continuity      d rho_i / dt = sum_j m_j (v_i - v_j) . grad_i W_ij  [+ delta h c D_i, see SolverSettings]
 ///   velocity grad.  L_i = sum_j (m_j / rho_j) (v_j - v_i) (x) grad_i W_ij
-///   momentum        d v_i / dt = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2 - Pi_ij I) grad_i W_ij + g - xi v_i
+///   momentum        d v_i / dt = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2 - Pi_ij I [+ f^n (R_i + R_j)]) grad_i W_ij
+///                   + g - xi v_i
 /// with Monaghan's artificial viscosity Pi_ij = (-alpha c_ij mu_ij + beta mu_ij^2) / rho_ij for
 /// approaching pairs, mu_ij = h v_ij . x_ij / (|x_ij|^2 + 0.01 h^2), and an optional damping xi
 /// for dynamic relaxation. Stress follows the particle's constitutive model (Jaumann rate).
@@ -56,6 +57,18 @@ struct SolverSettings {
   /// 2009, doi:10.1016/j.cpc.2008.12.004, with the hydrostatic correction of Fourtakas et al.
   /// 2019, doi:10.1016/j.compfluid.2019.06.009); 0 = off (soil), 0.1 usual for water.
   double density_diffusion = 0.0;
+  /// epsilon of the artificial stress against the tensile instability (Gray, Monaghan & Swift
+  /// 2001): each particle gets R = Q diag(r_a) Q^T with r_a = -epsilon sigma_a / rho^2 for
+  /// tensile principal stresses sigma_a (0 otherwise), and each pair adds f^n (R_i + R_j) to
+  /// its stress term, f = W(r_ij) / W(particle_spacing). 0 = off; 0.3 with n = 4 is usual.
+  double artificial_stress = 0.0;
+  double artificial_stress_exponent = 4.0;  ///< n
+  double particle_spacing = 0.0;            ///< dx [m], needed by the artificial stress
+  /// Multiply L_i by the inverse of its kernel moment matrix sum_j V_j (x_j - x_i) (x) grad_i W_ij
+  /// (Bonet & Lok 1999, doi:10.1016/S0045-7825(99)00051-1), making the velocity gradient exact
+  /// for linear fields also where the kernel is truncated (free surfaces). Momentum keeps the
+  /// uncorrected, conservative form.
+  bool velocity_gradient_correction = false;
   double neighbour_skin = 0.2;     ///< extra search radius / h; lists are rebuilt once a particle moved half of it
   double max_dt = 1e30;            ///< [s]
 };
@@ -100,6 +113,7 @@ class Solver {
   void constitutive_update(double dt);
   void enforce_walls();
   void update_status();
+  void compute_artificial_stress();
 
   Particles particles_;
   std::vector<const material::ConstitutiveModel*> models_;
@@ -110,6 +124,7 @@ class Solver {
   NeighbourLists neighbours_;
   std::vector<Vec3> positions_at_build_;
   std::vector<double> sound_speed_;
+  std::vector<material::Matrix3> artificial_stress_;  ///< R per particle
   bool started_ = false;
 };
 
