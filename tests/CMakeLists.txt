@@ -6,8 +6,10 @@ function(runout_add_test name)
   cmake_parse_arguments(ARG "" "LABEL" "FILES;LINK" ${ARGN})
   add_executable(${name} ${ARG_FILES})
   target_link_libraries(${name} PRIVATE runout_test_support ${ARG_LINK} GTest::gtest_main runout_warnings)
-  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
-                       PROPERTIES LABELS ${ARG_LABEL} DISCOVERY_TIMEOUT 60)
+  # One OpenMP thread per test: CTest runs as many tests as there are cores, and spinning
+  # OpenMP teams on oversubscribed cores ran a 2.5 s test for 50 s.
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS ${ARG_LABEL} ENVIRONMENT OMP_NUM_THREADS=1)
 endfunction()
 
 configure_file(support/test_config.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/runout_test_config.hpp @ONLY)
