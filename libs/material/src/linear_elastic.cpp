@@ -26,12 +26,7 @@ LinearElastic LinearElastic::from_parameters(const nlohmann::json& p) {
 }
 
 void LinearElastic::update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const {
-  Matrix3 strain_rate, spin;
-  split_velocity_gradient(velocity_gradient, strain_rate, spin);
-  const double volumetric = strain_rate.trace();
-  const Matrix3 deviatoric = strain_rate - volumetric / 3.0 * Matrix3::Identity();
-  point.stress += dt * (jaumann_spin_term(point.stress, spin) + bulk_modulus_ * volumetric * Matrix3::Identity() +
-                        2.0 * shear_modulus_ * deviatoric);
+  hypoelastic_predictor(point.stress, velocity_gradient, dt, bulk_modulus_, shear_modulus_);
 }
 
 double LinearElastic::wave_speed(const MaterialPoint& point) const {

@@ -49,6 +49,18 @@ inline void split_velocity_gradient(const Matrix3& velocity_gradient, Matrix3& s
 /// Jaumann corotational term of the stress rate: W sigma - sigma W (= sigma W^T + W sigma).
 inline Matrix3 jaumann_spin_term(const Matrix3& stress, const Matrix3& spin) { return spin * stress - stress * spin; }
 
+/// Hypoelastic predictor with the Jaumann rate, in place:
+///   sigma += dt ((W sigma - sigma W) + K tr(D) I + 2 G dev(D)).
+inline void hypoelastic_predictor(Matrix3& stress, const Matrix3& velocity_gradient, double dt, double bulk_modulus,
+                                  double shear_modulus) {
+  Matrix3 strain_rate, spin;
+  split_velocity_gradient(velocity_gradient, strain_rate, spin);
+  const double volumetric = strain_rate.trace();
+  const Matrix3 deviatoric = strain_rate - volumetric / 3.0 * Matrix3::Identity();
+  stress += dt * (jaumann_spin_term(stress, spin) + bulk_modulus * volumetric * Matrix3::Identity() +
+                  2.0 * shear_modulus * deviatoric);
+}
+
 /// Creates models by name. Each entry declares its parameters, so an unknown parameter or a
 /// value out of bounds is a ConfigError before any model is built.
 class ModelRegistry {
