@@ -18,11 +18,11 @@ include(version)
 include(deps)
 
 add_subdirectory(libs/core)
+add_subdirectory(libs/material)
+add_subdirectory(libs/sph)
 add_subdirectory(libs/io)
 add_subdirectory(libs/terrain)
 add_subdirectory(libs/fill)
-add_subdirectory(libs/material)
-add_subdirectory(libs/sph)
 
 if(RUNOUT_BUILD_APPS)
   add_subdirectory(apps/runout)

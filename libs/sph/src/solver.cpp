@@ -221,6 +221,34 @@ void Solver::accelerations() {
   }
 }
 
+SolverState Solver::state() const { return {particles_, status_, positions_at_build_, started_}; }
+
+void Solver::restore(SolverState state) {
+  if (state.positions_at_build.size() != state.particles.size())
+    throw std::invalid_argument("sph solver: checkpoint arrays do not fit together");
+  particles_ = std::move(state.particles);
+  status_ = state.status;
+  positions_at_build_ = std::move(state.positions_at_build);
+  started_ = state.started;
+  sound_speed_.assign(particles_.size(), 0.0);
+  refresh_sound_speeds();
+  // The lists of the interrupted run were built from positions_at_build on the same order.
+  const double radius = (2.0 + settings_.neighbour_skin) * settings_.smoothing_length;
+  cells_.build(positions_at_build_, radius);
+  cells_.neighbour_lists(positions_at_build_, radius, neighbours_);
+}
+
+void Solver::refresh_sound_speeds() {
+  const auto& p = particles_;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != ParticleKind::soil) continue;
+    material::MaterialPoint point;
+    point.stress = p.stress[i];
+    point.density = p.density[i];
+    sound_speed_[i] = models_[p.material[i]]->wave_speed(point);
+  }
+}
+
 void Solver::constitutive_update(double dt) {
   const auto count = static_cast<std::ptrdiff_t>(particles_.size());
   auto& p = particles_;

@@ -85,6 +85,16 @@ struct SolverStatus {
   double mean_neighbours = 0.0;
 };
 
+/// Everything a run needs to continue bit-identically (with the same thread count): the
+/// particles in their current order, the status, and where the particles were when the
+/// neighbour lists were last built (the lists are rebuilt from those positions on restore).
+struct SolverState {
+  Particles particles;
+  SolverStatus status;
+  std::vector<Vec3> positions_at_build;
+  bool started = false;
+};
+
 class Solver {
  public:
   /// \param[in] models one per material index used by the soil particles (not owned).
@@ -105,6 +115,12 @@ class Solver {
   /// The next step's dt from the current state [s].
   double stable_dt() const;
 
+  /// A copy of the state for a checkpoint.
+  SolverState state() const;
+  /// Continues from a checkpointed state (same models, walls and settings as the run that
+  /// wrote it). \throws std::invalid_argument if the arrays do not fit together.
+  void restore(SolverState state);
+
  private:
   template <typename TKernel> void rates_of_deformation();
   template <typename TKernel> void extrapolate_walls();
@@ -114,6 +130,7 @@ class Solver {
   void enforce_walls();
   void update_status();
   void compute_artificial_stress();
+  void refresh_sound_speeds();
 
   Particles particles_;
   std::vector<const material::ConstitutiveModel*> models_;

@@ -1,0 +1,22 @@
+#pragma once
+/// \file
+/// Solver checkpoints in HDF5: every array of the solver state, written raw so that a run
+/// restarted from the file continues bit-identically with the same thread count.
+
+#include <filesystem>
+#include <string>
+
+#include "runout/sph/solver.hpp"
+
+namespace runout::io {
+
+inline constexpr int kCheckpointFormatVersion = 1;
+
+/// Writes `state`. \throws Error if HDF5 cannot write the file.
+void write_checkpoint_hdf5(const std::filesystem::path& path, const sph::SolverState& state, const std::string& created_by);
+
+/// Reads a checkpoint. \throws InputDataError naming the file: missing, another format or
+/// version, arrays of different lengths.
+sph::SolverState read_checkpoint_hdf5(const std::filesystem::path& path);
+
+}  // namespace runout::io
