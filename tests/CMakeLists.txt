@@ -32,7 +32,8 @@ runout_add_test(terrain_regression_test LABEL regression
 runout_add_test(fill_unit_test LABEL unit FILES fill/height_field_test.cpp LINK runout::fill)
 runout_add_test(fill_regression_test LABEL regression
   FILES regression/fill_volume_test.cpp regression/fill_initial_state_test.cpp regression/fill_real_dem_test.cpp
-  LINK runout::fill runout::terrain)
+        regression/fill_sph_balance_test.cpp
+  LINK runout::fill runout::terrain runout::sph)
 runout_add_test(material_unit_test LABEL unit FILES material/models_test.cpp LINK runout::material)
 runout_add_test(sph_unit_test LABEL unit FILES sph/kernels_test.cpp sph/cell_list_test.cpp LINK runout::sph)
 runout_add_test(sph_regression_test LABEL regression
