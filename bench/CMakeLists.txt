@@ -5,3 +5,6 @@ target_compile_definitions(runout_bench_terrain PRIVATE RUNOUT_BINARY="$<TARGET_
 add_executable(runout_bench_fill fill_benchmark.cpp)
 target_link_libraries(runout_bench_fill PRIVATE runout::core runout::io runout_warnings)
 target_compile_definitions(runout_bench_fill PRIVATE RUNOUT_BINARY="$<TARGET_FILE:runout>")
+
+add_executable(runout_bench_sph sph_benchmark.cpp)
+target_link_libraries(runout_bench_sph PRIVATE runout::sph runout::material nlohmann_json::nlohmann_json runout_warnings)

@@ -1,6 +1,7 @@
 #include "runout/sph/solver.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -324,6 +325,15 @@ void with_kernel(KernelType kernel, TFunction&& function) {
 }  // namespace
 
 double Solver::step() {
+  using Clock = std::chrono::steady_clock;
+  auto& timings = status_.timings;
+  auto mark = Clock::now();
+  // Adds the time since the last mark to `bucket` and moves the mark.
+  const auto lap = [&](double& bucket) {
+    const auto now = Clock::now();
+    bucket += std::chrono::duration<double>(now - mark).count();
+    mark = now;
+  };
   with_kernel(settings_.kernel, [&](auto kernel) {
     using Kernel = decltype(kernel);
     if (!started_) {
@@ -334,6 +344,7 @@ double Solver::step() {
       started_ = true;
     }
   });
+  lap(timings.integration);
   const double dt = stable_dt();
   status_.dt = dt;
   auto& p = particles_;
@@ -346,19 +357,26 @@ double Solver::step() {
     }
   }
   enforce_walls();
+  lap(timings.integration);
   update_neighbours(false);
+  lap(timings.neighbour_search);
   with_kernel(settings_.kernel, [&](auto kernel) {
     using Kernel = decltype(kernel);
     // Wall velocities from the half-step velocities first: the soil's velocity gradient next
     // to a wall must see the wall's current mirror, not last step's (a lag that drives an
     // instability in elastic solids).
     extrapolate_walls<Kernel>();
+    lap(timings.walls);
     rates_of_deformation<Kernel>();
+    lap(timings.deformation);
     for (std::size_t i = 0; i < p.size(); ++i)
       if (p.kind[i] == ParticleKind::soil) p.density[i] += dt * p.density_rate[i];
     constitutive_update(dt);
+    lap(timings.constitutive);
     extrapolate_walls<Kernel>();
+    lap(timings.walls);
     accelerations<Kernel>();
+    lap(timings.momentum);
   });
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
@@ -367,6 +385,7 @@ double Solver::step() {
   status_.time += dt;
   ++status_.steps;
   update_status();
+  lap(timings.integration);
   return dt;
 }
 

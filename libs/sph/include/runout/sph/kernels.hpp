@@ -10,6 +10,14 @@
 
 namespace runout::sph {
 
+/// h^N by multiplication: std::pow on the hot path of every pair costs more than the kernel.
+template <int TPower>
+constexpr double integer_power(double value) {
+  double result = 1.0;
+  for (int k = 0; k < TPower; ++k) result *= value;
+  return result;
+}
+
 /// Wendland C2 kernel (Wendland 1995, Adv. Comput. Math. 4:389, doi:10.1007/BF02123482), in
 /// the form of Dehnen & Aly (2012), MNRAS 425:1068: W = sigma_d / h^d (1 - q/2)^4 (2q + 1),
 /// q = r / h in [0, 2], sigma_2 = 7 / (4 pi), sigma_3 = 21 / (16 pi). No pairing instability,
@@ -26,14 +34,14 @@ struct WendlandC2 {
     const double q = r / h;
     if (q >= 2.0) return 0.0;
     const double t = 1.0 - 0.5 * q;
-    return normalisation() / std::pow(h, TDim) * t * t * t * t * (2.0 * q + 1.0);
+    return normalisation() / integer_power<TDim>(h) * t * t * t * t * (2.0 * q + 1.0);
   }
   /// dW/dr = -5 q sigma_d / h^(d+1) (1 - q/2)^3.
   static double derivative(double r, double h) {
     const double q = r / h;
     if (q >= 2.0) return 0.0;
     const double t = 1.0 - 0.5 * q;
-    return -5.0 * q * normalisation() / std::pow(h, TDim + 1) * t * t * t;
+    return -5.0 * q * normalisation() / integer_power<TDim + 1>(h) * t * t * t;
   }
 };
 
@@ -48,14 +56,14 @@ struct CubicSpline {
   static constexpr double normalisation() { return TDim == 2 ? 10.0 / (7.0 * std::numbers::pi) : 1.0 / std::numbers::pi; }
   static double value(double r, double h) {
     const double q = r / h;
-    const double scale = normalisation() / std::pow(h, TDim);
+    const double scale = normalisation() / integer_power<TDim>(h);
     if (q < 1.0) return scale * (1.0 - 1.5 * q * q + 0.75 * q * q * q);
     if (q < 2.0) return scale * 0.25 * (2.0 - q) * (2.0 - q) * (2.0 - q);
     return 0.0;
   }
   static double derivative(double r, double h) {
     const double q = r / h;
-    const double scale = normalisation() / std::pow(h, TDim + 1);
+    const double scale = normalisation() / integer_power<TDim + 1>(h);
     if (q < 1.0) return scale * (-3.0 * q + 2.25 * q * q);
     if (q < 2.0) return scale * -0.75 * (2.0 - q) * (2.0 - q);
     return 0.0;

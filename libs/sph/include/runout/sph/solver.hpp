@@ -73,6 +73,16 @@ struct SolverSettings {
   double max_dt = 1e30;            ///< [s]
 };
 
+/// Wall-clock seconds spent in each phase of the steps so far.
+struct SolverTimings {
+  double neighbour_search = 0.0;   ///< cell binning, reordering, neighbour lists
+  double deformation = 0.0;        ///< velocity gradient and density rate (pair loop)
+  double constitutive = 0.0;       ///< the constitutive update
+  double walls = 0.0;              ///< wall-particle extrapolation
+  double momentum = 0.0;           ///< accelerations (pair loop)
+  double integration = 0.0;        ///< kicks, drift, guard, status
+};
+
 /// Figures of the current state.
 struct SolverStatus {
   double time = 0.0;
@@ -83,6 +93,7 @@ struct SolverStatus {
   double kinetic_energy = 0.0;           ///< sum 1/2 m |v|^2 of soil [J]
   double max_speed = 0.0;                ///< [m/s]
   double mean_neighbours = 0.0;
+  SolverTimings timings;
 };
 
 /// Everything a run needs to continue bit-identically (with the same thread count): the

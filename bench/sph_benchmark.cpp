@@ -1,0 +1,134 @@
+// SPH solver throughput: the 3D Drucker-Prager column collapse (a x a x 2a, phi = 30 deg,
+// c = 0, on a bed of wall particles) at about 1e4, 1e5 and 1e6 particles, h = 1.2 dx (about 58
+// neighbours with the cubic spline), OpenMP threads as the environment sets them. Each size
+// runs in its own process (this program re-executed with --child) so that its peak memory is
+// its own. Reports particle-steps per second (soil particles x steps / wall time of the steps),
+// the neighbour count, the share of time per phase, and bytes per particle.
+//
+//   runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10]
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bench_support.hpp"
+#include "runout/material/drucker_prager.hpp"
+#include "runout/material/linear_elastic.hpp"
+#include "runout/sph/solver.hpp"
+
+namespace {
+
+int child(int n, int steps, const std::string& report) {
+  constexpr double kDx = 0.01, kRho = 2000.0;
+  const runout::material::DruckerPrager soil(runout::material::bulk_from_young(5e6, 0.3),
+                                             runout::material::shear_from_young(5e6, 0.3), kRho,
+                                             30.0 * 3.141592653589793 / 180.0, 0.0);
+  runout::sph::Particles particles;
+  for (int k = 0; k < 2 * n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double z = (k + 0.5) * kDx;
+        const double vertical = -kRho * 9.81 * (2 * n * kDx - z);
+        runout::material::Matrix3 stress = runout::material::Matrix3::Zero();
+        stress(0, 0) = stress(1, 1) = 0.5 * vertical;
+        stress(2, 2) = vertical;
+        particles.add_soil({(i + 0.5) * kDx, (j + 0.5) * kDx, z}, kRho * kDx * kDx * kDx, kRho, stress, 0);
+      }
+  for (int k = -3; k < 0; ++k)
+    for (int j = -n; j < 2 * n; ++j)
+      for (int i = -n; i < 2 * n; ++i)
+        particles.add_wall({(i + 0.5) * kDx, (j + 0.5) * kDx, (k + 0.5) * kDx}, kRho * kDx * kDx * kDx, kRho, 0);
+  runout::sph::SolverSettings settings;
+  settings.smoothing_length = 1.2 * kDx;
+  settings.kernel = runout::sph::KernelType::cubic_spline;
+  const std::size_t soil_count = static_cast<std::size_t>(n) * n * 2 * n;
+  runout::sph::Solver solver(std::move(particles), {&soil}, {{{0, 0, 0}, {0, 0, 1}, false}}, settings);
+  solver.step();  // start-up: first lists and rates
+  const auto warm = solver.status().timings;
+  const auto start = std::chrono::steady_clock::now();
+  for (int s = 0; s < steps; ++s) solver.step();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto& t = solver.status().timings;
+  const double phases[6] = {t.neighbour_search - warm.neighbour_search, t.deformation - warm.deformation,
+                            t.constitutive - warm.constitutive, t.walls - warm.walls, t.momentum - warm.momentum,
+                            t.integration - warm.integration};
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const nlohmann::json result = {{"soil_particles", soil_count},
+                                 {"all_particles", solver.particles().size()},
+                                 {"steps", steps},
+                                 {"seconds", seconds},
+                                 {"particle_steps_per_s", static_cast<double>(soil_count) * steps / seconds},
+                                 {"mean_neighbours", solver.status().mean_neighbours},
+                                 {"phases_s", phases},
+                                 {"rebuilds", solver.status().neighbour_rebuilds},
+                                 {"peak_rss_bytes", static_cast<double>(usage.ru_maxrss) * 1024.0},
+                                 {"threads", std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default"}};
+  std::ofstream(report) << result.dump() << "\n";
+  return 0;
+}
+
+std::vector<int> parse_list(const std::string& text) {
+  std::vector<int> values;
+  std::stringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) values.push_back(std::stoi(item));
+  return values;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc == 5 && std::string(argv[1]) == "--child") return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4]);
+  std::vector<int> sizes = {17, 37, 79}, steps = {200, 50, 10};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--sizes") sizes = parse_list(argv[i + 1]);
+    else if (flag == "--steps") steps = parse_list(argv[i + 1]);
+    else {
+      std::cerr << "runout_bench_sph: unknown flag " << flag << "\n";
+      return 2;
+    }
+  }
+  if (steps.size() != sizes.size()) {
+    std::cerr << "runout_bench_sph: --steps needs one count per size\n";
+    return 2;
+  }
+  const std::filesystem::path work = std::filesystem::temp_directory_path() / "runout_bench_sph";
+  std::filesystem::create_directories(work);
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  std::printf("| soil particles | all (with bed) | neighbours | steps | particle-steps/s | search | deformation | constitutive | walls | momentum | other | bytes/particle | cost vs 1e4 |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  double first_cost = 0.0;
+  for (std::size_t k = 0; k < sizes.size(); ++k) {
+    const std::string report = (work / ("run_" + std::to_string(sizes[k]) + ".json")).string();
+    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report},
+                                                work / ("run_" + std::to_string(sizes[k]) + ".log"));
+    if (run.exit_code != 0) {
+      std::cerr << "runout_bench_sph: size " << sizes[k] << " failed\n";
+      return 1;
+    }
+    const auto r = nlohmann::json::parse(std::ifstream(report));
+    const double total = r["seconds"].get<double>();
+    const auto& ph = r["phases_s"];
+    const double cost = 1.0 / r["particle_steps_per_s"].get<double>();
+    if (first_cost == 0.0) first_cost = cost;
+    std::printf("| %.0f | %.0f | %.1f | %d | %.3g | %.0f%% | %.0f%% | %.0f%% | %.0f%% | %.0f%% | %.0f%% | %.0f | %.2f |\n",
+                r["soil_particles"].get<double>(), r["all_particles"].get<double>(), r["mean_neighbours"].get<double>(), steps[k],
+                r["particle_steps_per_s"].get<double>(), 100 * ph[0].get<double>() / total, 100 * ph[1].get<double>() / total,
+                100 * ph[2].get<double>() / total, 100 * ph[3].get<double>() / total, 100 * ph[4].get<double>() / total,
+                100 * ph[5].get<double>() / total, r["peak_rss_bytes"].get<double>() / r["all_particles"].get<double>(),
+                cost / first_cost);
+  }
+  return 0;
+}
