@@ -127,7 +127,8 @@ void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& p
 
 void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Particles& particles,
                                 const std::array<double, 3>& origin, double time_s,
-                                const std::vector<sph::Vec3>& start_position, bool walls) {
+                                const std::vector<sph::Vec3>& start_position, bool walls,
+                                const std::vector<PointScalars>& extra) {
   const sph::ParticleKind wanted = walls ? sph::ParticleKind::wall : sph::ParticleKind::soil;
   std::vector<std::size_t> chosen;
   for (std::size_t i = 0; i < particles.size(); ++i)
@@ -137,7 +138,7 @@ void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Pa
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(static_cast<vtkIdType>(count));
   std::vector<double> velocity(3 * count), speed(count), displacement(3 * count), density(count), pressure(count),
-      stress(6 * count);
+      pore_pressure(count), stress(6 * count);
   vtkNew<vtkIntArray> material, id;
   material->SetName("material");
   material->SetNumberOfValues(static_cast<vtkIdType>(count));
@@ -158,6 +159,7 @@ void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Pa
     }
     density[n] = particles.density[i];
     pressure[n] = -sigma.trace() / 3.0;
+    pore_pressure[n] = particles.pore_pressure[i];
     const double voigt[6] = {sigma(0, 0), sigma(1, 1), sigma(2, 2), sigma(0, 1), sigma(1, 2), sigma(2, 0)};
     std::copy(voigt, voigt + 6, stress.begin() + static_cast<std::ptrdiff_t>(6 * n));
     material->SetValue(static_cast<vtkIdType>(n), particles.material[i]);
@@ -179,6 +181,13 @@ void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Pa
   data->AddArray(double_array("density_kg_m3", 1, density.data(), count));
   data->AddArray(double_array("pressure_Pa", 1, pressure.data(), count));
   data->AddArray(double_array("stress_Pa", 6, stress.data(), count));
+  data->AddArray(double_array("pore_pressure_Pa", 1, pore_pressure.data(), count));
+  std::vector<double> values(count);
+  for (const auto& [name, all] : extra) {
+    if (all.size() != particles.size()) throw Error("vtp '" + path.string() + "': field " + name + " has the wrong length");
+    for (std::size_t n = 0; n < count; ++n) values[n] = all[chosen[n]];
+    data->AddArray(double_array(name.c_str(), 1, values.data(), count));
+  }
   data->AddArray(material);
   data->AddArray(id);
   vtkNew<vtkDoubleArray> time;

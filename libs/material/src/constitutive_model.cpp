@@ -1,6 +1,7 @@
 #include "runout/material/constitutive_model.hpp"
 
 #include "runout/core/error.hpp"
+#include "runout/material/dilatancy_model.hpp"
 #include "runout/material/drucker_prager.hpp"
 #include "runout/material/linear_elastic.hpp"
 #include "runout/material/newtonian_fluid.hpp"
@@ -41,6 +42,8 @@ void register_models(ModelRegistry& registry) {
                [](const nlohmann::json& p) { return std::make_unique<DruckerPrager>(DruckerPrager::from_parameters(p)); });
   registry.add(NewtonianFluid::kMethodName, NewtonianFluid::declare_parameters(),
                [](const nlohmann::json& p) { return std::make_unique<NewtonianFluid>(NewtonianFluid::from_parameters(p)); });
+  registry.add(DilatancyModel::kMethodName, DilatancyModel::declare_parameters(),
+               [](const nlohmann::json& p) { return std::make_unique<DilatancyModel>(DilatancyModel::from_parameters(p)); });
 }
 
 }  // namespace runout::material

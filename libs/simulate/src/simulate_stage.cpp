@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -165,6 +166,41 @@ std::vector<SceneMaterial> parse_materials(const json& list, const std::string& 
   return materials;
 }
 
+/// A model that declares `initial_solid_fraction` (m0) takes it from the particles: the fill
+/// stage made their density (Eq. 11 of Liang et al. 2017) and geostatic stress for their m0,
+/// so a scene value that differs would start every particle out of its state. Each material
+/// id must carry one m0 (the fill gives each zone its own id).
+void bind_solid_fractions(std::vector<SceneMaterial>& materials, const ParticleSet& input,
+                          const std::vector<std::uint16_t>& material_index, const std::string& where,
+                          const std::string& source, const std::string& in_file) {
+  material::ModelRegistry registry;
+  material::register_models(registry);
+  constexpr const char* kKey = "initial_solid_fraction";
+  for (std::size_t k = 0; k < materials.size(); ++k) {
+    SceneMaterial& m = materials[k];
+    if (registry.parameters(m.model_name).find(kKey) == nullptr) continue;
+    double low = std::numeric_limits<double>::infinity(), high = -low;
+    for (std::size_t n = 0; n < input.size(); ++n)
+      if (material_index[n] == k) {
+        low = std::min(low, input.initial_solid_fraction[n]);
+        high = std::max(high, input.initial_solid_fraction[n]);
+      }
+    if (!(low <= high)) continue;  // no particle of this material
+    const std::string at = where + ": /materials/" + std::to_string(k) + "/parameters/" + kKey;
+    if (high - low > 1e-9)
+      throw InputDataError(in_file + ": particles of material id " + std::to_string(m.id) + " carry m0 from " + std::to_string(low) +
+                           " to " + std::to_string(high) + "; " + m.model_name + " needs one m0 per material id");
+    if (m.parameters.contains(kKey)) {
+      if (std::abs(m.parameters[kKey].get<double>() - low) > 1e-9)
+        throw ConfigError(at + ": " + std::to_string(m.parameters[kKey].get<double>()) + " differs from the particles' m0 " +
+                          std::to_string(low) + " (their density and stress were filled for it: re-run fill, or leave it out)");
+      continue;
+    }
+    m.parameters[kKey] = low;
+    m.model = registry.create(m.model_name, m.parameters, source + ": /materials/" + std::to_string(k) + "/parameters");
+  }
+}
+
 std::vector<sph::PlaneWall> parse_walls(const json& list, const std::string& where) {
   std::vector<sph::PlaneWall> walls;
   for (std::size_t k = 0; k < list.size(); ++k) {
@@ -261,11 +297,38 @@ ParticleSet final_particle_set(const sph::Particles& p, const ParticleSet& input
   return result;
 }
 
+/// The quantities the soil particles' models derive (dilatancy: m_s, K's, N, tan psi, sigma_e...),
+/// one array per name over all solver particles; particles whose model lacks a name get 0.
+std::vector<io::PointScalars> derived_fields(const sph::Particles& p, const std::vector<const material::ConstitutiveModel*>& models) {
+  std::vector<io::PointScalars> fields;
+  std::vector<std::vector<std::size_t>> slot(models.size());  // model -> field index of each of its names
+  for (std::size_t k = 0; k < models.size(); ++k)
+    for (const auto& name : models[k]->derived_field_names()) {
+      auto found = std::find_if(fields.begin(), fields.end(), [&](const auto& f) { return f.first == name; });
+      if (found == fields.end()) {
+        fields.push_back({name, std::vector<double>(p.size(), 0.0)});
+        found = fields.end() - 1;
+      }
+      slot[k].push_back(static_cast<std::size_t>(found - fields.begin()));
+    }
+  if (fields.empty()) return fields;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != sph::ParticleKind::soil || slot[p.material[i]].empty()) continue;
+    material::MaterialPoint point;
+    point.stress = p.stress[i];
+    point.density = p.density[i];
+    point.pore_pressure = p.pore_pressure[i];
+    const std::vector<double> values = models[p.material[i]]->derived_fields(point, p.velocity_gradient[i]);
+    for (std::size_t f = 0; f < values.size(); ++f) fields[slot[p.material[i]][f]].second[i] = values[f];
+  }
+  return fields;
+}
+
 /// First soil particle with a non-finite field, or nothing.
 std::optional<std::size_t> first_non_finite(const sph::Particles& p) {
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.kind[i] != sph::ParticleKind::soil) continue;
-    bool finite = std::isfinite(p.density[i]) && p.stress[i].allFinite();
+    bool finite = std::isfinite(p.density[i]) && std::isfinite(p.pore_pressure[i]) && p.stress[i].allFinite();
     for (int d = 0; d < 3; ++d) finite = finite && std::isfinite(p.position[i][d]) && std::isfinite(p.velocity[i][d]);
     if (!finite) return i;
   }
@@ -340,6 +403,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     material_index[n] = static_cast<std::uint16_t>(found - materials.begin());
     ++material_counts[material_index[n]];
   }
+  bind_solid_fractions(materials, input, material_index, where, context.config_source, in_file);
   double viscosity = 0.0;
   for (const auto& m : materials) {
     models.push_back(m.model.get());
@@ -410,12 +474,13 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       log.warning("simulate: material id " + std::to_string(materials[k].id) + ": particles' mean density " + std::to_string(mean) +
                   " kg/m^3 differs from the model's reference density " + std::to_string(reference) + " kg/m^3 by more than 2%");
   }
-  bool has_pore_pressure = false;
-  for (const double u : input.pore_pressure) has_pore_pressure = has_pore_pressure || u != 0.0;
-  if (has_pore_pressure)
+  bool has_static_pore_pressure = false;
+  for (std::size_t n = 0; n < input.size(); ++n)
+    has_static_pore_pressure = has_static_pore_pressure || (input.pore_pressure[n] != 0.0 && !models[material_index[n]]->evolves_pore_pressure());
+  if (has_static_pore_pressure)
     log.warning(terrain_path ? "simulate: the particles carry pore pressures: they lower the basal friction (effective normal "
-                               "stress); the constitutive models of this build act on total stress and keep them constant"
-                             : "simulate: the particles carry pore pressures, which the models of this build ignore (they act on "
+                               "stress); their materials' models act on total stress and keep them constant"
+                             : "simulate: the particles carry pore pressures, which their materials' models ignore (they act on "
                                "total stress); final_particles.h5 passes them through unchanged");
 
   sph::SolverSettings settings;
@@ -454,6 +519,14 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   wall_count += terrain_wall_count;
   const std::size_t soil_count = input.size();
 
+  // Dynamic relaxation runs each model's relaxation variant where it has one (the dilatancy
+  // model: drained elastic, pore pressure held; MODEL.md "Initial state").
+  std::vector<std::unique_ptr<material::ConstitutiveModel>> relaxation_variants;
+  std::vector<const material::ConstitutiveModel*> relaxation_models;
+  for (const auto& m : materials) {
+    relaxation_variants.push_back(m.model->for_relaxation());
+    relaxation_models.push_back(relaxation_variants.back() ? relaxation_variants.back().get() : m.model.get());
+  }
   double relaxation_damping = 0.0;
   if (relaxation_time > 0.0) {
     if (config.contains("relaxation_damping_per_s")) {
@@ -466,7 +539,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
         material::MaterialPoint point;
         point.stress = particles.stress[n];
         point.density = input.density[n];
-        speed = std::max(speed, models[material_index[n]]->wave_speed(point));
+        point.pore_pressure = input.pore_pressure[n];
+        speed = std::max(speed, relaxation_models[material_index[n]]->wave_speed(point));
       }
       const double height = high - low + dx;
       relaxation_damping = 2.0 * std::numbers::pi * speed / (2.0 * height);
@@ -599,7 +673,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   if (relaxation_time > 0.0 && progress.phase == "relaxation") {
     sph::SolverSettings damped = settings;
     damped.damping = relaxation_damping;
-    sph::Solver relaxation(particles, models, walls, damped);
+    sph::Solver relaxation(particles, relaxation_models, walls, damped);
     if (terrain) relaxation.attach_terrain(&*terrain, friction);
     relaxation.set_domain(domain);
     if (resumed_state) relaxation.restore(std::move(*resumed_state));
@@ -631,7 +705,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       throw Error("simulate: particle " + std::to_string(solver.particles().id[*bad]) + " has a non-finite state at t = " +
                   std::to_string(solver.status().time) + " s");
     write_atomically(work / snapshot_name(k), [&](const fs::path& path) {
-      io::write_solver_particles_vtp(path, solver.particles(), input.origin, solver.status().time, start_position);
+      io::write_solver_particles_vtp(path, solver.particles(), input.origin, solver.status().time, start_position, false,
+                                     derived_fields(solver.particles(), models));
     });
   };
   while (progress.next_snapshot < snapshot_times.size()) {

@@ -353,6 +353,7 @@ void Solver::refresh_sound_speeds() {
     material::MaterialPoint point;
     point.stress = p.stress[i];
     point.density = p.density[i];
+    point.pore_pressure = p.pore_pressure[i];
     sound_speed_[i] = models_[p.material[i]]->wave_speed(point);
   }
 }
@@ -367,8 +368,10 @@ void Solver::constitutive_update(double dt) {
     material::MaterialPoint point;
     point.stress = p.stress[i];
     point.density = p.density[i];
+    point.pore_pressure = p.pore_pressure[i];
     model.update(point, p.velocity_gradient[i], dt);
     p.stress[i] = point.stress;
+    p.pore_pressure[i] = point.pore_pressure;
     sound_speed_[i] = model.wave_speed(point);
   }
 }

@@ -31,11 +31,14 @@ void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& p
 /// vertices (`.vtp`, binary, LZ4) with velocity_m_s (3), speed_m_s, displacement_m (3; from
 /// `start_position`, indexed by particle id; omitted if empty), density_kg_m3, pressure_Pa
 /// (-tr(sigma)/3, compression positive), stress_Pa (6, Voigt xx yy zz xy yz zx, tension
-/// positive), material and id; `origin_m` and `time_s` in field data.
-/// 	hrows Error if VTK cannot write the file.
+/// positive), pore_pressure_Pa, material and id; `origin_m` and `time_s` in field data.
+/// `extra` arrays hold one value per solver particle (indexed like `particles`), e.g. the
+/// quantities a constitutive model derives; only the written particles' values are kept.
+/// \throws Error if VTK cannot write the file.
 void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Particles& particles,
                                 const std::array<double, 3>& origin, double time_s,
-                                const std::vector<sph::Vec3>& start_position, bool walls = false);
+                                const std::vector<sph::Vec3>& start_position, bool walls = false,
+                                const std::vector<PointScalars>& extra = {});
 
 /// One entry of a ParaView collection.
 struct CollectionEntry {

@@ -41,6 +41,17 @@ class ConstitutiveModel {
   /// Largest dynamic viscosity the model applies [Pa s], for the viscous time-step limit;
   /// 0 for rate-independent solids.
   virtual double dynamic_viscosity() const { return 0.0; }
+  /// True if update() advances `pore_pressure` (models without pore fluid leave it alone).
+  virtual bool evolves_pore_pressure() const { return false; }
+  /// The model dynamic relaxation uses before t = 0 (MODEL.md, "Initial state"), or nullptr
+  /// when it is this model itself.
+  virtual std::unique_ptr<ConstitutiveModel> for_relaxation() const { return nullptr; }
+  /// Names of the per-point quantities the model derives (for output); empty if none.
+  virtual std::vector<std::string> derived_field_names() const { return {}; }
+  /// Their values at `point` for the velocity gradient L, in the order of derived_field_names().
+  virtual std::vector<double> derived_fields(const MaterialPoint& /*point*/, const Matrix3& /*velocity_gradient*/) const {
+    return {};
+  }
 };
 
 /// Splits L into the strain rate D = sym(L) and the spin W = skew(L).
@@ -88,7 +99,7 @@ class ModelRegistry {
   std::vector<Entry> entries_;
 };
 
-/// Registers linear_elastic, drucker_prager and newtonian_fluid.
+/// Registers linear_elastic, drucker_prager, newtonian_fluid and liang2017_dilatancy.
 void register_models(ModelRegistry& registry);
 
 }  // namespace runout::material
