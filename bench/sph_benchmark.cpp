@@ -7,7 +7,10 @@
 // neighbour-list build (cells, reordering, lists) in steps: the timed steps reuse the lists
 // (Verlet skin), so the search share of a real run is that cost over its rebuild interval.
 //
-//   runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10]
+// With --model liang2017_dilatancy the column is the saturated fill of Liang et al. (2017),
+// Table 1 (hydrostatic pore pressure), so the constitutive share of the paper's model shows.
+//
+//   runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10] [--model drucker_prager|liang2017_dilatancy]
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -25,17 +28,23 @@
 #include <vector>
 
 #include "bench_support.hpp"
+#include "runout/material/dilatancy_model.hpp"
 #include "runout/material/drucker_prager.hpp"
 #include "runout/material/linear_elastic.hpp"
 #include "runout/sph/solver.hpp"
 
 namespace {
 
-int child(int n, int steps, const std::string& report) {
-  constexpr double kDx = 0.01, kRho = 2000.0;
-  const runout::material::DruckerPrager soil(runout::material::bulk_from_young(5e6, 0.3),
-                                             runout::material::shear_from_young(5e6, 0.3), kRho,
-                                             30.0 * 3.141592653589793 / 180.0, 0.0);
+int child(int n, int steps, const std::string& report, const std::string& model) {
+  constexpr double kDx = 0.01;
+  const runout::material::DruckerPrager drucker_prager(runout::material::bulk_from_young(5e6, 0.3),
+                                                       runout::material::shear_from_young(5e6, 0.3), 2000.0,
+                                                       30.0 * 3.141592653589793 / 180.0, 0.0);
+  const runout::material::DilatancyModel dilatancy(runout::material::DilatancyParameters{});
+  const bool saturated = model == runout::material::DilatancyModel::kMethodName;
+  const runout::material::ConstitutiveModel& soil = saturated ? static_cast<const runout::material::ConstitutiveModel&>(dilatancy)
+                                                              : drucker_prager;
+  const double kRho = soil.reference_density();
   runout::sph::Particles particles;
   for (int k = 0; k < 2 * n; ++k)
     for (int j = 0; j < n; ++j)
@@ -45,7 +54,8 @@ int child(int n, int steps, const std::string& report) {
         runout::material::Matrix3 stress = runout::material::Matrix3::Zero();
         stress(0, 0) = stress(1, 1) = 0.5 * vertical;
         stress(2, 2) = vertical;
-        particles.add_soil({(i + 0.5) * kDx, (j + 0.5) * kDx, z}, kRho * kDx * kDx * kDx, kRho, stress, 0);
+        const double pore = saturated ? -1000.0 * 9.81 * (2 * n * kDx - z) : 0.0;
+        particles.add_soil({(i + 0.5) * kDx, (j + 0.5) * kDx, z}, kRho * kDx * kDx * kDx, kRho, stress, 0, pore);
       }
   for (int k = -3; k < 0; ++k)
     for (int j = -n; j < 2 * n; ++j)
@@ -77,6 +87,7 @@ int child(int n, int steps, const std::string& report) {
                                  {"rebuilds", solver.status().neighbour_rebuilds},
                                  {"first_build_s", warm.neighbour_search},
                                  {"peak_rss_bytes", static_cast<double>(usage.ru_maxrss) * 1024.0},
+                                 {"model", model},
                                  {"threads", std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default"}};
   std::ofstream(report) << result.dump() << "\n";
   return 0;
@@ -92,16 +103,22 @@ std::vector<int> parse_list(const std::string& text) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 5 && std::string(argv[1]) == "--child") return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4]);
+  if (argc == 6 && std::string(argv[1]) == "--child") return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4], argv[5]);
   std::vector<int> sizes = {17, 37, 79}, steps = {200, 50, 10};
+  std::string model = runout::material::DruckerPrager::kMethodName;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     if (flag == "--sizes") sizes = parse_list(argv[i + 1]);
     else if (flag == "--steps") steps = parse_list(argv[i + 1]);
+    else if (flag == "--model") model = argv[i + 1];
     else {
       std::cerr << "runout_bench_sph: unknown flag " << flag << "\n";
       return 2;
     }
+  }
+  if (model != runout::material::DruckerPrager::kMethodName && model != runout::material::DilatancyModel::kMethodName) {
+    std::cerr << "runout_bench_sph: --model must be drucker_prager or liang2017_dilatancy\n";
+    return 2;
   }
   if (steps.size() != sizes.size()) {
     std::cerr << "runout_bench_sph: --steps needs one count per size\n";
@@ -115,7 +132,7 @@ int main(int argc, char** argv) {
   double first_cost = 0.0;
   for (std::size_t k = 0; k < sizes.size(); ++k) {
     const std::string report = (work / ("run_" + std::to_string(sizes[k]) + ".json")).string();
-    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report},
+    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report, model},
                                                 work / ("run_" + std::to_string(sizes[k]) + ".log"));
     if (run.exit_code != 0) {
       std::cerr << "runout_bench_sph: size " << sizes[k] << " failed\n";

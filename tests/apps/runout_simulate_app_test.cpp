@@ -28,7 +28,8 @@ constexpr double kDx = 0.01, kDensity = 2650.0, kGravity = 9.81;
 
 /// A column of nx x ny x nz particles at rest on z = 0 against the wall x = 0, with the
 /// geostatic stress sigma_zz = -rho g (H - z), sigma_xx = sigma_yy = K0 sigma_zz.
-void write_column(const fs::path& path, int nx, int ny, int nz, std::int32_t material = 0) {
+void write_column(const fs::path& path, int nx, int ny, int nz, std::int32_t material = 0, double density = kDensity,
+                  double water_density = 0.0) {
   runout::ParticleSet set;
   set.lattice_spacing = kDx;
   const double height = nz * kDx, k0 = 0.5;
@@ -38,13 +39,13 @@ void write_column(const fs::path& path, int nx, int ny, int nz, std::int32_t mat
         const double z = (k + 0.5) * kDx;
         set.position.push_back({(i + 0.5) * kDx, (j + 0.5) * kDx, z});
         set.volume.push_back(kDx * kDx * kDx);
-        set.mass.push_back(kDensity * kDx * kDx * kDx);
-        set.density.push_back(kDensity);
+        set.mass.push_back(density * kDx * kDx * kDx);
+        set.density.push_back(density);
         set.initial_solid_fraction.push_back(0.6);
         set.material.push_back(material);
-        const double vertical = -kDensity * kGravity * (height - z);
+        const double vertical = -density * kGravity * (height - z);
         set.stress.push_back({k0 * vertical, k0 * vertical, vertical, 0.0, 0.0, 0.0});
-        set.pore_pressure.push_back(0.0);
+        set.pore_pressure.push_back(-water_density * kGravity * (height - z));
       }
   runout::io::write_particles_hdf5(path, set, "test");
 }
@@ -248,6 +249,35 @@ TEST(RunoutSimulateApp, RunsOnATerrainWithoutLeaks) {
   EXPECT_GT(summary["scene"]["terrain_wall_particles"].get<int>(), 0);
   EXPECT_EQ(summary["inputs"]["terrain"]["triangles"], 14 * 9 * 2);
   EXPECT_EQ(summary["figures"]["mass_kg"]["start"], summary["figures"]["mass_kg"]["end"]);
+}
+
+// The dilatancy model of Liang et al. (2017) in a scene: m0 comes from the particles, the
+// relaxation runs its drained variant, and the snapshots carry the quantities it derives.
+TEST(RunoutSimulateApp, RunsTheDilatancyModelAndWritesItsFields) {
+  const auto folder = runout::test::temp_path("simulate_app_dilatancy");
+  const double m0 = 0.6, density = 2650.0 * m0 + 1000.0 * (1.0 - m0);  // Eq. 11
+  write_column(folder / "particles.h5", 6, 4, 8, 0, density, 1000.0);
+  json config = scene_config(folder / "particles.h5", folder / "out", 0.004);
+  config["materials"] = {{{"id", 0}, {"model", "liang2017_dilatancy"}, {"parameters", json::object()}}};
+  config["relaxation_time_s"] = 0.002;
+  const auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  EXPECT_EQ(result.errors.find("reference density"), std::string::npos) << "rho0 of m0 = 0.6 is the particles' density";
+  std::ifstream snapshot(folder / "out" / "snapshot_0004.vtp", std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(snapshot)), std::istreambuf_iterator<char>());
+  for (const char* field : {"tan_psi", "effective_mean_stress_Pa", "Kt_Pa", "pore_pressure_Pa", "solid_fraction"})
+    EXPECT_NE(text.find(std::string("Name=\"") + field + "\""), std::string::npos) << field;
+  const auto final_particles = runout::io::read_particles_hdf5(folder / "out" / "final_particles.h5");
+  double lowest = 0.0;
+  for (const double u : final_particles.pore_pressure) lowest = std::min(lowest, u);
+  EXPECT_LT(lowest, -0.5 * 1000.0 * kGravity * 8 * kDx) << "the pore pressure is carried through";
+
+  // A scene m0 that contradicts the particles' is a configuration error.
+  config["materials"][0]["parameters"]["initial_solid_fraction"] = 0.57;
+  config["output"] = (folder / "bad_out").string();
+  const auto path = write_config(folder, "bad.json", config);
+  runout::test::expect_input_error({"simulate", "-c", path.string()}, {"/materials/0/parameters/initial_solid_fraction", "0.6"},
+                                   folder / "bad_out");
 }
 
 TEST(RunoutSimulateApp, BadTerrainInputsGiveOneLineErrors) {

@@ -6,12 +6,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <numbers>
 #include <random>
 
 #include "runout/core/error.hpp"
 #include "runout/material/constitutive_model.hpp"
 #include "runout/material/dilatancy_model.hpp"
+#include "support.hpp"
 
 namespace {
 
@@ -55,6 +57,31 @@ TEST(DilatancyModel, RegistryCreatesItWithThePapersDefaults) {
   EXPECT_THROW(registry.create("liang2017_dilatancy", {{"initial_solid_fraction", 1.2}}, "scene.json"), runout::ConfigError);
   EXPECT_THROW(registry.create("liang2017_dilatancy", {{"reference_stress_pa", 4.5e6}}, "scene.json"), runout::ConfigError);
   EXPECT_THROW(registry.create("liang2017_dilatancy", {{"porosity", 0.4}}, "scene.json"), runout::ConfigError);
+}
+
+// The bundled material (data/materials/shenzhen_landfill.json) is Table 1 of the paper.
+TEST(DilatancyModel, BundledMaterialIsTable1) {
+  const auto entry = nlohmann::json::parse(std::ifstream(runout::test::data_path("materials/shenzhen_landfill.json")));
+  runout::material::ModelRegistry registry;
+  runout::material::register_models(registry);
+  const auto model = registry.create(entry.at("model"), entry.at("parameters"), "shenzhen_landfill.json");
+  const auto& p = dynamic_cast<const DilatancyModel&>(*model).parameters();
+  EXPECT_EQ(p.initial_solid_fraction, 0.57);
+  EXPECT_EQ(p.reference_stress, -4.5e6);
+  EXPECT_EQ(p.water_bulk_modulus, 2.15e9);
+  EXPECT_EQ(p.grain_bulk_modulus, 215e9);
+  EXPECT_EQ(p.critical_solid_fraction, 0.64);
+  EXPECT_EQ(p.dilatancy_calibration, 1.0);
+  EXPECT_EQ(p.grain_diameter, 0.01);
+  EXPECT_EQ(p.fluid_viscosity, 0.001);
+  EXPECT_EQ(p.compressibility_coefficient, 0.4);
+  EXPECT_EQ(p.cohesion, 12e3);
+  EXPECT_EQ(p.shear_modulus, 6e6);
+  EXPECT_EQ(p.grain_density, 2650.0);
+  EXPECT_NEAR(p.friction_angle, std::numbers::pi / 6, 1e-15);
+  EXPECT_EQ(p.atmospheric_pressure, -1e5);
+  EXPECT_EQ(p.water_density, 1000.0);
+  EXPECT_TRUE(p.dilatancy && p.excess_pore_pressure);
 }
 
 // Test 1. At 10 m depth in the saturated fill of Table 1 (m0 = 0.57), K0 = 1 - sin 30 = 0.5:
