@@ -185,4 +185,27 @@ TEST(NewtonianFluid, TaitPressureAndViscousStress) {
   EXPECT_DOUBLE_EQ(model.wave_speed(rest), 20.0);
 }
 
+// Bingham (Papanastasiou-regularised): in simple shear v_x = g y the shear stress is
+// tau_y (1 - exp(-m g)) + mu g; well above 1/m it is the Bingham law tau_y + mu g.
+TEST(NewtonianFluid, BinghamShearStressFollowsTheRegularisedLaw) {
+  const double yield = 500.0, viscosity = 2.0, regularisation = 100.0;
+  const runout::material::NewtonianFluid model(1000.0, 20.0, viscosity, 7.0, yield, regularisation);
+  for (const double rate : {1e-4, 1e-2, 0.1, 10.0}) {
+    MaterialPoint point;
+    point.density = 1000.0;
+    Matrix3 gradient = Matrix3::Zero();
+    gradient(0, 1) = rate;
+    model.update(point, gradient, 1e-4);
+    const double expected = yield * (1.0 - std::exp(-regularisation * rate)) + viscosity * rate;
+    EXPECT_NEAR(point.stress(0, 1), expected, 1e-9 * expected) << rate;
+  }
+  MaterialPoint fast;
+  fast.density = 1000.0;
+  Matrix3 gradient = Matrix3::Zero();
+  gradient(0, 1) = 10.0;
+  model.update(fast, gradient, 1e-4);
+  EXPECT_NEAR(fast.stress(0, 1), yield + viscosity * 10.0, 1e-9 * yield) << "exp(-1000) is 0: the Bingham law";
+  EXPECT_DOUBLE_EQ(model.dynamic_viscosity(), viscosity + yield * regularisation);
+}
+
 }  // namespace

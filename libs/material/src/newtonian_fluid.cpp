@@ -6,10 +6,14 @@
 
 namespace runout::material {
 
-NewtonianFluid::NewtonianFluid(double density, double sound_speed, double viscosity, double exponent)
-    : density_(density), sound_speed_(sound_speed), viscosity_(viscosity), exponent_(exponent) {
+NewtonianFluid::NewtonianFluid(double density, double sound_speed, double viscosity, double exponent, double yield_stress,
+                               double regularisation)
+    : density_(density), sound_speed_(sound_speed), viscosity_(viscosity), exponent_(exponent), yield_stress_(yield_stress),
+      regularisation_(regularisation) {
   if (!(density > 0) || !(sound_speed > 0) || !(viscosity >= 0) || !(exponent >= 1))
     throw ConfigError("newtonian_fluid: density and sound speed must be positive, viscosity >= 0, exponent >= 1");
+  if (!(yield_stress >= 0) || !(regularisation > 0))
+    throw ConfigError("newtonian_fluid: yield stress must be >= 0 and the regularisation > 0");
 }
 
 core::OptionSet NewtonianFluid::declare_parameters() {
@@ -20,12 +24,17 @@ core::OptionSet NewtonianFluid::declare_parameters() {
       .set_minimum(0.0, true);
   options.add("viscosity_pa_s", core::OptionType::number, "Dynamic viscosity mu").set_default(1e-3).set_minimum(0.0);
   options.add("exponent", core::OptionType::number, "Tait exponent gamma").set_default(7.0).set_minimum(1.0);
+  options.add("yield_stress_pa", core::OptionType::number, "Bingham yield stress tau_y (0: Newtonian)").set_default(0.0).set_minimum(0.0);
+  options.add("regularisation_s", core::OptionType::number, "Papanastasiou exponent m of the Bingham regularisation")
+      .set_default(100.0)
+      .set_minimum(0.0, true);
   return options;
 }
 
 NewtonianFluid NewtonianFluid::from_parameters(const nlohmann::json& p) {
   return NewtonianFluid(p.at("density_kg_m3").get<double>(), p.at("sound_speed_m_s").get<double>(),
-                        p.at("viscosity_pa_s").get<double>(), p.at("exponent").get<double>());
+                        p.at("viscosity_pa_s").get<double>(), p.at("exponent").get<double>(), p.at("yield_stress_pa").get<double>(),
+                        p.at("regularisation_s").get<double>());
 }
 
 double NewtonianFluid::pressure(double density) const {
@@ -33,10 +42,19 @@ double NewtonianFluid::pressure(double density) const {
   return stiffness * (std::pow(density / density_, exponent_) - 1.0);
 }
 
+double NewtonianFluid::effective_viscosity(double shear_rate) const {
+  if (yield_stress_ == 0.0) return viscosity_;
+  // (1 - exp(-m g)) / g -> m as g -> 0; expm1 keeps it accurate for small m g.
+  const double x = regularisation_ * shear_rate;
+  const double factor = x > 1e-12 ? -std::expm1(-x) / shear_rate : regularisation_;
+  return viscosity_ + yield_stress_ * factor;
+}
+
 void NewtonianFluid::update(MaterialPoint& point, const Matrix3& velocity_gradient, double) const {
   const Matrix3 strain_rate = 0.5 * (velocity_gradient + velocity_gradient.transpose());
   const Matrix3 deviatoric = strain_rate - strain_rate.trace() / 3.0 * Matrix3::Identity();
-  point.stress = -pressure(point.density) * Matrix3::Identity() + 2.0 * viscosity_ * deviatoric;
+  const double shear_rate = std::sqrt(2.0 * deviatoric.squaredNorm());
+  point.stress = -pressure(point.density) * Matrix3::Identity() + 2.0 * effective_viscosity(shear_rate) * deviatoric;
 }
 
 double NewtonianFluid::wave_speed(const MaterialPoint& point) const {

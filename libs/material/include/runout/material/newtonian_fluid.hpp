@@ -5,6 +5,12 @@
 /// (Tait's equation as in Monaghan 1994, "Simulating free surface flows with SPH", J. Comput.
 /// Phys. 110:399, doi:10.1006/jcph.1994.1034). c0 is a numerical speed of sound, chosen at
 /// least ten times the largest flow speed so that density varies by under 1%.
+///
+/// With a yield stress tau_y > 0 it is a Bingham fluid, regularised after Papanastasiou (1987),
+/// "Flows of materials with yield", J. Rheol. 31:385, doi:10.1122/1.549926:
+///   mu_eff = mu + tau_y (1 - exp(-m gamma_e)) / gamma_e, gamma_e = sqrt(2 dev(D):dev(D))
+/// (gamma_e = |dv_x/dy| in simple shear), so the shear stress is tau_y + mu gamma_e where
+/// m gamma_e >> 1 and the fluid is a very viscous one (mu + tau_y m) near rest.
 
 #include "runout/material/constitutive_model.hpp"
 
@@ -13,7 +19,8 @@ namespace runout::material {
 class NewtonianFluid final : public ConstitutiveModel {
  public:
   static constexpr const char* kMethodName = "newtonian_fluid";
-  NewtonianFluid(double density, double sound_speed, double viscosity, double exponent);
+  NewtonianFluid(double density, double sound_speed, double viscosity, double exponent, double yield_stress = 0.0,
+                 double regularisation = 100.0);
   static core::OptionSet declare_parameters();
   static NewtonianFluid from_parameters(const nlohmann::json& parameters);
 
@@ -24,10 +31,13 @@ class NewtonianFluid final : public ConstitutiveModel {
   /// Tait pressure at `density` [Pa] (positive in compression).
   double pressure(double density) const;
   double viscosity() const { return viscosity_; }
-  double dynamic_viscosity() const override { return viscosity_; }
+  /// mu + tau_y m: the regularised Bingham fluid's viscosity at rest, its largest.
+  double dynamic_viscosity() const override { return viscosity_ + yield_stress_ * regularisation_; }
+  /// mu_eff at the engineering shear rate gamma_e [1/s] [Pa s].
+  double effective_viscosity(double shear_rate) const;
 
  private:
-  double density_, sound_speed_, viscosity_, exponent_;
+  double density_, sound_speed_, viscosity_, exponent_, yield_stress_, regularisation_;
 };
 
 }  // namespace runout::material
