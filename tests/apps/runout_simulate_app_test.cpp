@@ -280,6 +280,49 @@ TEST(RunoutSimulateApp, RunsTheDilatancyModelAndWritesItsFields) {
                                    folder / "bad_out");
 }
 
+/// A GeoJSON square [x0, x1] x [y0, y1] in UTM 33N (the test terrain's CRS).
+fs::path write_square(const fs::path& path, double x0, double x1, double y0, double y1) {
+  const json square = {{"type", "FeatureCollection"},
+                       {"crs", {{"type", "name"}, {"properties", {{"name", "urn:ogc:def:crs:EPSG::32633"}}}}},
+                       {"features",
+                        {{{"type", "Feature"},
+                          {"properties", json::object()},
+                          {"geometry", {{"type", "Polygon"}, {"coordinates", {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}, {x0, y0}}}}}}}}}};
+  std::ofstream(path) << square.dump();
+  return path;
+}
+
+TEST(RunoutSimulateApp, TakesFrictionZonesFromPolygons) {
+  const auto folder = runout::test::temp_path("simulate_app_zones");
+  write_column(folder / "particles.h5", 6, 4, 8);
+  json config = terrain_config(folder / "particles.h5", write_flat_terrain(folder, 0.0), folder / "out");
+  config["friction_zones"] = {{{"polygons", write_square(folder / "zone.geojson", -0.05, 0.1, -0.05, 0.1).string()},
+                               {"basal_friction_deg", 40.0}}};
+  const auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = json::parse(std::ifstream(folder / "out" / "simulate.json"));
+  ASSERT_EQ(summary["inputs"]["friction_zones"].size(), 1u);
+  EXPECT_NEAR(summary["inputs"]["friction_zones"][0]["basal_friction_deg"].get<double>(), 40.0, 1e-12);
+
+  const auto out = folder / "bad_out";
+  config["output"] = out.string();
+  const auto expect_error = [&](const json& bad, const std::vector<std::string>& fragments) {
+    runout::test::expect_input_error({"simulate", "-c", write_config(folder, "bad.json", bad).string()}, fragments, out);
+  };
+  json bad = config;
+  bad["friction_zones"][0]["polygons"] = (folder / "missing.geojson").string();
+  expect_error(bad, {"missing.geojson"});
+  bad = config;
+  bad["friction_zones"][0]["basal_friction_deg"] = 95.0;
+  expect_error(bad, {"/friction_zones/0/basal_friction_deg", "outside (0, 90)"});
+  bad = config;
+  bad["friction_zones"][0]["friction"] = 20.0;
+  expect_error(bad, {"/friction_zones/0", "friction"});
+  bad = config;
+  bad["friction_zones"][0]["basal_friction_weakened_deg"] = 20.0;
+  expect_error(bad, {"/friction_zones/0/weakening_speed_m_s"});
+}
+
 TEST(RunoutSimulateApp, BadTerrainInputsGiveOneLineErrors) {
   const auto folder = runout::test::temp_path("simulate_app_terrain_bad");
   write_column(folder / "particles.h5", 6, 4, 8);

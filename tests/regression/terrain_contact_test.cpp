@@ -9,6 +9,7 @@
 #include <cmath>
 #include <iostream>
 #include <numbers>
+#include <tuple>
 #include <vector>
 
 #include "runout/material/linear_elastic.hpp"
@@ -49,7 +50,8 @@ struct BlockRun {
 /// A block of nx x 4 x nz particles resting on the slope, geostatic normal stress, pore
 /// pressure u = r_u sigma_nn (renewed every step), sliding for `duration`; fits s(t) = s0 + v0 t + a t^2 / 2 to the
 /// centre of mass along the slope sampled every 0.02 s after `settle`.
-BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx, int nz, double duration, double settle) {
+BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx, int nz, double duration, double settle,
+               const runout::sph::FrictionZones* zones = nullptr) {
   const double theta = radians(theta_deg);
   const Vec3 along = {std::cos(theta), 0.0, -std::sin(theta)}, normal = {std::sin(theta), 0.0, std::cos(theta)};
   const double height = nz * kDx;
@@ -83,6 +85,7 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = radians(friction_deg);
   solver.attach_terrain(&terrain, friction);
+  if (zones != nullptr) solver.set_friction_zones(*zones);
 
   const auto centre = [&]() {
     const auto& p = solver.particles();
@@ -172,6 +175,42 @@ TEST(TerrainContact, FrictionlessBlockAcceleratesWithGravity) {
   std::cout << "frictionless thick block: acceleration " << run.acceleration << " m/s^2 against " << expected << "\n";
   EXPECT_NEAR(run.acceleration, expected, 0.01 * expected) << "the terrain must resist no shear of its own";
   EXPECT_EQ(run.status.terrain_violations, 0u);
+}
+
+// Friction by zone: the scene's law is 10 deg, a zone of 25 deg covers x in [-1, 3] (where
+// the block slides, x < 2.5 m over the run); the block must follow the zone's law. With the
+// zone moved downslope (x in [4, 6]) it follows the scene's.
+TEST(TerrainContact, FrictionFollowsTheZoneUnderTheParticle) {
+  const double theta = radians(35.0);
+  const auto law = [](double degrees) {
+    runout::sph::BasalFriction f;
+    f.static_angle_rad = f.weakened_angle_rad = radians(degrees);
+    return f;
+  };
+  const auto zones_over = [&](double x0, double x1) {
+    runout::sph::FrictionZones zones;
+    zones.laws = {law(10.0), law(25.0)};
+    zones.west = -1.0;
+    zones.north = 2.0;
+    zones.cell = 0.1;
+    zones.columns = 80;
+    zones.rows = 40;
+    zones.law_index.assign(80 * 40, 0);
+    for (int row = 0; row < zones.rows; ++row)
+      for (int column = 0; column < zones.columns; ++column) {
+        const double x = zones.west + (column + 0.5) * zones.cell;
+        if (x >= x0 && x <= x1) zones.law_index[row * zones.columns + column] = 1;
+      }
+    return zones;
+  };
+  for (const auto& [x0, x1, degrees] : {std::tuple{-1.0, 3.0, 25.0}, std::tuple{4.0, 6.0, 10.0}}) {
+    const auto zones = zones_over(x0, x1);
+    const double expected = kGravity * (std::sin(theta) - std::tan(radians(degrees)) * std::cos(theta));
+    const BlockRun run = slide(35.0, 10.0, 0.0, 10, 1, 0.6, 0.1, &zones);
+    std::cout << "zone over x in [" << x0 << ", " << x1 << "]: acceleration " << run.acceleration << " m/s^2 against "
+              << expected << " (" << degrees << " deg law, " << 100.0 * (run.acceleration - expected) / expected << "%)\n";
+    EXPECT_NEAR(run.acceleration, expected, 0.03 * expected);
+  }
 }
 
 }  // namespace

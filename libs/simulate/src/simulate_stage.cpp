@@ -24,6 +24,7 @@
 #include "runout/io/vtk_writer.hpp"
 #include "runout/material/constitutive_model.hpp"
 #include "runout/sph/solver.hpp"
+#include "runout/terrain/polygon.hpp"
 #include "runout/sph/wall_particles.hpp"
 
 namespace runout::simulate {
@@ -61,6 +62,9 @@ core::OptionSet declare_options() {
       .set_maximum(90.0, true);
   options.add("weakening_speed_m_s", OptionType::number, "U_w of mu(U) = mu_w + (mu_s - mu_w) / (1 + U / U_w); required with weakening")
       .set_minimum(0.0, true);
+  options.add("friction_zones", OptionType::array,
+              "Zones of other basal friction: [{\"polygons\": vector file, \"basal_friction_deg\": ..., optional "
+              "\"basal_friction_weakened_deg\", \"weakening_speed_m_s\"}]; the first zone listed that holds a point wins");
   options.add("domain_min_m", OptionType::array, "Lower corner [x, y, z] of the box that wall particles cover (local frame)").set_required();
   options.add("domain_max_m", OptionType::array, "Upper corner [x, y, z] of that box (local frame)").set_required();
   options.add("end_time_s", OptionType::number, "Simulated time to run to after t = 0").set_required().set_minimum(0.0, true);
@@ -164,6 +168,79 @@ std::vector<SceneMaterial> parse_materials(const json& list, const std::string& 
     materials.push_back(std::move(material));
   }
   return materials;
+}
+
+/// One basal friction law from a JSON object with basal_friction_deg and, for weakening,
+/// basal_friction_weakened_deg and weakening_speed_m_s (the keys of the scene itself).
+sph::BasalFriction friction_law(const json& entry, const std::string& at) {
+  const auto angle = [&](const char* key, bool required) -> std::optional<double> {
+    if (!entry.contains(key)) {
+      if (required) throw ConfigError(at + "/" + key + ": required");
+      return std::nullopt;
+    }
+    if (!entry[key].is_number()) throw ConfigError(at + "/" + key + ": must be a number");
+    const double value = entry[key].get<double>();
+    if (!(value > 0.0 && value < 90.0)) throw ConfigError(at + "/" + key + ": " + std::to_string(value) + " is outside (0, 90) deg");
+    return value;
+  };
+  sph::BasalFriction law;
+  law.static_angle_rad = units::deg_to_rad(*angle("basal_friction_deg", true));
+  const auto weakened = angle("basal_friction_weakened_deg", false);
+  law.weakened_angle_rad = weakened ? units::deg_to_rad(*weakened) : law.static_angle_rad;
+  if (law.weakened_angle_rad > law.static_angle_rad) throw ConfigError(at + "/basal_friction_weakened_deg: exceeds basal_friction_deg");
+  const bool weakening = law.weakened_angle_rad < law.static_angle_rad;
+  if (weakening != entry.contains("weakening_speed_m_s"))
+    throw ConfigError(at + "/weakening_speed_m_s: needed exactly when basal_friction_weakened_deg < basal_friction_deg");
+  if (weakening) {
+    if (!entry["weakening_speed_m_s"].is_number() || !(entry["weakening_speed_m_s"].get<double>() > 0.0))
+      throw ConfigError(at + "/weakening_speed_m_s: must be a positive number");
+    law.weakening_speed = entry["weakening_speed_m_s"].get<double>();
+  }
+  return law;
+}
+
+/// The friction zones of the scene as the solver's grid (cells of dx / 2 over the domain's
+/// plan; a cell takes the first zone, in list order, that holds its centre).
+sph::FrictionZones friction_zones(const json& list, const sph::BasalFriction& outside, const TriangleMesh& mesh,
+                                  const sph::Box3& domain, double dx, const std::string& where, json& inputs) {
+  sph::FrictionZones zones;
+  zones.laws = {outside};
+  std::vector<terrain::PolygonSet> shapes;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const std::string at = where + ": /friction_zones/" + std::to_string(k);
+    const json& entry = list[k];
+    if (!entry.is_object()) throw ConfigError(at + ": must be an object");
+    check_keys(entry, {"polygons", "basal_friction_deg", "basal_friction_weakened_deg", "weakening_speed_m_s"}, at);
+    if (!entry.contains("polygons") || !entry["polygons"].is_string()) throw ConfigError(at + "/polygons: required path of a vector file");
+    zones.laws.push_back(friction_law(entry, at));
+    const std::string path = entry["polygons"].get<std::string>();
+    std::vector<terrain::Ring> rings = terrain::read_polygon_rings(path, "friction zone " + std::to_string(k), mesh.crs_wkt);
+    if (rings.empty()) throw InputDataError("friction zone " + std::to_string(k) + " '" + path + "': holds no polygon");
+    for (auto& ring : rings)
+      for (auto& point : ring) {
+        point[0] -= mesh.origin[0];
+        point[1] -= mesh.origin[1];
+      }
+    shapes.emplace_back(std::move(rings));
+    inputs.push_back({{"polygons", path}, {"basal_friction_deg", units::rad_to_deg(zones.laws.back().static_angle_rad)}});
+  }
+  zones.cell = 0.5 * dx;
+  zones.west = domain.min[0];
+  zones.north = domain.max[1];
+  zones.columns = static_cast<int>(std::ceil((domain.max[0] - domain.min[0]) / zones.cell));
+  zones.rows = static_cast<int>(std::ceil((domain.max[1] - domain.min[1]) / zones.cell));
+  if (static_cast<double>(zones.columns) * zones.rows > 4e8)
+    throw ConfigError(where + ": /friction_zones: the domain's plan needs over 4e8 cells of dx / 2");
+  zones.law_index.assign(static_cast<std::size_t>(zones.columns) * static_cast<std::size_t>(zones.rows), 0);
+  io::GridGeometry grid;
+  grid.columns = zones.columns;
+  grid.rows = zones.rows;
+  grid.origin_x = zones.west;
+  grid.origin_y = zones.north;
+  grid.cell_width = grid.cell_height = zones.cell;
+  // The last zone first, so that earlier ones overwrite it.
+  for (std::size_t k = shapes.size(); k-- > 0;) shapes[k].rasterise(grid, zones.law_index, static_cast<std::uint8_t>(k + 1));
+  return zones;
 }
 
 /// A model that declares `initial_solid_fraction` (m0) takes it from the particles: the fill
@@ -360,19 +437,11 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   const std::vector<sph::PlaneWall> walls = parse_walls(config.value("walls", json::array()), where);
   const auto terrain_path = core::optional_text(config, "terrain");
   if (walls.empty() && !terrain_path) throw ConfigError(where + ": give terrain or walls (the soil needs a boundary)");
-  sph::BasalFriction friction;
-  friction.static_angle_rad = units::deg_to_rad(config.at("basal_friction_deg").get<double>());
-  friction.weakened_angle_rad = config.contains("basal_friction_weakened_deg")
-                                    ? units::deg_to_rad(config.at("basal_friction_weakened_deg").get<double>())
-                                    : friction.static_angle_rad;
-  if (friction.weakened_angle_rad > friction.static_angle_rad)
-    throw ConfigError(where + ": /basal_friction_weakened_deg: exceeds basal_friction_deg");
+  const sph::BasalFriction friction = friction_law(config, where + ": ");
   const bool weakening = friction.weakened_angle_rad < friction.static_angle_rad;
-  if (weakening != config.contains("weakening_speed_m_s"))
-    throw ConfigError(where + ": /weakening_speed_m_s: needed exactly when basal_friction_weakened_deg < basal_friction_deg");
-  if (weakening) friction.weakening_speed = config.at("weakening_speed_m_s").get<double>();
-  if (!terrain_path && (config.contains("basal_friction_weakened_deg") || config.contains("weakening_speed_m_s")))
-    throw ConfigError(where + ": /basal_friction_weakened_deg, /weakening_speed_m_s: only with terrain");
+  if (!terrain_path && (config.contains("basal_friction_weakened_deg") || config.contains("weakening_speed_m_s") ||
+                        config.contains("friction_zones")))
+    throw ConfigError(where + ": /basal_friction_weakened_deg, /weakening_speed_m_s, /friction_zones: only with terrain");
   sph::Box3 domain{vector_of(config.at("domain_min_m"), where + ": /domain_min_m"),
                    vector_of(config.at("domain_max_m"), where + ": /domain_max_m")};
   for (int d = 0; d < 3; ++d)
@@ -421,6 +490,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   }
   std::optional<sph::TerrainSurface> terrain;
   json terrain_inputs = nullptr;
+  std::optional<sph::FrictionZones> zones;
+  json zone_inputs = json::array();
   if (terrain_path) {
     const TriangleMesh mesh = io::read_terrain_hdf5(*terrain_path);
     const std::string in_terrain = "terrain '" + *terrain_path + "'";
@@ -457,6 +528,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
                            std::to_string(*first_below) + " at " + world(*first_below) + ")");
     terrain_inputs = {{"path", *terrain_path}, {"triangles", terrain->input_triangle_count()},
                       {"triangles_over_domain", terrain->triangle_count()}};
+    if (config.contains("friction_zones"))
+      zones = friction_zones(config.at("friction_zones"), friction, mesh, domain, dx, where, zone_inputs);
   }
   // The solver integrates the particles' density; a model whose reference density differs
   // much from it starts out of equilibrium (e.g. a Tait fluid) -- say so.
@@ -675,6 +748,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     damped.damping = relaxation_damping;
     sph::Solver relaxation(particles, relaxation_models, walls, damped);
     if (terrain) relaxation.attach_terrain(&*terrain, friction);
+    if (zones) relaxation.set_friction_zones(*zones);
     relaxation.set_domain(domain);
     if (resumed_state) relaxation.restore(std::move(*resumed_state));
     resumed_state.reset();
@@ -698,6 +772,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   // ---- 5. The run. ----------------------------------------------------------------------------
   sph::Solver solver(released, models, walls, settings);
   if (terrain) solver.attach_terrain(&*terrain, friction);
+  if (zones) solver.set_friction_zones(*zones);
   solver.set_domain(domain);
   if (resumed_state) solver.restore(std::move(*resumed_state));
   const auto write_snapshot = [&](std::size_t k) {
@@ -768,7 +843,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
 
   json summary = core::summary_header("simulate", context);
   summary.update({
-      {"inputs", {{"particles", {{"path", particles_path}, {"particles", soil_count}, {"dx_m", dx}}}, {"terrain", terrain_inputs}}},
+      {"inputs", {{"particles", {{"path", particles_path}, {"particles", soil_count}, {"dx_m", dx}}}, {"terrain", terrain_inputs},
+                  {"friction_zones", zone_inputs}}},
       {"parameters", config},
       {"scene",
        {{"materials", material_list},

@@ -30,6 +30,25 @@ double BasalFriction::coefficient(double speed) const {
   return weak + (strong - weak) / (1.0 + speed / weakening_speed);
 }
 
+const BasalFriction& FrictionZones::at(double x, double y) const {
+  const double column = std::floor((x - west) / cell), row = std::floor((north - y) / cell);
+  if (!(column >= 0.0 && column < columns && row >= 0.0 && row < rows)) return laws[0];
+  return laws[law_index[static_cast<std::size_t>(row) * static_cast<std::size_t>(columns) + static_cast<std::size_t>(column)]];
+}
+
+void Solver::set_friction_zones(FrictionZones zones) {
+  if (started_) throw std::logic_error("sph solver: set the friction zones before the first step");
+  if (terrain_ == nullptr) throw std::logic_error("sph solver: friction zones need the terrain");
+  if (zones.laws.empty() || zones.laws.size() > 256 || !(zones.cell > 0) || zones.columns <= 0 || zones.rows <= 0 ||
+      zones.law_index.size() != static_cast<std::size_t>(zones.columns) * static_cast<std::size_t>(zones.rows))
+    throw std::invalid_argument("sph solver: friction zones need 1-256 laws and a complete grid");
+  for (const auto& law : zones.laws)
+    if (!(law.weakening_speed > 0)) throw std::invalid_argument("sph solver: the weakening speed must be positive");
+  for (const auto index : zones.law_index)
+    if (index >= zones.laws.size()) throw std::invalid_argument("sph solver: a friction zone cell names no law");
+  friction_zones_ = std::move(zones);
+}
+
 void Solver::attach_terrain(const TerrainSurface* surface, BasalFriction friction) {
   if (started_) throw std::logic_error("sph solver: attach the terrain before the first step");
   if (!(settings_.particle_spacing > 0)) throw std::invalid_argument("sph solver: terrain contact needs the particle spacing");
@@ -486,7 +505,8 @@ void Solver::apply_basal_friction(double dt) {
     if (speed == 0.0) continue;
     // Coulomb: |tangential force| <= mu N over the half step; static friction stops the
     // particle rather than reversing it.
-    const double change = friction_.coefficient(speed) * effective_push * dt;
+    const BasalFriction& law = friction_zones_.laws.empty() ? friction_ : friction_zones_.at(p.position[i][0], p.position[i][1]);
+    const double change = law.coefficient(speed) * effective_push * dt;
     const double keep = change >= speed ? 0.0 : 1.0 - change / speed;
     for (int d = 0; d < 3; ++d) v[d] = along_normal * n[d] + keep * tangential[d];
   }

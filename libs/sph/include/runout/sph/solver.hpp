@@ -52,6 +52,18 @@ struct BasalFriction {
   double coefficient(double speed) const;
 };
 
+/// Basal friction that varies over the plan: a north-up grid whose cells hold the index of
+/// their law (0: `laws[0]`, the law outside every zone). Built by the scene from polygons.
+struct FrictionZones {
+  std::vector<BasalFriction> laws;
+  double west = 0.0, north = 0.0;  ///< grid corner [m]
+  double cell = 1.0;               ///< cell size [m]
+  int columns = 0, rows = 0;
+  std::vector<std::uint8_t> law_index;  ///< rows x columns, row 0 at the north edge
+  /// The law at (x, y); laws[0] off the grid.
+  const BasalFriction& at(double x, double y) const;
+};
+
 /// Kernel choice.
 enum class KernelType { wendland_c2, cubic_spline };
 
@@ -155,6 +167,10 @@ class Solver {
   /// (wall index kTerrainWall) take the normal part of the extrapolated stress only, so that
   /// the basal shear is the friction law's alone. Call before the first step.
   void attach_terrain(const TerrainSurface* surface, BasalFriction friction);
+  /// Replaces the terrain's single friction law by laws that vary by zone. Call after
+  /// attach_terrain and before the first step. \throws std::invalid_argument for an empty or
+  /// inconsistent grid or a non-positive weakening speed.
+  void set_friction_zones(FrictionZones zones);
   /// Soil leaving `domain` is frozen there as ParticleKind::departed: what leaves the scene
   /// costs nothing and cannot fall for ever.
   void set_domain(const Box3& domain) { domain_ = domain; has_domain_ = true; }
@@ -202,6 +218,7 @@ class Solver {
   std::vector<double> smoothed_push_;  ///< its Shepard average over the contact layer, what friction acts on
   std::vector<std::uint8_t> in_contact_;  ///< 1 where the particle has terrain wall neighbours
   BasalFriction friction_;
+  FrictionZones friction_zones_;  ///< used where it has laws
   bool started_ = false;
 };
 
