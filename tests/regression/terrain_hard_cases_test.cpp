@@ -236,9 +236,10 @@ INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kC
                          case_name);
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kOnEdges), case_name);
 // DISABLED: mechanical energy rises (2026-12-14, largest rise over the run in units of the
-// blob's m g H): cliff 0.052, slivers 0.047, closed pit 0.26; on the sharp ridge and the
-// single-triangle spike the blob blows apart (every particle leaves the domain). No particle
-// ends a step below the terrain in any of them, and none turns non-finite (the suite above).
+// blob's m g H): cliff 0.045, slivers 0.020, sharp ridge 0.011, single-triangle spike 0.16,
+// closed pit 0.37 (the ridge and the spike blew the blob apart until soil density was bounded,
+// docs/sph.md). No particle ends a step below the terrain in any of them, and none turns
+// non-finite (the suite above).
 // The guard lifts particles onto the surface along the normal, which adds potential energy it
 // does not take from the kinetic; at convex edges the wall particles of two faces overlap and
 // push harder than the soil's stress warrants. docs/sph.md, "Terrain contact".

@@ -45,10 +45,10 @@ void write_checkpoint_hdf5(const fs::path& path, const sph::SolverState& state, 
   write_string_attribute(file.get(), "metadata", metadata, where);
   const auto& s = state.status;
   const double reals[6] = {s.time, s.dt, s.kinetic_energy, s.max_speed, s.mean_neighbours, state.started ? 1.0 : 0.0};
-  const unsigned long long counts[7] = {s.steps, s.neighbour_rebuilds, s.wall_corrections, s.terrain_corrections,
-                                        s.terrain_violations, s.off_terrain, s.departed};
+  const unsigned long long counts[8] = {s.steps,      s.neighbour_rebuilds, s.wall_corrections, s.terrain_corrections,
+                                        s.terrain_violations, s.off_terrain,  s.departed,         s.density_limited};
   write_numeric_attribute(file.get(), "status_reals", H5T_NATIVE_DOUBLE, 6, reals, where);
-  write_numeric_attribute(file.get(), "status_counts", H5T_NATIVE_ULLONG, 7, counts, where);
+  write_numeric_attribute(file.get(), "status_counts", H5T_NATIVE_ULLONG, 8, counts, where);
   const auto& p = state.particles;
   put(file.get(), "position", H5T_NATIVE_DOUBLE, p.position, 3, where);
   put(file.get(), "velocity", H5T_NATIVE_DOUBLE, p.velocity, 3, where);
@@ -73,7 +73,7 @@ sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadat
   if (metadata != nullptr) *metadata = read_string_attribute(file.get(), "metadata", where);
   sph::SolverState state;
   const auto reals = read_numeric_attribute<double>(file.get(), "status_reals", H5T_NATIVE_DOUBLE, 6, where);
-  const auto counts = read_numeric_attribute<unsigned long long>(file.get(), "status_counts", H5T_NATIVE_ULLONG, 7, where);
+  const auto counts = read_numeric_attribute<unsigned long long>(file.get(), "status_counts", H5T_NATIVE_ULLONG, 8, where);
   state.status.time = reals[0];
   state.status.dt = reals[1];
   state.status.kinetic_energy = reals[2];
@@ -87,6 +87,7 @@ sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadat
   state.status.terrain_violations = counts[4];
   state.status.off_terrain = counts[5];
   state.status.departed = counts[6];
+  state.status.density_limited = counts[7];
   auto& p = state.particles;
   const std::size_t n = get(file.get(), "position", H5T_NATIVE_DOUBLE, p.position, 3, where);
   const bool lengths_agree =

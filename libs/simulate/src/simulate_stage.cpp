@@ -697,25 +697,19 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       const auto& status = solver.status();
       if (first_dt == 0.0) first_dt = status.dt;
       if (status.dt < 1e-3 * first_dt && !(remaining < 2.0 * status.dt)) {
-        // A collapsed time step is a failure to report, not to grind through.
+        // A collapsed time step is a failure to report, not to grind through: name the limit
+        // and the particle that set it, with its state.
         const auto& q = solver.particles();
-        std::size_t worst = 0;
-        double largest = -1.0;
-        for (std::size_t i = 0; i < q.size(); ++i) {
-          if (q.kind[i] != sph::ParticleKind::soil) continue;
-          const auto& a = q.acceleration[i];
-          const double magnitude = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-          if (magnitude > largest) {
-            largest = magnitude;
-            worst = i;
-          }
-        }
+        const auto limit = solver.last_time_step_limit();
+        const std::size_t i = limit.particle;
+        const auto magnitude = [](const Vec3& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); };
         std::ostringstream message;
         message << "simulate: the time step collapsed in the " << phase << " phase at t = " << status.time << " s (dt " << status.dt
-                << " s, first " << first_dt << " s): particle " << q.id[worst] << " at "
-                << format_point({q.position[worst][0] + input.origin[0], q.position[worst][1] + input.origin[1],
-                                 q.position[worst][2] + input.origin[2]})
-                << " accelerates at " << largest << " m/s^2; the last checkpoint is kept in " << work.string();
+                << " s, first " << first_dt << " s), limited by " << limit.limit << " at particle " << q.id[i] << " at "
+                << format_point({q.position[i][0] + input.origin[0], q.position[i][1] + input.origin[1], q.position[i][2] + input.origin[2]})
+                << " (its state after the step: speed " << magnitude(q.velocity[i]) << " m/s, acceleration " << magnitude(q.acceleration[i]) << " m/s^2, density "
+                << q.density[i] << " kg/m^3, mean stress " << q.stress[i].trace() / 3.0 << " Pa); the last checkpoint is kept in "
+                << work.string();
         throw Error(message.str());
       }
       if (!std::isfinite(status.kinetic_energy) || !(status.dt > 0)) {

@@ -48,15 +48,34 @@ void CellList::build(const std::vector<Vec3>& positions, double cell_size) {
   for (std::size_t p = 0; p < positions.size(); ++p) order_[cursor[cell_index[p]]++] = static_cast<std::uint32_t>(p);
 }
 
-void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists) const {
+void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists,
+                               const std::vector<std::uint8_t>* passive) const {
   if (radius > cell_size_ * (1.0 + 1e-12)) throw std::invalid_argument("cell list: radius larger than the cell size");
   const std::size_t count = positions.size();
+  if (passive != nullptr && passive->size() != count) throw std::invalid_argument("cell list: one passive flag per particle");
   const double radius_squared = radius * radius;
   std::vector<std::uint32_t> counts(count, 0);
+  // Cells holding at least one active particle.
+  std::vector<std::uint8_t> active_cell;
+  if (passive != nullptr) {
+    active_cell.assign(cell_start_.size() - 1, 0);
+    for (std::size_t cell = 0; cell + 1 < cell_start_.size(); ++cell)
+      for (std::uint32_t s = cell_start_[cell]; s < cell_start_[cell + 1] && !active_cell[cell]; ++s)
+        active_cell[cell] = (*passive)[order_[s]] == 0;
+  }
+  const auto near_active = [&](const std::array<long long, 3>& c) {
+    for (long long k = std::max(c[2] - 1, 0LL); k <= std::min(c[2] + 1, dims_[2] - 1); ++k)
+      for (long long j = std::max(c[1] - 1, 0LL); j <= std::min(c[1] + 1, dims_[1] - 1); ++j)
+        for (long long i = std::max(c[0] - 1, 0LL); i <= std::min(c[0] + 1, dims_[0] - 1); ++i)
+          if (active_cell[static_cast<std::size_t>(linear(i, j, k))]) return true;
+    return false;
+  };
   // Two passes over the same loop: count, then fill; each particle writes only its own row,
   // so the result does not depend on the thread schedule.
   const auto visit = [&](std::size_t i, auto&& emit) {
     const auto c = cell_of(positions[i]);
+    const bool only_active = passive != nullptr && (*passive)[i] != 0;
+    if (only_active && !near_active(c)) return;
     for (long long dk = -1; dk <= 1; ++dk) {
       const long long k = c[2] + dk;
       if (k < 0 || k >= dims_[2]) continue;
@@ -69,7 +88,7 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
           const long long cell = linear(ii, j, k);
           for (std::uint32_t s = cell_start_[cell]; s < cell_start_[cell + 1]; ++s) {
             const std::uint32_t other = order_[s];
-            if (other == i) continue;
+            if (other == i || (only_active && (*passive)[other] != 0)) continue;
             const double dx = positions[i][0] - positions[other][0];
             const double dy = positions[i][1] - positions[other][1];
             const double dz = positions[i][2] - positions[other][2];

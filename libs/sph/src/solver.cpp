@@ -66,6 +66,8 @@ Solver::Solver(Particles particles, std::vector<const material::ConstitutiveMode
       throw std::invalid_argument("sph solver: particle " + std::to_string(i) + " has no constitutive model");
   for (const auto& wall : walls_)
     if (std::abs(dot(wall.normal, wall.normal) - 1.0) > 1e-9) throw std::invalid_argument("sph solver: wall normal must be a unit vector");
+  if (!(settings_.density_floor_ratio > 0 && settings_.density_floor_ratio <= 1 && settings_.density_ceiling_ratio >= 1))
+    throw std::invalid_argument("sph solver: density bounds must bracket the reference density");
   sound_speed_.assign(particles_.size(), 0.0);
   if (settings_.artificial_stress > 0 && !(settings_.particle_spacing > 0))
     throw std::invalid_argument("sph solver: the artificial stress needs the particle spacing");
@@ -98,6 +100,7 @@ void Solver::update_neighbours(bool force) {
     // closed the skin, i.e. until some particle moved more than half of it.
     double largest = 0.0;
     for (std::size_t i = 0; i < particles_.size(); ++i) {
+      if (particles_.kind[i] == ParticleKind::wall) continue;  // walls do not move
       const auto& x = particles_.position[i];
       const auto& x0 = positions_at_build_[i];
       largest = std::max(largest, (x[0] - x0[0]) * (x[0] - x0[0]) + (x[1] - x0[1]) * (x[1] - x0[1]) + (x[2] - x0[2]) * (x[2] - x0[2]));
@@ -112,9 +115,35 @@ void Solver::update_neighbours(bool force) {
   for (std::size_t i = 0; i < order.size(); ++i) speeds[i] = sound_speed_[order[i]];
   sound_speed_.swap(speeds);
   cells_.build(particles_.position, radius);
-  cells_.neighbour_lists(particles_.position, radius, neighbours_);
+  cells_.neighbour_lists(particles_.position, radius, neighbours_, &wall_flags());
+  find_active_walls();
   positions_at_build_ = particles_.position;
   ++status_.neighbour_rebuilds;
+}
+
+const std::vector<std::uint8_t>& Solver::wall_flags() {
+  // Wall particles need only their soil neighbours (the extrapolation reads nothing else).
+  wall_flags_.resize(particles_.size());
+  for (std::size_t i = 0; i < particles_.size(); ++i) wall_flags_[i] = particles_.kind[i] == ParticleKind::wall ? 1 : 0;
+  return wall_flags_;
+}
+
+void Solver::find_active_walls() {
+  auto& p = particles_;
+  active_walls_.clear();
+  for (std::size_t w = 0; w < p.size(); ++w) {
+    if (p.kind[w] != ParticleKind::wall) continue;
+    bool reached = false;
+    for (std::uint32_t k = neighbours_.start[w]; k < neighbours_.start[w + 1] && !reached; ++k)
+      reached = p.kind[neighbours_.neighbours[k]] == ParticleKind::soil;
+    if (reached) {
+      active_walls_.push_back(static_cast<std::uint32_t>(w));
+    } else {
+      // What extrapolate_walls would give it: no soil within the kernel's support.
+      p.stress[w] = Matrix3::Zero();
+      p.velocity[w] = {0, 0, 0};
+    }
+  }
 }
 
 template <typename TKernel>
@@ -138,7 +167,8 @@ void Solver::rates_of_deformation() {
     // Accumulated as plain doubles: Eigen temporaries per pair cost more than the arithmetic.
     double gradient[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     double moment[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-    double density_rate = 0.0;
+    double density_rate = 0.0;  // [kg/m^3/s], the density diffusion
+    double compression = 0.0;   // -div v = sum_j V_j (v_i - v_j) . grad_i W_ij [1/s]
     const Vec3& xi = p.position[i];
     const Vec3& vi = p.velocity[i];
     for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
@@ -156,8 +186,8 @@ void Solver::rates_of_deformation() {
       pair_factor_[k] = static_cast<float>(factor);
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};
       const Vec3 vji = {p.velocity[j][0] - vi[0], p.velocity[j][1] - vi[1], p.velocity[j][2] - vi[2]};
-      density_rate -= p.mass[j] * dot(vji, grad);
       const double volume = volume_[j];
+      compression -= volume * dot(vji, grad);
       if (diffusion > 0.0 && p.kind[j] == ParticleKind::soil) {
         // 2 delta h c sum_j V_j ((rho_i - rho_j) - (rho_i - rho_j)_hydrostatic) (x_ij . grad_i W) / |x_ij|^2,
         // the hydrostatic difference rho0 g . x_ij / c^2 of a column at rest taken out.
@@ -185,7 +215,7 @@ void Solver::rates_of_deformation() {
       if (std::abs(m.determinant()) > 1e-3) velocity_gradient = velocity_gradient * m.inverse();
     }
     p.velocity_gradient[i] = velocity_gradient;
-    p.density_rate[i] = density_rate;
+    p.density_rate[i] = p.density[i] * compression + density_rate;
   }
 }
 
@@ -194,11 +224,11 @@ void Solver::extrapolate_walls() {
   const double h = settings_.smoothing_length;
   const double support = TKernel::kSupport * h;
   const Vec3& g = settings_.gravity;
-  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  const auto count = static_cast<std::ptrdiff_t>(active_walls_.size());
   auto& p = particles_;
 #pragma omp parallel for schedule(dynamic, kChunk)
-  for (std::ptrdiff_t w = 0; w < count; ++w) {
-    if (p.kind[w] != ParticleKind::wall) continue;
+  for (std::ptrdiff_t a = 0; a < count; ++a) {
+    const std::uint32_t w = active_walls_[a];
     double weight = 0.0, density = 0.0, hydrostatic = 0.0;
     Matrix3 stress = Matrix3::Zero();
     Vec3 velocity = {0, 0, 0};
@@ -362,7 +392,8 @@ void Solver::restore(SolverState state) {
   // The lists of the interrupted run were built from positions_at_build on the same order.
   const double radius = (2.0 + settings_.neighbour_skin) * settings_.smoothing_length;
   cells_.build(positions_at_build_, radius);
-  cells_.neighbour_lists(positions_at_build_, radius, neighbours_);
+  cells_.neighbour_lists(positions_at_build_, radius, neighbours_, &wall_flags());
+  find_active_walls();
 }
 
 void Solver::refresh_sound_speeds() {
@@ -512,21 +543,25 @@ void Solver::apply_basal_friction(double dt) {
   }
 }
 
-double Solver::stable_dt() const {
+double Solver::stable_dt() const { return time_step_limit().dt; }
+
+Solver::TimeStepLimit Solver::time_step_limit() const {
   const auto& p = particles_;
   const double h = settings_.smoothing_length;
-  double signal = 0.0, acceleration = 0.0, density = std::numeric_limits<double>::infinity();
+  TimeStepLimit result;
+  result.dt = settings_.max_dt;
+  const auto consider = [&](double dt, const char* limit, std::size_t i) {
+    if (dt < result.dt) result = {limit, i, dt};
+  };
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
-    signal = std::max(signal, sound_speed_[i] + std::sqrt(dot(p.velocity[i], p.velocity[i])));
-    acceleration = std::max(acceleration, std::sqrt(dot(p.acceleration[i], p.acceleration[i])));
-    density = std::min(density, p.density[i]);
+    const double signal = sound_speed_[i] + std::sqrt(dot(p.velocity[i], p.velocity[i]));
+    if (signal > 0) consider(settings_.cfl * h / signal, "sound and flow speed", i);
+    const double acceleration = std::sqrt(dot(p.acceleration[i], p.acceleration[i]));
+    if (acceleration > 0) consider(settings_.force_factor * std::sqrt(h / acceleration), "acceleration", i);
+    if (settings_.viscosity > 0) consider(settings_.viscous_factor * h * h * p.density[i] / settings_.viscosity, "viscosity", i);
   }
-  double dt = settings_.max_dt;
-  if (signal > 0) dt = std::min(dt, settings_.cfl * h / signal);
-  if (acceleration > 0) dt = std::min(dt, settings_.force_factor * std::sqrt(h / acceleration));
-  if (settings_.viscosity > 0) dt = std::min(dt, settings_.viscous_factor * h * h * density / settings_.viscosity);
-  return dt;
+  return result;
 }
 
 void Solver::update_status() {
@@ -540,7 +575,13 @@ void Solver::update_status() {
   }
   status_.kinetic_energy = energy;
   status_.max_speed = speed;
-  status_.mean_neighbours = p.size() > 0 ? static_cast<double>(neighbours_.total()) / static_cast<double>(p.size()) : 0.0;
+  std::size_t soil = 0, listed = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.kind[i] == ParticleKind::soil) {
+      ++soil;
+      listed += neighbours_.start[i + 1] - neighbours_.start[i];
+    }
+  status_.mean_neighbours = soil > 0 ? static_cast<double>(listed) / static_cast<double>(soil) : 0.0;
 }
 
 namespace {
@@ -575,7 +616,8 @@ double Solver::step() {
     }
   });
   lap(timings.integration);
-  const double dt = stable_dt();
+  last_limit_ = time_step_limit();
+  const double dt = last_limit_.dt;
   status_.dt = dt;
   auto& p = particles_;
   const auto count = p.size();
@@ -615,8 +657,15 @@ double Solver::step() {
     lap(timings.walls);
     rates_of_deformation<Kernel>();
     lap(timings.deformation);
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (p.kind[i] == ParticleKind::soil) p.density[i] += dt * p.density_rate[i];
+    std::uint64_t limited = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p.kind[i] != ParticleKind::soil) continue;
+      const double reference = models_[p.material[i]]->reference_density();
+      const double updated = p.density[i] + dt * p.density_rate[i];
+      p.density[i] = std::clamp(updated, settings_.density_floor_ratio * reference, settings_.density_ceiling_ratio * reference);
+      if (p.density[i] != updated) ++limited;
+    }
+    status_.density_limited += limited;
     constitutive_update(dt);
     lap(timings.constitutive);
     extrapolate_walls<Kernel>();

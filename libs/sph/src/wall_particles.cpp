@@ -108,11 +108,11 @@ std::size_t add_terrain_wall_particles(Particles& particles, const TerrainSurfac
       // Vertical depth of a layer `thickness` thick along the normal; a near-vertical face
       // gets at most four times that (its neighbours' columns carry the rest).
       const double depth = thickness / std::max(surface.normal[2], 0.25);
-      const long top = static_cast<long>(std::ceil(surface.height / spacing - 0.5)) - 1;  // highest site below the surface
-      for (long k = top; (k + 0.5) * spacing > surface.height - depth; --k) {
-        const double z = (k + 0.5) * spacing;
-        if (z >= surface.height) continue;
-        particles.add_wall({x, y, z}, mass, density, kTerrainWall);
+      // Each column starts half a spacing below the surface, as a plane wall's first layer
+      // does: on a global lattice the top site could lie just under the surface, and soil
+      // the guard puts onto the surface would then sit on top of it.
+      for (int k = 0; (k + 0.5) * spacing < depth; ++k) {
+        particles.add_wall({x, y, surface.height - (k + 0.5) * spacing}, mass, density, kTerrainWall);
         ++added;
       }
     }

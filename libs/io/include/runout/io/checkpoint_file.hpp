@@ -10,7 +10,7 @@
 
 namespace runout::io {
 
-inline constexpr int kCheckpointFormatVersion = 2;  ///< 2: pore pressure and terrain counters
+inline constexpr int kCheckpointFormatVersion = 3;  ///< 2: pore pressure and terrain counters; 3: density_limited
 
 /// Writes `state`, with `metadata` (text the caller needs to resume, e.g. its own JSON
 /// bookkeeping) stored beside it. \throws Error if HDF5 cannot write the file.

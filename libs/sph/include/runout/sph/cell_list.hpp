@@ -32,8 +32,12 @@ class CellList {
   /// the particle arrays makes the neighbours of a particle close in memory.
   const std::vector<std::uint32_t>& cell_order() const { return order_; }
 
-  /// Lists, for every particle, the others within `radius` (<= the cell size) [m].
-  void neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists) const;
+  /// Lists, for every particle, the others within `radius` (<= the cell size) [m]. With
+  /// `passive` (one flag per particle, e.g. wall particles), a passive particle lists only the
+  /// active ones, and one with no active particle in its 27 cells lists nothing without
+  /// looking: a terrain carried by 1e5 wall particles then costs what the soil near it costs.
+  void neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists,
+                       const std::vector<std::uint8_t>* passive = nullptr) const;
 
  private:
   std::array<long long, 3> cell_of(const Vec3& position) const;

@@ -3,7 +3,10 @@
 /// The stress-based SPH solver (Bui et al. 2008, doi:10.1002/nag.688; Gray, Monaghan & Swift
 /// 2001, doi:10.1016/S0045-7825(01)00254-7), with the sign convention of MODEL.md (tension
 /// positive). Per soil particle i, with W_ij = W(|x_i - x_j|, h) and grad_i W_ij:
-///   continuity      d rho_i / dt = sum_j m_j (v_i - v_j) . grad_i W_ij  [+ delta h c D_i, see SolverSettings]
+///   continuity      d rho_i / dt = rho_i sum_j V_j (v_i - v_j) . grad_i W_ij  [+ delta h c D_i, see SolverSettings]
+///                   (V_j = m_j / rho_j: the rate is relative, so particles of unequal mass -- the fill's
+///                   truncated top layer spans 25x in volume -- do not drive a light one's density
+///                   towards zero, as the m_j form did on real terrain)
 ///   velocity grad.  L_i = sum_j (m_j / rho_j) (v_j - v_i) (x) grad_i W_ij
 ///   momentum        d v_i / dt = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2 - Pi_ij I [+ f^n (R_i + R_j)]) grad_i W_ij
 ///                   + g - xi v_i
@@ -96,6 +99,14 @@ struct SolverSettings {
   bool velocity_gradient_correction = false;
   double neighbour_skin = 0.2;     ///< extra search radius / h; lists are rebuilt once a particle moved half of it
   double max_dt = 1e30;            ///< [s]
+  /// Bounds of a soil particle's density as multiples of its model's reference density. A
+  /// particle whose neighbours spread apart (a free surface, a tension-cut granular mass
+  /// breaking up) would otherwise thin without bound: its volume m / rho and its wave speed grow
+  /// until it dominates its neighbours' sums and collapses the time step (found on real
+  /// terrain and on a spike, docs/sph.md). Physical density changes of the solid models are
+  /// a few percent; the dilatancy model's expansion (air entering) stays well inside.
+  double density_floor_ratio = 0.5;
+  double density_ceiling_ratio = 2.0;
 };
 
 /// Wall-clock seconds spent in each phase of the steps so far.
@@ -122,9 +133,10 @@ struct SolverStatus {
   std::uint64_t terrain_violations = 0;   ///< particles left below the terrain after the guard (must be 0)
   std::uint64_t off_terrain = 0;          ///< particle-steps spent beyond the terrain's kept triangles
   std::uint64_t departed = 0;             ///< soil particles that left the domain (frozen there)
+  std::uint64_t density_limited = 0;      ///< particle-steps whose density was held at a bound (SolverSettings)
   double kinetic_energy = 0.0;           ///< sum 1/2 m |v|^2 of soil [J]
   double max_speed = 0.0;                ///< [m/s]
-  double mean_neighbours = 0.0;
+  double mean_neighbours = 0.0;          ///< list entries per soil particle (soil and wall neighbours within 2h + skin)
   SolverTimings timings;
 };
 
@@ -161,6 +173,15 @@ class Solver {
   SolverSettings& settings() { return settings_; }
   /// The next step's dt from the current state [s].
   double stable_dt() const;
+  /// Which limit sets stable_dt() and the particle that sets it, for a diagnosis.
+  struct TimeStepLimit {
+    const char* limit = "none";  ///< "sound and flow speed", "acceleration", "viscosity" or "none"
+    std::size_t particle = 0;    ///< index into particles()
+    double dt = 0.0;             ///< [s]
+  };
+  TimeStepLimit time_step_limit() const;
+  /// The limit that set the last step's dt (before any clamp to a target time).
+  const TimeStepLimit& last_time_step_limit() const { return last_limit_; }
 
   /// Makes `surface` (not owned) the rigid terrain, with basal friction on the soil particles
   /// within one particle spacing of it (docs/sph.md, "Terrain contact"). Its wall particles
@@ -202,6 +223,13 @@ class Solver {
   SolverStatus status_;
   CellList cells_;
   NeighbourLists neighbours_;
+  /// Wall particles with a soil particle in their list; the others are out of every soil
+  /// particle's reach until the next rebuild (the skin), so their extrapolation is skipped.
+  std::vector<std::uint32_t> active_walls_;
+  std::vector<std::uint8_t> wall_flags_;
+  const std::vector<std::uint8_t>& wall_flags();
+  TimeStepLimit last_limit_;
+  void find_active_walls();
   std::vector<Vec3> positions_at_build_;
   std::vector<double> sound_speed_;
   std::vector<material::Matrix3> artificial_stress_;  ///< R per particle

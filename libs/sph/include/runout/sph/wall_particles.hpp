@@ -28,9 +28,10 @@ std::size_t add_plane_wall_particles(Particles& particles, const std::vector<Pla
 
 /// Adds the wall particles that carry `terrain` (wall index kTerrainWall) and returns how many:
 /// in every lattice column (i + 1/2) dx, (j + 1/2) dx over the plan of `domain` grown by
-/// `layers` dx where the terrain is defined, the lattice sites z = (k + 1/2) dx below the
-/// surface by less than `layers` dx measured along the surface's normal (so steep terrain gets
-/// deeper columns: layers dx / n_z vertically, n_z taken as at least 1/4).
+/// `layers` dx where the terrain is defined, the sites z = surface - (k + 1/2) dx (each column
+/// follows the surface, so its top site is half a spacing below it, and the particles still
+/// fill the volume at one per dx^3) down to `layers` dx measured along the surface's normal
+/// (so steep terrain gets deeper columns: layers dx / n_z vertically, n_z taken as at least 1/4).
 std::size_t add_terrain_wall_particles(Particles& particles, const TerrainSurface& terrain, const Box3& domain, double spacing,
                                        int layers, double density);
 
