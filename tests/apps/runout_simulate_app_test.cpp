@@ -86,8 +86,23 @@ TEST(RunoutSimulateApp, CollapsesAColumnAndWritesEverything) {
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "simulate.json"));
   for (const auto& file : summary["files"]) EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
-  // log, 5 snapshots, pvd, walls, final particles, json
-  EXPECT_EQ(summary["files"].size(), 10u);
+  // log, 5 snapshots, pvd, energy, walls, final particles, json
+  EXPECT_EQ(summary["files"].size(), 11u);
+  // E_k(t): a header and a sample every end_time / 1000 or every step of the run (not of the
+  // relaxation), whichever is longer;
+  // the peak in simulate.json is one of them.
+  std::ifstream energy(folder / "out" / "energy.csv");
+  std::string line;
+  std::getline(energy, line);
+  EXPECT_EQ(line, "time_s,kinetic_energy_J,max_speed_m_s");
+  int rows = 0;
+  double peak = 0.0;
+  for (; std::getline(energy, line); ++rows) peak = std::max(peak, std::stod(line.substr(line.find(',') + 1)));
+  const int steps = summary["figures"]["steps"].get<int>();
+  EXPECT_GE(rows, 100);
+  EXPECT_LE(rows, std::min(steps, 1000) + 2);
+  EXPECT_GT(peak, 0.0);
+  EXPECT_NEAR(summary["figures"]["peak_kinetic_energy"]["kinetic_energy_J"].get<double>(), peak, 1e-8 * peak);
   EXPECT_FALSE(fs::exists(folder / "out" / ".simulate-work")) << "the work folder must go once the run completes";
   const auto& figures = summary["figures"];
   EXPECT_NEAR(figures["time_s"].get<double>(), 0.1, 1e-12);

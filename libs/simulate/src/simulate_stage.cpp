@@ -6,11 +6,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <numbers>
 #include <optional>
 #include <sstream>
+#include <string_view>
 #include <system_error>
 
 #include "runout/core/error.hpp"
@@ -315,11 +317,12 @@ struct Progress {
   std::string phase = "relaxation";  ///< "relaxation" or "run"
   std::size_t next_snapshot = 0;
   json relaxation = json::object();  ///< figures of the finished relaxation
+  json energy = json::array();       ///< [t, E_k, largest speed] of the run, about every end_time / 1000
 };
 
 json progress_json(const Progress& progress, const std::string& fingerprint, int threads) {
   return {{"phase", progress.phase}, {"next_snapshot", progress.next_snapshot}, {"relaxation", progress.relaxation},
-          {"fingerprint", fingerprint}, {"threads", threads}};
+          {"energy", progress.energy}, {"fingerprint", fingerprint}, {"threads", threads}};
 }
 
 /// Writes `path` through a temporary name so that it is either complete or absent.
@@ -647,6 +650,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       progress.phase = saved.at("phase").get<std::string>();
       progress.next_snapshot = saved.at("next_snapshot").get<std::size_t>();
       progress.relaxation = saved.at("relaxation");
+      progress.energy = saved.value("energy", json::array());
       if (saved.at("threads").get<int>() != threads)
         log.warning("simulate: resuming with " + std::to_string(threads) + " threads where the run had " +
                     std::to_string(saved.at("threads").get<int>()) + ": the continuation is valid but not bit-identical");
@@ -696,6 +700,10 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       ++soil_steps;
       const auto& status = solver.status();
       if (first_dt == 0.0) first_dt = status.dt;
+      // The kinetic-energy history E_k(t) of the run (MODEL.md's runout metrics).
+      if (std::string_view(phase) == "run" &&
+          (progress.energy.empty() || status.time >= progress.energy.back()[0].get<double>() + end_time / 1000.0))
+        progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
       if (status.dt < 1e-3 * first_dt && !(remaining < 2.0 * status.dt)) {
         // A collapsed time step is a failure to report, not to grind through: name the limit
         // and the particle that set it, with its state.
@@ -800,6 +808,22 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     collection.push_back({snapshot_times[k], name});
   }
   io::write_pvd(folder.stage("snapshots.pvd"), collection);
+  if (progress.energy.empty() || progress.energy.back()[0].get<double>() < status.time)
+    progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
+  json peak_energy = {{"kinetic_energy_J", 0.0}, {"time_s", 0.0}}, peak_speed = {{"speed_m_s", 0.0}, {"time_s", 0.0}};
+  {
+    std::ofstream csv(folder.stage("energy.csv"));
+    csv << "time_s,kinetic_energy_J,max_speed_m_s\n";
+    char row[96];
+    for (const auto& sample : progress.energy) {
+      const double t = sample[0], e = sample[1], v = sample[2];
+      std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g\n", t, e, v);
+      csv << row;
+      if (e > peak_energy["kinetic_energy_J"].get<double>()) peak_energy = {{"kinetic_energy_J", e}, {"time_s", t}};
+      if (v > peak_speed["speed_m_s"].get<double>()) peak_speed = {{"speed_m_s", v}, {"time_s", t}};
+    }
+    if (!csv) throw Error("simulate: cannot write energy.csv");
+  }
   io::write_solver_particles_vtp(folder.stage("walls.vtp"), solver.particles(), input.origin, status.time, {}, true);
   const ParticleSet final_particles = final_particle_set(solver.particles(), input);
   io::write_particles_hdf5(folder.stage("final_particles.h5"), final_particles, version_line());
@@ -856,6 +880,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       {"relaxation", relaxation_time > 0.0 ? progress.relaxation : json(nullptr)},
       {"figures",
        {{"time_s", status.time},
+        {"peak_kinetic_energy", peak_energy},
+        {"peak_speed", peak_speed},
         {"steps", status.steps},
         {"mean_dt_s", status.steps > 0 ? status.time / static_cast<double>(status.steps) : 0.0},
         {"neighbour_rebuilds", status.neighbour_rebuilds},
