@@ -42,12 +42,14 @@ case "${1:-build}" in
   build) ;;
   demo)
     # The chain so far on the bundled La Frasse DEM (1 arc-second, WGS 84 -> UTM 32N):
-    # terrain (error-bounded TIN), then fill (a source area 8 m deep as 5 m particles).
+    # terrain (error-bounded TIN), fill (a dome of soil 12 m high on a 30-40 degree slope, as
+    # 5 m particles), simulate (it slides about 300 m and comes to rest; 180 s simulated).
     rm -rf out/demo
     ./build/apps/runout/runout terrain --config pipelines/demo_terrain.json
     ./build/apps/runout/runout fill --config pipelines/demo_fill.json
-    echo "setup: demo written to out/demo/ (terrain/terrain.json and fill/fill.json have the figures;"
-    echo "       open terrain/terrain.vtp and fill/particles.vtp in ParaView)"
+    ./build/apps/runout/runout --threads "$jobs" simulate --config pipelines/demo_simulate.json
+    echo "setup: demo written to out/demo/ (terrain/, fill/, simulate/: each folder's JSON has the figures;"
+    echo "       open terrain/terrain.vtp and simulate/snapshots.pvd in ParaView)"
     ;;
   test)
     ctest --test-dir build --output-on-failure --parallel "$jobs"
