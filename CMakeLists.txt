@@ -24,6 +24,7 @@ add_subdirectory(libs/io)
 add_subdirectory(libs/terrain)
 add_subdirectory(libs/fill)
 add_subdirectory(libs/simulate)
+add_subdirectory(libs/post)
 
 if(RUNOUT_BUILD_APPS)
   add_subdirectory(apps/runout)

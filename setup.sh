@@ -43,12 +43,15 @@ case "${1:-build}" in
   demo)
     # The chain so far on the bundled La Frasse DEM (1 arc-second, WGS 84 -> UTM 32N):
     # terrain (error-bounded TIN), fill (a dome of soil 12 m high on a 30-40 degree slope, as
-    # 5 m particles), simulate (it slides about 300 m and comes to rest; 180 s simulated).
+    # 5 m particles), simulate (it slides about 300 m and comes to rest; 180 s simulated),
+    # post (deposit thickness GeoTIFF, outline, runout metrics).
     rm -rf out/demo
     ./build/apps/runout/runout terrain --config pipelines/demo_terrain.json
     ./build/apps/runout/runout fill --config pipelines/demo_fill.json
     ./build/apps/runout/runout --threads "$jobs" simulate --config pipelines/demo_simulate.json
-    echo "setup: demo written to out/demo/ (terrain/, fill/, simulate/: each folder's JSON has the figures;"
+    ./build/apps/runout/runout post --simulate out/demo/simulate -o out/demo/post
+    echo "setup: demo written to out/demo/ (terrain/, fill/, simulate/, post/: each folder's JSON has the figures;"
+    echo "       post/post.json the runout metrics, post/deposit_thickness.tif and deposit_outline.gpkg for QGIS;"
     echo "       open terrain/terrain.vtp and simulate/snapshots.pvd in ParaView)"
     ;;
   test)

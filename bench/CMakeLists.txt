@@ -11,3 +11,6 @@ target_link_libraries(runout_bench_sph PRIVATE runout::sph runout::material nloh
 
 add_executable(runout_bench_contact contact_benchmark.cpp)
 target_link_libraries(runout_bench_contact PRIVATE runout::sph runout::material runout_warnings)
+
+add_executable(runout_bench_post post_benchmark.cpp)
+target_link_libraries(runout_bench_post PRIVATE runout::post runout::io runout_warnings)

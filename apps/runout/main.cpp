@@ -19,6 +19,7 @@
 #include "runout/core/version.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/fill/fill_stage.hpp"
+#include "runout/post/post_stage.hpp"
 #include "runout/simulate/simulate_stage.hpp"
 #include "runout/terrain/terrain_stage.hpp"
 
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
   runout::terrain::register_stages(registry);
   runout::fill::register_stages(registry);
   runout::simulate::register_stages(registry);
+  runout::post::register_stages(registry);
   runout::io::initialise_gdal();
 
   CLI::App app{"runout: fluidized-landslide runout simulation over real terrain (SPH, Liang et al. 2017)", "runout"};

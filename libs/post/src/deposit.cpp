@@ -1,0 +1,110 @@
+#include "runout/post/deposit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace runout::post {
+
+std::vector<double> deposit_thickness(const std::vector<Point3>& positions, const std::vector<double>& volume, double footprint,
+                                      const io::GridGeometry& grid, double* outside_volume) {
+  if (positions.size() != volume.size()) throw std::invalid_argument("deposit: one volume per particle");
+  if (!(footprint > 0) || grid.columns <= 0 || grid.rows <= 0) throw std::invalid_argument("deposit: empty grid or footprint");
+  std::vector<double> cell_volume(grid.cell_count(), 0.0);
+  double outside = 0.0;
+  const double half = 0.5 * footprint, area = footprint * footprint;
+  for (std::size_t n = 0; n < positions.size(); ++n) {
+    // The footprint in cell units: columns from the west edge, rows from the north edge.
+    const double west = (positions[n][0] - half - grid.origin_x) / grid.cell_width;
+    const double east = (positions[n][0] + half - grid.origin_x) / grid.cell_width;
+    const double north = (grid.origin_y - (positions[n][1] + half)) / grid.cell_height;
+    const double south = (grid.origin_y - (positions[n][1] - half)) / grid.cell_height;
+    const double density = volume[n] / area;  // volume per plan area [m]
+    double placed = 0.0;
+    for (long row = std::max(0L, static_cast<long>(std::floor(north))); row < std::min<long>(grid.rows, static_cast<long>(std::ceil(south)));
+         ++row) {
+      const double dy = (std::min(south, row + 1.0) - std::max(north, static_cast<double>(row))) * grid.cell_height;
+      if (dy <= 0) continue;
+      for (long column = std::max(0L, static_cast<long>(std::floor(west)));
+           column < std::min<long>(grid.columns, static_cast<long>(std::ceil(east))); ++column) {
+        const double dx = (std::min(east, column + 1.0) - std::max(west, static_cast<double>(column))) * grid.cell_width;
+        if (dx <= 0) continue;
+        const double share = density * dx * dy;
+        cell_volume[grid.index(static_cast<int>(column), static_cast<int>(row))] += share;
+        placed += share;
+      }
+    }
+    outside += volume[n] - placed;
+  }
+  if (outside_volume != nullptr) *outside_volume = outside;
+  const double cell_area = grid.cell_width * grid.cell_height;
+  for (double& v : cell_volume) v /= cell_area;
+  return cell_volume;
+}
+
+io::GridGeometry grid_around(const std::vector<Point3>& positions, double footprint, double cell) {
+  if (positions.empty() || !(cell > 0)) throw std::invalid_argument("deposit: no particles or no cell size");
+  double min_x = INFINITY, max_x = -INFINITY, min_y = INFINITY, max_y = -INFINITY;
+  for (const auto& p : positions) {
+    min_x = std::min(min_x, p[0]);
+    max_x = std::max(max_x, p[0]);
+    min_y = std::min(min_y, p[1]);
+    max_y = std::max(max_y, p[1]);
+  }
+  const double margin = 0.5 * footprint + cell;
+  io::GridGeometry grid;
+  grid.cell_width = grid.cell_height = cell;
+  grid.origin_x = std::floor((min_x - margin) / cell) * cell;
+  grid.origin_y = std::ceil((max_y + margin) / cell) * cell;
+  grid.columns = static_cast<int>(std::ceil((max_x + margin - grid.origin_x) / cell));
+  grid.rows = static_cast<int>(std::ceil((grid.origin_y - (min_y - margin)) / cell));
+  return grid;
+}
+
+RunoutMetrics runout_metrics(const std::vector<Point3>& start, const std::vector<Point3>& end, const std::vector<double>& mass,
+                             const std::vector<char>& in_deposit) {
+  if (start.size() != end.size() || start.size() != mass.size() || start.empty() ||
+      (!in_deposit.empty() && in_deposit.size() != start.size()))
+    throw std::invalid_argument("runout metrics: start, end and mass of the same particles");
+  RunoutMetrics m;
+  std::size_t crown = 0;
+  for (std::size_t n = 0; n < start.size(); ++n) {
+    double squared = 0.0;
+    for (int d = 0; d < 3; ++d) {
+      squared += (end[n][d] - start[n][d]) * (end[n][d] - start[n][d]);
+      m.centre_start[d] += mass[n] * start[n][d];
+      m.centre_end[d] += mass[n] * end[n][d];
+    }
+    m.mass += mass[n];
+    m.largest_displacement = std::max(m.largest_displacement, std::sqrt(squared));
+    m.largest_drop = std::max(m.largest_drop, start[n][2] - end[n][2]);
+    if (start[n][2] > start[crown][2]) crown = n;
+  }
+  double centre_squared = 0.0;
+  for (int d = 0; d < 3; ++d) {
+    m.centre_start[d] /= m.mass;
+    m.centre_end[d] /= m.mass;
+    centre_squared += (m.centre_end[d] - m.centre_start[d]) * (m.centre_end[d] - m.centre_start[d]);
+  }
+  m.centre_displacement = std::sqrt(centre_squared);
+  m.equivalent_friction_angle_deg =
+      m.largest_displacement > 0 ? std::atan2(m.largest_drop, m.largest_displacement) * 180.0 / std::numbers::pi : 0.0;
+  m.crown = start[crown];
+  double farthest = -1.0;
+  for (std::size_t n = 0; n < end.size(); ++n) {
+    if (!in_deposit.empty() && !in_deposit[n]) continue;
+    const double plan = std::hypot(end[n][0] - m.crown[0], end[n][1] - m.crown[1]);
+    if (plan > farthest) {
+      farthest = plan;
+      m.toe = end[n];
+    }
+  }
+  if (farthest > 0) {
+    m.fahrboeschung = (m.crown[2] - m.toe[2]) / farthest;
+    m.fahrboeschung_angle_deg = std::atan(m.fahrboeschung) * 180.0 / std::numbers::pi;
+  }
+  return m;
+}
+
+}  // namespace runout::post

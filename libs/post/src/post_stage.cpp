@@ -1,0 +1,212 @@
+#include "runout/post/post_stage.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
+#include "runout/core/output_folder.hpp"
+#include "runout/core/version.hpp"
+#include "runout/io/particle_file.hpp"
+#include "runout/io/raster.hpp"
+#include "runout/post/deposit.hpp"
+#include "runout/post/outline.hpp"
+
+namespace runout::post {
+
+namespace {
+
+namespace fs = std::filesystem;
+using core::OptionType;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+core::OptionSet declare_options() {
+  core::OptionSet options("post");
+  options.add("simulate", OptionType::path, "Output folder of a finished `runout simulate` run").set_required();
+  options.add("output", OptionType::path, "Output folder (created if missing)").set_required();
+  options.add("threshold_m", OptionType::number, "Thickness that bounds the deposit outline and area [m]")
+      .set_default(0.5)
+      .set_minimum(0.0, true);
+  options.add("cell_size_m", OptionType::number, "Cell size of the deposit raster [m]; default: the particle spacing dx")
+      .set_minimum(0.0, true);
+  return options;
+}
+
+/// The E_k(t) samples of simulate's energy.csv: time, kinetic energy, largest speed.
+std::vector<std::array<double, 3>> read_energy(const fs::path& path) {
+  std::ifstream file(path);
+  if (!file) throw InputDataError("simulate output: '" + path.string() + "' is missing");
+  std::string line;
+  std::getline(file, line);
+  if (line != "time_s,kinetic_energy_J,max_speed_m_s") throw InputDataError("'" + path.string() + "': not simulate's energy.csv");
+  std::vector<std::array<double, 3>> samples;
+  for (std::size_t row = 2; std::getline(file, line); ++row) {
+    std::array<double, 3> sample{};
+    std::istringstream fields(line);
+    char comma = 0;
+    if (!(fields >> sample[0] >> comma >> sample[1] >> comma >> sample[2]) || !std::isfinite(sample[1]) || !std::isfinite(sample[2]))
+      throw InputDataError("'" + path.string() + "': line " + std::to_string(row) + " is not three finite numbers");
+    samples.push_back(sample);
+  }
+  if (samples.empty()) throw InputDataError("'" + path.string() + "': holds no sample");
+  return samples;
+}
+
+class PostStage final : public core::Stage {
+ public:
+  PostStage() : options_(declare_options()) {}
+  std::string name() const override { return "post"; }
+  std::string description() const override {
+    return "Deposit thickness raster, outline, runout metrics and E_k(t) of a simulate run (GeoTIFF, GeoJSON, GeoPackage, post.json)";
+  }
+  const core::OptionSet& options() const override { return options_; }
+  json run(const json& raw_config, core::RunContext& context) const override;
+
+ private:
+  core::OptionSet options_;
+};
+
+json PostStage::run(const json& raw_config, core::RunContext& context) const {
+  core::Log& log = context.log;
+  const auto start_clock = Clock::now();
+  const json config = options_.validate(raw_config, context.config_source);
+  io::initialise_gdal();
+
+  // ---- 1. Read and check every input. --------------------------------------------------------
+  const fs::path run = config.at("simulate").get<std::string>();
+  const std::string in_run = "simulate output '" + run.string() + "'";
+  if (!fs::is_directory(run)) throw InputDataError(in_run + ": is not a folder");
+  if (!fs::exists(run / "simulate.json")) throw InputDataError(in_run + ": has no simulate.json (not a finished simulate run)");
+  const json simulated = core::read_json_file(run / "simulate.json");
+  if (simulated.value("stage", "") != "simulate") throw InputDataError(in_run + ": simulate.json is not a simulate summary");
+  const fs::path start_path = simulated.at("inputs").at("particles").at("path").get<std::string>();
+  if (!fs::exists(start_path))
+    throw InputDataError(in_run + ": its start particles '" + start_path.string() + "' are missing (run post where simulate ran)");
+  const ParticleSet start = io::read_particles_hdf5(start_path);
+  const ParticleSet end = io::read_particles_hdf5(run / "final_particles.h5");
+  if (start.size() != end.size() || start.origin != end.origin || start.crs_wkt != end.crs_wkt)
+    throw InputDataError(in_run + ": final_particles.h5 is not from the scene of '" + start_path.string() + "' (" +
+                         std::to_string(end.size()) + " against " + std::to_string(start.size()) + " particles, or another origin or CRS)");
+  if (end.size() == 0) throw InputDataError(in_run + ": holds no particles");
+  for (std::size_t n = 0; n < end.size(); ++n)
+    for (int d = 0; d < 3; ++d)
+      if (!std::isfinite(end.position[n][d]) || !std::isfinite(end.volume[n]))
+        throw InputDataError(in_run + ": particle " + std::to_string(n) + " of final_particles.h5 is not finite");
+  if (end.crs_wkt.empty()) throw InputDataError(in_run + ": the particles carry no CRS");
+  const auto energy = read_energy(run / "energy.csv");
+  const double threshold = config.at("threshold_m").get<double>();
+  const double dx = end.lattice_spacing;
+  const double cell = config.value("cell_size_m", dx);
+  if (!(dx > 0)) throw InputDataError(in_run + ": the particles' spacing is not positive");
+
+  // ---- 2. The deposit raster, in world coordinates. -----------------------------------------
+  std::vector<Point3> world_start(start.size()), world_end(end.size());
+  for (std::size_t n = 0; n < end.size(); ++n)
+    for (int d = 0; d < 3; ++d) {
+      world_start[n][d] = start.position[n][d] + start.origin[d];
+      world_end[n][d] = end.position[n][d] + end.origin[d];
+    }
+  const io::GridGeometry grid = grid_around(world_end, dx, cell);
+  if (grid.cell_count() > 4e8) throw InputDataError("post: the deposit spans over 4e8 cells of " + std::to_string(cell) + " m");
+  double outside = 0.0;
+  const std::vector<double> thickness = deposit_thickness(world_end, end.volume, dx, grid, &outside);
+  double particle_volume = 0.0, raster_volume = 0.0, thickest = 0.0, deposit_volume = 0.0;
+  std::size_t deposit_cells = 0;
+  for (const double v : end.volume) particle_volume += v;
+  const double cell_area = grid.cell_width * grid.cell_height;
+  for (const double t : thickness) {
+    raster_volume += t * cell_area;
+    thickest = std::max(thickest, t);
+    if (t >= threshold) {
+      ++deposit_cells;
+      deposit_volume += t * cell_area;
+    }
+  }
+  if (deposit_cells == 0) {
+    std::ostringstream message;
+    message << "post: no cell of the deposit reaches threshold_m = " << threshold << " m (the thickest holds " << thickest
+            << " m); lower threshold_m";
+    throw InputDataError(message.str());
+  }
+  // The toe is taken among particles standing on a cell above the threshold.
+  std::vector<char> in_deposit(end.size(), 0);
+  for (std::size_t n = 0; n < end.size(); ++n) {
+    const int column = static_cast<int>(std::floor((world_end[n][0] - grid.origin_x) / grid.cell_width));
+    const int row = static_cast<int>(std::floor((grid.origin_y - world_end[n][1]) / grid.cell_height));
+    in_deposit[n] = column >= 0 && column < grid.columns && row >= 0 && row < grid.rows && thickness[grid.index(column, row)] >= threshold;
+  }
+  const RunoutMetrics metrics = runout_metrics(world_start, world_end, end.mass, in_deposit);
+  std::array<double, 3> peak_energy{}, peak_speed{};
+  for (const auto& sample : energy) {
+    if (sample[1] > peak_energy[1]) peak_energy = sample;
+    if (sample[2] > peak_speed[2]) peak_speed = sample;
+  }
+
+  // ---- 3. Outputs, staged then renamed. ------------------------------------------------------
+  core::OutputFolder folder(config.at("output").get<std::string>());
+  log.attach_file(folder.stage("post.log").string());
+  std::vector<float> band(thickness.begin(), thickness.end());
+  io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, end.crs_wkt, {&band}, {"deposit thickness [m]"});
+  // GeoPackage counts its features while open (the GeoJSON writer reports none until closed).
+  const std::size_t polygons = write_outline(folder.stage("deposit_outline.gpkg"), "GPKG", grid, end.crs_wkt, thickness, threshold);
+  write_outline(folder.stage("deposit_outline.geojson"), "GeoJSON", grid, end.crs_wkt, thickness, threshold);
+  {
+    std::ofstream csv(folder.stage("metrics.csv"));
+    csv.precision(10);
+    csv << "name,value,unit\n"
+        << "L_M," << metrics.largest_displacement << ",m\n"
+        << "H_M," << metrics.largest_drop << ",m\n"
+        << "equivalent_friction_angle," << metrics.equivalent_friction_angle_deg << ",deg\n"
+        << "fahrboeschung," << metrics.fahrboeschung << ",-\n"
+        << "deposit_area," << deposit_cells * cell_area << ",m2\n"
+        << "deposit_volume," << deposit_volume << ",m3\n"
+        << "peak_kinetic_energy," << peak_energy[1] << ",J\n"
+        << "peak_speed," << peak_speed[2] << ",m/s\n";
+    if (!csv) throw Error("post: cannot write metrics.csv");
+  }
+  const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
+  json summary = core::summary_header("post", context);
+  summary.update(
+      {{"inputs", {{"simulate", run.string()}, {"start_particles", start_path.string()}, {"particles", end.size()}}},
+       {"parameters", config},
+       {"grid",
+        {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", cell}, {"columns", grid.columns}, {"rows", grid.rows},
+         {"crs_wkt", end.crs_wkt}}},
+       {"figures",
+        {{"L_M_m", metrics.largest_displacement},
+         {"H_M_m", metrics.largest_drop},
+         {"equivalent_friction_angle_deg", metrics.equivalent_friction_angle_deg},
+         {"fahrboeschung", metrics.fahrboeschung},
+         {"fahrboeschung_angle_deg", metrics.fahrboeschung_angle_deg},
+         {"crown_m", point(metrics.crown)},
+         {"toe_m", point(metrics.toe)},
+         {"centre_of_mass_m", {{"start", point(metrics.centre_start)}, {"end", point(metrics.centre_end)}}},
+         {"centre_displacement_m", metrics.centre_displacement},
+         {"deposit",
+          {{"threshold_m", threshold},
+           {"area_m2", deposit_cells * cell_area},
+           {"volume_m3", deposit_volume},
+           {"outline_polygons", polygons},
+           {"max_thickness_m", thickest}}},
+         {"volume_m3", {{"particles", particle_volume}, {"raster", raster_volume}, {"beyond_raster", outside}}},
+         {"peak_kinetic_energy", {{"kinetic_energy_J", peak_energy[1]}, {"time_s", peak_energy[0]}}},
+         {"peak_speed", {{"speed_m_s", peak_speed[2]}, {"time_s", peak_speed[0]}}},
+         {"final_kinetic_energy_J", energy.back()[1]}}}});
+  std::ostringstream done;
+  done << "post: L_M " << metrics.largest_displacement << " m, H_M " << metrics.largest_drop << " m, deposit " << deposit_cells * cell_area
+       << " m^2 at " << threshold << " m (" << polygons << " polygons), peak E_k " << peak_energy[1] << " J";
+  log.info(done.str());
+  core::finish_stage(folder, summary, log, "post", start_clock);
+  return summary;
+}
+
+}  // namespace
+
+void register_stages(core::StageRegistry& registry) { registry.add(std::make_unique<PostStage>()); }
+
+}  // namespace runout::post

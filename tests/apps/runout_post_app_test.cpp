@@ -1,0 +1,155 @@
+// `runout post` through the real binary on a synthetic simulate output: a block of particles
+// moved by a known vector. The deposit raster and the outline are read back with GDAL's and
+// OGR's own readers, CRS included; bad inputs are one-line errors with exit code 2.
+
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
+#include <ogrsf_frmts.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "runout/io/particle_file.hpp"
+#include "support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr double kDx = 5.0;
+
+std::string utm33_wkt() {
+  OGRSpatialReference srs;
+  srs.importFromEPSG(32633);
+  char* text = nullptr;
+  const char* options[] = {"FORMAT=WKT2_2019", nullptr};
+  srs.exportToWkt(&text, options);
+  std::string wkt(text);
+  CPLFree(text);
+  return wkt;
+}
+
+/// A 10 x 8 x 2 block of particles (volume dx^3) at local (100, 200, 50), moved by `shift`;
+/// writes the fill's particles.h5, final_particles.h5, energy.csv and simulate.json.
+fs::path write_run(const fs::path& folder, const std::array<double, 3>& shift, std::size_t drop_last = 0) {
+  runout::ParticleSet start;
+  start.origin = {500000.0, 4000000.0, 0.0};
+  start.crs_wkt = utm33_wkt();
+  start.lattice_spacing = kDx;
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j < 8; ++j)
+      for (int i = 0; i < 10; ++i) {
+        start.position.push_back({100.0 + (i + 0.5) * kDx, 200.0 + (j + 0.5) * kDx, 50.0 + (k + 0.5) * kDx});
+        start.volume.push_back(kDx * kDx * kDx);
+        start.mass.push_back(2000.0 * kDx * kDx * kDx);
+        start.density.push_back(2000.0);
+        start.initial_solid_fraction.push_back(0.57);
+        start.material.push_back(0);
+        start.stress.push_back({0, 0, 0, 0, 0, 0});
+        start.pore_pressure.push_back(0.0);
+      }
+  runout::io::write_particles_hdf5(folder / "particles.h5", start, "test");
+  runout::ParticleSet end = start;
+  for (auto& x : end.position)
+    for (int d = 0; d < 3; ++d) x[d] += shift[d];
+  for (std::size_t n = 0; n < drop_last; ++n) {
+    end.position.pop_back();
+    end.volume.pop_back();
+    end.mass.pop_back();
+    end.density.pop_back();
+    end.initial_solid_fraction.pop_back();
+    end.material.pop_back();
+    end.stress.pop_back();
+    end.pore_pressure.pop_back();
+  }
+  const fs::path run = folder / "simulate";
+  fs::create_directories(run);
+  runout::io::write_particles_hdf5(run / "final_particles.h5", end, "test");
+  std::ofstream(run / "energy.csv") << "time_s,kinetic_energy_J,max_speed_m_s\n0,0,0\n5,2.5e9,12\n10,1e8,3\n20,0,0\n";
+  std::ofstream(run / "simulate.json") << json{{"stage", "simulate"}, {"inputs", {{"particles", {{"path", (folder / "particles.h5").string()}}}}}}.dump();
+  return run;
+}
+
+TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
+  const auto folder = runout::test::temp_path("post_app_good");
+  const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
+  for (const auto& file : summary["files"]) EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
+  const auto& f = summary["figures"];
+  // Every particle moved by (60, 80, -20): L_M = sqrt(3600 + 6400 + 400) = 101.98 m, H_M = 20 m.
+  EXPECT_NEAR(f["L_M_m"].get<double>(), std::sqrt(10400.0), 1e-9);
+  EXPECT_NEAR(f["H_M_m"].get<double>(), 20.0, 1e-9);
+  EXPECT_NEAR(f["centre_displacement_m"].get<double>(), std::sqrt(10400.0), 1e-9);
+  // The deposit: 10 x 8 columns of 2 particles, 50 x 40 m, 10 m thick; 2e4 m^3.
+  EXPECT_NEAR(f["deposit"]["area_m2"].get<double>(), 2000.0, 1e-6);
+  EXPECT_NEAR(f["deposit"]["volume_m3"].get<double>(), 20000.0, 1e-6 * 2e4);
+  EXPECT_NEAR(f["deposit"]["max_thickness_m"].get<double>(), 10.0, 1e-9);
+  EXPECT_EQ(f["deposit"]["outline_polygons"], 1);
+  EXPECT_NEAR(f["peak_kinetic_energy"]["kinetic_energy_J"].get<double>(), 2.5e9, 1.0);
+  EXPECT_NEAR(f["peak_speed"]["time_s"].get<double>(), 5.0, 1e-12);
+
+  // The GeoTIFF with GDAL's reader: CRS intact, volume = particle volume within 1%.
+  GDALAllRegister();
+  GDALDataset* raster = static_cast<GDALDataset*>(GDALOpen((folder / "out" / "deposit_thickness.tif").c_str(), GA_ReadOnly));
+  ASSERT_NE(raster, nullptr);
+  OGRSpatialReference utm;
+  utm.importFromEPSG(32633);
+  ASSERT_NE(raster->GetSpatialRef(), nullptr);
+  EXPECT_TRUE(raster->GetSpatialRef()->IsSame(&utm));
+  double transform[6];
+  raster->GetGeoTransform(transform);
+  std::vector<float> cells(static_cast<std::size_t>(raster->GetRasterXSize()) * raster->GetRasterYSize());
+  ASSERT_EQ(raster->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, raster->GetRasterXSize(), raster->GetRasterYSize(), cells.data(),
+                                               raster->GetRasterXSize(), raster->GetRasterYSize(), GDT_Float32, 0, 0),
+            CE_None);
+  double volume = 0.0;
+  for (const float t : cells) volume += t * transform[1] * -transform[5];
+  EXPECT_NEAR(volume, 160.0 * kDx * kDx * kDx, 0.01 * 160.0 * kDx * kDx * kDx);
+  // World coordinates: the deposit's west edge is at 500000 + 100 + 60 m.
+  EXPECT_LT(transform[0], 500160.0);
+  EXPECT_GT(transform[0], 500160.0 - 3 * kDx);
+  GDALClose(raster);
+
+  // The outline with OGR, in GeoJSON and GeoPackage: one 50 x 40 m rectangle in UTM 33N.
+  for (const char* name : {"deposit_outline.geojson", "deposit_outline.gpkg"}) {
+    GDALDataset* vector = static_cast<GDALDataset*>(GDALOpenEx((folder / "out" / name).c_str(), GDAL_OF_VECTOR, nullptr, nullptr, nullptr));
+    ASSERT_NE(vector, nullptr) << name;
+    OGRLayer* layer = vector->GetLayer(0);
+    ASSERT_NE(layer, nullptr);
+    ASSERT_NE(layer->GetSpatialRef(), nullptr) << name;
+    EXPECT_TRUE(layer->GetSpatialRef()->IsSame(&utm)) << name;
+    EXPECT_EQ(layer->GetFeatureCount(), 1) << name;
+    layer->ResetReading();
+    OGRFeature* feature = layer->GetNextFeature();
+    ASSERT_NE(feature, nullptr);
+    EXPECT_NEAR(feature->GetGeometryRef()->toPolygon()->get_Area(), 2000.0, 1e-6) << name;
+    OGRFeature::DestroyFeature(feature);
+    GDALClose(vector);
+  }
+}
+
+TEST(RunoutPostApp, BadInputsGiveOneLineErrors) {
+  const auto folder = runout::test::temp_path("post_app_bad");
+  const fs::path run = write_run(folder, {10.0, 0.0, -1.0});
+  const auto out = folder / "out";
+  const auto expect = [&](const std::vector<std::string>& arguments, const std::vector<std::string>& fragments) {
+    runout::test::expect_input_error(arguments, fragments, out);
+  };
+  expect({"post", "--simulate", (folder / "nowhere").string(), "-o", out.string()}, {"nowhere", "not a folder"});
+  expect({"post", "--simulate", run.string(), "--threshold-m", "0", "-o", out.string()}, {"threshold_m"});
+  expect({"post", "--simulate", run.string(), "--threshold-m", "-1", "-o", out.string()}, {"threshold_m"});
+  expect({"post", "--simulate", run.string(), "--threshold-m", "50", "-o", out.string()}, {"no cell", "threshold_m = 50", "10 m"});
+  fs::remove(run / "energy.csv");
+  expect({"post", "--simulate", run.string(), "-o", out.string()}, {"energy.csv"});
+  const auto other = runout::test::temp_path("post_app_other");
+  const fs::path short_run = write_run(other, {10.0, 0.0, -1.0}, 3);
+  expect({"post", "--simulate", short_run.string(), "-o", out.string()}, {"not from the scene", "157 against 160"});
+  fs::remove(short_run / "simulate.json");
+  expect({"post", "--simulate", short_run.string(), "-o", out.string()}, {"no simulate.json"});
+}
+
+}  // namespace
