@@ -4,7 +4,7 @@
 // into a closed pit. Each run is at least 1e5 particle-steps; after every step no particle may
 // be below the surface (checked by brute force over all triangles, independently of the
 // solver's grid), no state may be non-finite, mass is conserved, and the mechanical energy
-// (kinetic + gravitational) of this dissipative run may not rise.
+// (kinetic + gravitational + elastic strain energy) of this dissipative run may not rise.
 
 #include <gtest/gtest.h>
 
@@ -122,14 +122,24 @@ HardRun run_case(const HardCase& scene) {
   friction.static_angle_rad = friction.weakened_angle_rad = 25.0 * std::numbers::pi / 180.0;
   solver.attach_terrain(&surface, friction);
 
+  // Total mechanical energy: kinetic + gravitational + the elastic strain energy the stress
+  // stores, V (p^2 / (2 K) + J2 / (2 G)) (the blob starts unstressed). Without the last term a
+  // blob that bounces looks as if it gained energy: impact stores kinetic energy elastically
+  // and the rebound gives it back.
+  const double bulk = runout::material::bulk_from_young(1e6, 0.3), shear = runout::material::shear_from_young(1e6, 0.3);
   const auto energy = [&]() {
     const auto& p = solver.particles();
     double e = 0.0;
     for (std::size_t i = 0; i < p.size(); ++i)
-      if (p.kind[i] == runout::sph::ParticleKind::soil)
+      if (p.kind[i] == runout::sph::ParticleKind::soil) {
+        const double mean = p.stress[i].trace() / 3.0;
+        const Matrix3 deviator = p.stress[i] - mean * Matrix3::Identity();
+        const double j2 = 0.5 * deviator.squaredNorm();
         e += p.mass[i] * (0.5 * (p.velocity[i][0] * p.velocity[i][0] + p.velocity[i][1] * p.velocity[i][1] +
                                  p.velocity[i][2] * p.velocity[i][2]) +
-                          kGravity * p.position[i][2]);
+                          kGravity * p.position[i][2]) +
+             p.mass[i] / p.density[i] * (mean * mean / (2.0 * bulk) + j2 / (2.0 * shear));
+      }
     return e;
   };
   const double energy_scale = mass * kGravity * scene.nz * kDx;  // the blob's own potential-energy scale
@@ -234,16 +244,14 @@ std::string case_name(const ::testing::TestParamInfo<HardCase>& param_info) { re
 
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
-INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kOnEdges), case_name);
-// DISABLED: mechanical energy rises (2026-12-14, largest rise over the run in units of the
-// blob's m g H): cliff 0.045, slivers 0.020, sharp ridge 0.011, single-triangle spike 0.16,
-// closed pit 0.37 (the ridge and the spike blew the blob apart until soil density was bounded,
-// docs/sph.md). No particle ends a step below the terrain in any of them, and none turns
-// non-finite (the suite above).
-// The guard lifts particles onto the surface along the normal, which adds potential energy it
-// does not take from the kinetic; at convex edges the wall particles of two faces overlap and
-// push harder than the soil's stress warrants. docs/sph.md, "Terrain contact".
-INSTANTIATE_TEST_SUITE_P(DISABLED_Unstable, TerrainHardCaseEnergy, ::testing::Values(kCliff, kRidge, kSpike, kSlivers, kPit),
+INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
+// DISABLED: on the sharp ridge the total energy rises by 0.0116 of the blob's m g H (2026-12-14;
+// the limit is 0.01). The others now pass: the energy counted before was kinetic +
+// gravitational only, and a blob that bounces stores its impact elastically and gives it back
+// (cliff 0.052 -> 0.0035, pit 0.26 -> 8e-15 once strain energy counts). At the ridge the wall
+// particles of two faces overlap under the crest and push harder than the soil's stress
+// warrants. No particle ends a step below the terrain, none turns non-finite (the suite above).
+INSTANTIATE_TEST_SUITE_P(DISABLED_Unstable, TerrainHardCaseEnergy, ::testing::Values(kRidge), case_name);
 
 }  // namespace
