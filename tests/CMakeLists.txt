@@ -40,7 +40,7 @@ runout_add_test(sph_regression_test LABEL regression
   FILES regression/sph_hydrostatic_test.cpp regression/sph_dam_break_test.cpp regression/sph_elastic_column_test.cpp
         regression/sph_restart_test.cpp regression/sph_granular_collapse_test.cpp
   LINK runout::sph runout::material runout::io)
-runout_add_test(post_unit_test LABEL unit FILES post/deposit_test.cpp LINK runout::post)
+runout_add_test(post_unit_test LABEL unit FILES post/deposit_test.cpp post/compare_test.cpp LINK runout::post)
 runout_add_test(dilatancy_slope_test LABEL regression FILES regression/dilatancy_slope_test.cpp LINK runout::sph runout::material)
 runout_add_test(terrain_contact_test LABEL regression FILES regression/terrain_contact_test.cpp regression/terrain_hard_cases_test.cpp
   LINK runout::sph runout::material)

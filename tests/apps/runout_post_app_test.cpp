@@ -132,6 +132,41 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   }
 }
 
+/// A GeoJSON rectangle in UTM 33N world coordinates (or in `crs`).
+fs::path write_rectangle(const fs::path& path, double x0, double y0, double x1, double y1, const std::string& crs = "EPSG:32633") {
+  const json rectangle = {{"type", "FeatureCollection"},
+                          {"crs", {{"type", "name"}, {"properties", {{"name", crs}}}}},
+                          {"features",
+                           {{{"type", "Feature"},
+                             {"properties", json::object()},
+                             {"geometry", {{"type", "Polygon"}, {"coordinates", {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}, {x0, y0}}}}}}}}}};
+  std::ofstream(path) << rectangle.dump();
+  return path;
+}
+
+// The deposit (world x 500160-500210, y 4000280-4000320) against a surveyed rectangle of the
+// same size 10 m further east: TP 40 x 40, union 60 x 40, IoU = CSI = 2/3, precision = recall =
+// 0.8, Hausdorff distance 10 m (the mean distance is checked on squares in compare_test.cpp).
+TEST(RunoutPostApp, ComparesWithASurveyedOutline) {
+  const auto folder = runout::test::temp_path("post_app_compare");
+  const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
+  const fs::path surveyed = write_rectangle(folder / "surveyed.geojson", 500170.0, 4000280.0, 500220.0, 4000320.0);
+  const auto result = runout::test::run_runout(
+      {"post", "--simulate", run.string(), "--threshold-m", "1", "--surveyed-outline", surveyed.string(), "-o", (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
+  const auto& c = summary["figures"]["comparison"];
+  EXPECT_NEAR(c["simulated_area_m2"].get<double>(), 2000.0, 1e-6);
+  EXPECT_NEAR(c["surveyed_area_m2"].get<double>(), 2000.0, 1e-6);
+  EXPECT_NEAR(c["true_positive_m2"].get<double>(), 1600.0, 1e-6);
+  EXPECT_NEAR(c["intersection_over_union"].get<double>(), 1600.0 / 2400.0, 1e-12);
+  EXPECT_NEAR(c["critical_success_index"].get<double>(), 1600.0 / 2400.0, 1e-12);
+  EXPECT_NEAR(c["precision"].get<double>(), 0.8, 1e-12);
+  EXPECT_NEAR(c["recall"].get<double>(), 0.8, 1e-12);
+  EXPECT_NEAR(c["hausdorff_distance_m"].get<double>(), 10.0, 1e-9);
+  EXPECT_TRUE(c["distance_to_perfect_classification"].is_null()) << "no terrain, no study area";
+}
+
 TEST(RunoutPostApp, BadInputsGiveOneLineErrors) {
   const auto folder = runout::test::temp_path("post_app_bad");
   const fs::path run = write_run(folder, {10.0, 0.0, -1.0});
@@ -143,6 +178,10 @@ TEST(RunoutPostApp, BadInputsGiveOneLineErrors) {
   expect({"post", "--simulate", run.string(), "--threshold-m", "0", "-o", out.string()}, {"threshold_m"});
   expect({"post", "--simulate", run.string(), "--threshold-m", "-1", "-o", out.string()}, {"threshold_m"});
   expect({"post", "--simulate", run.string(), "--threshold-m", "50", "-o", out.string()}, {"no cell", "threshold_m = 50", "10 m"});
+  expect({"post", "--simulate", run.string(), "--surveyed-outline", (folder / "no_outline.gpkg").string(), "-o", out.string()},
+         {"no_outline.gpkg"});
+  const fs::path unknown = write_rectangle(folder / "unknown_crs.geojson", 0, 0, 10, 10, "EPSG:999999");
+  expect({"post", "--simulate", run.string(), "--surveyed-outline", unknown.string(), "-o", out.string()}, {"unknown_crs.geojson"});
   fs::remove(run / "energy.csv");
   expect({"post", "--simulate", run.string(), "-o", out.string()}, {"energy.csv"});
   const auto other = runout::test::temp_path("post_app_other");

@@ -246,7 +246,7 @@ INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kC
                          case_name);
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
-// DISABLED: on the sharp ridge the total energy rises by 0.0116 of the blob's m g H (2026-12-14;
+// DISABLED: on the sharp ridge the total energy rises by 0.0121 of the blob's m g H (2026-12-14;
 // the limit is 0.01). The others now pass: the energy counted before was kinetic +
 // gravitational only, and a blob that bounces stores its impact elastically and gives it back
 // (cliff 0.052 -> 0.0035, pit 0.26 -> 8e-15 once strain energy counts). At the ridge the wall

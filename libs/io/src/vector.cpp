@@ -5,6 +5,8 @@
 #include <ogrsf_frmts.h>
 
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "runout/core/error.hpp"
 #include "runout/io/crs.hpp"
@@ -68,9 +70,27 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   const std::string where = role + " '" + path.string() + "'";
   std::error_code code;
   if (!fs::exists(path, code)) throw InputDataError(where + ": file not found");
+  // A CRS the file names but PROJ does not know: OGR reports it and falls back (GeoJSON to
+  // WGS 84), which would put the features somewhere else without a word. Collect what OGR
+  // reports while opening the file and reading its CRS.
+  std::vector<std::string> failures;
+  CPLPushErrorHandlerEx(
+      [](CPLErr level, CPLErrorNum, const char* message) {
+        if (level >= CE_Failure) static_cast<std::vector<std::string>*>(CPLGetErrorHandlerUserData())->push_back(message);
+      },
+      &failures);
+  struct PopHandler {
+    ~PopHandler() { CPLPopErrorHandler(); }
+  } pop;
   std::unique_ptr<GDALDataset, DatasetCloser> dataset(
       GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
   if (!dataset) throw InputDataError(where + ": not a vector file GDAL/OGR can read");
+  const auto unknown_crs = [&]() {
+    for (const auto& message : failures)
+      if (message.find("crs not found") != std::string::npos)
+        throw InputDataError(where + ": its coordinate reference system is not known (" + message + ")");
+  };
+  unknown_crs();
   OGRLayer* layer = nullptr;
   if (!options.layer.empty()) {
     layer = dataset->GetLayerByName(options.layer.c_str());
@@ -85,6 +105,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
     throw InputDataError(where + ": has several layers (" + names + "); name one");
   }
   const OGRSpatialReference* reference = layer->GetSpatialRef();
+  unknown_crs();
   if (reference == nullptr || reference->IsEmpty()) throw InputDataError(where + ": has no coordinate reference system");
   char* wkt_text = nullptr;
   const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};

@@ -20,7 +20,7 @@ using DatasetPtr = std::unique_ptr<GDALDataset, GdalDatasetCloser>;
 }  // namespace
 
 std::size_t write_outline(const std::filesystem::path& path, const char* driver_name, const io::GridGeometry& grid, const std::string& crs_wkt,
-                          const std::vector<double>& thickness, double threshold) {
+                          const std::vector<double>& thickness, double threshold, std::string* union_wkt) {
   GDALDriver* memory = GetGDALDriverManager()->GetDriverByName("MEM");
   DatasetPtr mask(memory->Create("", grid.columns, grid.rows, 1, GDT_Byte, nullptr));
   double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
@@ -43,6 +43,21 @@ std::size_t write_outline(const std::filesystem::path& path, const char* driver_
   layer->CreateField(&field);
   if (GDALPolygonize(band, band, OGRLayer::ToHandle(layer), 0, nullptr, nullptr, nullptr) != CE_None)
     throw Error("post: polygonize failed for '" + path.string() + "'");
+  if (union_wkt != nullptr) {
+    OGRMultiPolygon parts;
+    layer->ResetReading();
+    while (OGRFeature* feature = layer->GetNextFeature()) {
+      if (const OGRGeometry* g = feature->GetGeometryRef(); g != nullptr) parts.addGeometry(g);
+      OGRFeature::DestroyFeature(feature);
+    }
+    OGRGeometry* merged = parts.UnionCascaded();
+    if (merged == nullptr) throw Error("post: cannot merge the outline polygons");
+    char* text = nullptr;
+    merged->exportToWkt(&text);
+    *union_wkt = text;
+    CPLFree(text);
+    OGRGeometryFactory::destroyGeometry(merged);
+  }
   return static_cast<std::size_t>(layer->GetFeatureCount());
 }
 

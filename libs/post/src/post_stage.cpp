@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -12,6 +13,9 @@
 #include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/particle_file.hpp"
+#include "runout/io/terrain_file.hpp"
+#include "runout/io/vector.hpp"
+#include "runout/post/compare.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/post/deposit.hpp"
 #include "runout/post/outline.hpp"
@@ -32,6 +36,8 @@ core::OptionSet declare_options() {
   options.add("threshold_m", OptionType::number, "Thickness that bounds the deposit outline and area [m]")
       .set_default(0.5)
       .set_minimum(0.0, true);
+  options.add("surveyed_outline", OptionType::path,
+              "Vector file of the surveyed deposit (any OGR format, any CRS: reprojected) to compare the outline with");
   options.add("cell_size_m", OptionType::number, "Cell size of the deposit raster [m]; default: the particle spacing dx")
       .set_minimum(0.0, true);
   return options;
@@ -99,6 +105,42 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
         throw InputDataError(in_run + ": particle " + std::to_string(n) + " of final_particles.h5 is not finite");
   if (end.crs_wkt.empty()) throw InputDataError(in_run + ": the particles carry no CRS");
   const auto energy = read_energy(run / "energy.csv");
+  // The surveyed outline, reprojected to the run's CRS, and the study area (the terrain's
+  // plan extent) in which the true negatives of the comparison are counted.
+  std::optional<std::string> surveyed_wkt;
+  json surveyed_input = nullptr;
+  double study_area = 0.0;
+  if (const auto path = core::optional_text(config, "surveyed_outline")) {
+    io::VectorReadOptions read_options;
+    read_options.target_crs_wkt = end.crs_wkt;
+    const io::VectorData surveyed = io::read_vector(*path, "surveyed outline", read_options);
+    std::vector<std::vector<std::array<double, 3>>> rings;
+    for (const auto& feature : surveyed.features) {
+      if (feature.kind == io::GeometryKind::point)
+        throw InputDataError("surveyed outline '" + *path + "': feature " + std::to_string(feature.feature_id) + " is a point");
+      for (const auto& part : feature.parts)
+        if (feature.kind == io::GeometryKind::polygon || (part.size() > 3 && part.front() == part.back())) rings.push_back(part);
+    }
+    if (rings.empty()) throw InputDataError("surveyed outline '" + *path + "': holds no polygon or closed line");
+    try {
+      surveyed_wkt = rings_to_wkt(rings);
+    } catch (const std::invalid_argument& e) {
+      throw InputDataError("surveyed outline '" + *path + "': " + e.what());
+    }
+    surveyed_input = {{"path", *path}, {"layer", surveyed.layer_name}, {"rings", rings.size()}};
+    const json& terrain_input = simulated.at("inputs").value("terrain", json(nullptr));
+    if (terrain_input.is_object() && terrain_input.contains("path") && fs::exists(terrain_input.at("path").get<std::string>())) {
+      const TriangleMesh mesh = io::read_terrain_hdf5(terrain_input.at("path").get<std::string>());
+      double min_x = INFINITY, max_x = -INFINITY, min_y = INFINITY, max_y = -INFINITY;
+      for (const auto& v : mesh.vertices) {
+        min_x = std::min(min_x, v[0]);
+        max_x = std::max(max_x, v[0]);
+        min_y = std::min(min_y, v[1]);
+        max_y = std::max(max_y, v[1]);
+      }
+      study_area = (max_x - min_x) * (max_y - min_y);
+    }
+  }
   const double threshold = config.at("threshold_m").get<double>();
   const double dx = end.lattice_spacing;
   const double cell = config.value("cell_size_m", dx);
@@ -153,7 +195,33 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
   std::vector<float> band(thickness.begin(), thickness.end());
   io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, end.crs_wkt, {&band}, {"deposit thickness [m]"});
   // GeoPackage counts its features while open (the GeoJSON writer reports none until closed).
-  const std::size_t polygons = write_outline(folder.stage("deposit_outline.gpkg"), "GPKG", grid, end.crs_wkt, thickness, threshold);
+  std::string simulated_wkt;
+  const std::size_t polygons =
+      write_outline(folder.stage("deposit_outline.gpkg"), "GPKG", grid, end.crs_wkt, thickness, threshold, &simulated_wkt);
+  json comparison = nullptr;
+  if (surveyed_wkt) {
+    const OutlineComparison c = compare_outlines(simulated_wkt, *surveyed_wkt, study_area, cell / 4.0);
+    const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    comparison = {{"surveyed_outline", surveyed_input},
+                  {"simulated_area_m2", c.simulated_area},
+                  {"surveyed_area_m2", c.surveyed_area},
+                  {"area_ratio", number(c.area_ratio)},
+                  {"true_positive_m2", c.true_positive},
+                  {"false_positive_m2", c.false_positive},
+                  {"false_negative_m2", c.false_negative},
+                  {"study_area_m2", study_area > 0 ? json(study_area) : json(nullptr)},
+                  {"intersection_over_union", c.intersection_over_union},
+                  {"critical_success_index", c.critical_success_index},
+                  {"precision", c.precision},
+                  {"recall", c.recall},
+                  {"false_positive_rate", number(c.false_positive_rate)},
+                  {"distance_to_perfect_classification", number(c.distance_to_perfect_classification)},
+                  {"factor_of_conservativeness", number(c.factor_of_conservativeness)},
+                  {"hausdorff_distance_m", c.hausdorff_distance},
+                  {"mean_distance_m", c.mean_distance}};
+    log.info("post: against the surveyed outline: IoU " + std::to_string(c.intersection_over_union) + ", Hausdorff " +
+             std::to_string(c.hausdorff_distance) + " m");
+  }
   write_outline(folder.stage("deposit_outline.geojson"), "GeoJSON", grid, end.crs_wkt, thickness, threshold);
   {
     std::ofstream csv(folder.stage("metrics.csv"));
@@ -167,6 +235,11 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
         << "deposit_volume," << deposit_volume << ",m3\n"
         << "peak_kinetic_energy," << peak_energy[1] << ",J\n"
         << "peak_speed," << peak_speed[2] << ",m/s\n";
+    if (!comparison.is_null())
+      csv << "intersection_over_union," << comparison["intersection_over_union"].get<double>() << ",-\n"
+          << "critical_success_index," << comparison["critical_success_index"].get<double>() << ",-\n"
+          << "hausdorff_distance," << comparison["hausdorff_distance_m"].get<double>() << ",m\n"
+          << "mean_distance," << comparison["mean_distance_m"].get<double>() << ",m\n";
     if (!csv) throw Error("post: cannot write metrics.csv");
   }
   const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
@@ -196,7 +269,8 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
          {"volume_m3", {{"particles", particle_volume}, {"raster", raster_volume}, {"beyond_raster", outside}}},
          {"peak_kinetic_energy", {{"kinetic_energy_J", peak_energy[1]}, {"time_s", peak_energy[0]}}},
          {"peak_speed", {{"speed_m_s", peak_speed[2]}, {"time_s", peak_speed[0]}}},
-         {"final_kinetic_energy_J", energy.back()[1]}}}});
+         {"final_kinetic_energy_J", energy.back()[1]},
+         {"comparison", comparison}}}});
   std::ostringstream done;
   done << "post: L_M " << metrics.largest_displacement << " m, H_M " << metrics.largest_drop << " m, deposit " << deposit_cells * cell_area
        << " m^2 at " << threshold << " m (" << polygons << " polygons), peak E_k " << peak_energy[1] << " J";

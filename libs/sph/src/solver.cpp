@@ -462,7 +462,6 @@ void Solver::enforce_terrain() {
     double gap = x[2] - surface.height;
     if (gap >= 0.0) continue;
     ++corrections;
-    const Vec3 before = x;
     // Back along the triangle's normal onto its plane (the shortest way out); where that lands
     // over another triangle still below it (a valley), repeat; finally straight up.
     for (int attempt = 0; attempt < 3 && gap < 0.0; ++attempt) {
@@ -479,15 +478,6 @@ void Solver::enforce_terrain() {
     const double normal_speed = dot(p.velocity[i], surface.normal);
     if (normal_speed < 0.0)
       for (int d = 0; d < 3; ++d) p.velocity[i][d] -= normal_speed * surface.normal[d];
-    // The lift is work against gravity the guard did not take from anywhere: take it from the
-    // particle's kinetic energy (down to rest), so the guard never adds mechanical energy.
-    const Vec3 lift = {x[0] - before[0], x[1] - before[1], x[2] - before[2]};
-    const double gained = -dot(settings_.gravity, lift);  // potential energy per unit mass [J/kg]
-    if (gained > 0.0) {
-      const double speed_squared = dot(p.velocity[i], p.velocity[i]);
-      const double scale = speed_squared > 2.0 * gained ? std::sqrt(1.0 - 2.0 * gained / speed_squared) : 0.0;
-      for (int d = 0; d < 3; ++d) p.velocity[i][d] *= scale;
-    }
     TerrainSurface::Sample check;
     if (terrain_->sample(x[0], x[1], check) && x[2] < check.height) ++violations;
   }
