@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "runout/io/particle_file.hpp"
+#include "runout/io/vtk_writer.hpp"
+#include "runout/sph/particles.hpp"
 #include "support.hpp"
 
 namespace {
@@ -165,6 +167,44 @@ TEST(RunoutPostApp, ComparesWithASurveyedOutline) {
   EXPECT_NEAR(c["recall"].get<double>(), 0.8, 1e-12);
   EXPECT_NEAR(c["hausdorff_distance_m"].get<double>(), 10.0, 1e-9);
   EXPECT_TRUE(c["distance_to_perfect_classification"].is_null()) << "no terrain, no study area";
+}
+
+// Maximum over time from the snapshots: the block at rest at the start and on its way (half
+// the shift, moving at 10 m/s): the largest thickness is the block's 10 m everywhere it went,
+// the largest speed 10 m/s where it passed at the second snapshot.
+TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
+  const auto folder = runout::test::temp_path("post_app_over_time");
+  const std::array<double, 3> shift = {60.0, 80.0, -20.0};
+  const fs::path run = write_run(folder, shift);
+  const auto start = runout::io::read_particles_hdf5(folder / "particles.h5");
+  for (int k = 0; k < 2; ++k) {
+    runout::sph::Particles particles;
+    for (std::size_t n = 0; n < start.size(); ++n) {
+      runout::sph::Vec3 x = start.position[n];
+      for (int d = 0; d < 3; ++d) x[d] += 0.5 * k * shift[d];
+      particles.add_soil(x, start.mass[n], start.density[n], runout::material::Matrix3::Zero(), 0);
+      if (k == 1) particles.velocity.back() = {6.0, 8.0, 0.0};
+    }
+    runout::io::write_solver_particles_vtp(run / ("snapshot_000" + std::to_string(k) + ".vtp"), particles, start.origin, 5.0 * k, {});
+  }
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
+  const auto& over = summary["figures"]["over_time"];
+  EXPECT_EQ(over["snapshots"], 2);
+  EXPECT_NEAR(over["max_thickness_m"].get<double>(), 10.0, 1e-9);
+  EXPECT_NEAR(over["max_cell_speed_m_s"].get<double>(), 10.0, 1e-9);
+  GDALAllRegister();
+  for (const char* name : {"max_thickness.tif", "max_speed.tif"}) {
+    GDALDataset* raster = static_cast<GDALDataset*>(GDALOpen((folder / "out" / name).c_str(), GA_ReadOnly));
+    ASSERT_NE(raster, nullptr) << name;
+    // Three footprints of 50 x 40 m (start, halfway, end) of 10 m, overlapping: the area
+    // covered at 10 m is their union; the start block lies at world x 500100-500150.
+    double transform[6];
+    raster->GetGeoTransform(transform);
+    EXPECT_LE(transform[0], 500100.0) << name << ": the grid covers the start too";
+    GDALClose(raster);
+  }
 }
 
 TEST(RunoutPostApp, BadInputsGiveOneLineErrors) {

@@ -10,6 +10,7 @@
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
 #include <vtkUnsignedCharArray.h>
+#include <vtkXMLPolyDataReader.h>
 #include <vtkXMLPolyDataWriter.h>
 
 #include <algorithm>
@@ -196,6 +197,42 @@ void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Pa
   time->SetValue(0, time_s);
   poly->GetFieldData()->AddArray(time);
   write_poly_data(path, poly, origin, true);
+}
+
+SolverSnapshot read_solver_snapshot_vtp(const std::filesystem::path& path) {
+  const std::string where = "snapshot '" + path.string() + "'";
+  if (!std::filesystem::exists(path)) throw InputDataError(where + ": missing");
+  vtkObject::GlobalWarningDisplayOff();  // the error below is the one line the user sees
+  vtkNew<vtkXMLPolyDataReader> reader;
+  reader->SetFileName(path.c_str());
+  reader->Update();
+  vtkPolyData* poly = reader->GetOutput();
+  if (reader->GetErrorCode() != 0 || poly == nullptr || poly->GetPoints() == nullptr) throw InputDataError(where + ": VTK cannot read it");
+  const auto field = [&](vtkFieldData* data, const char* name, int components) {
+    vtkDataArray* array = data->GetArray(name);
+    if (array == nullptr || array->GetNumberOfComponents() != components) throw InputDataError(where + ": has no " + name + " array");
+    return array;
+  };
+  SolverSnapshot snapshot;
+  vtkDataArray* time = field(poly->GetFieldData(), "time_s", 1);
+  vtkDataArray* origin = poly->GetFieldData()->GetArray("origin_m");
+  if (origin == nullptr || origin->GetNumberOfTuples() * origin->GetNumberOfComponents() != 3)
+    throw InputDataError(where + ": has no origin_m");
+  snapshot.time_s = time->GetComponent(0, 0);
+  for (int d = 0; d < 3; ++d) snapshot.origin[d] = origin->GetComponent(d, 0);
+  const vtkIdType count = poly->GetNumberOfPoints();
+  vtkDataArray* speed = field(poly->GetPointData(), "speed_m_s", 1);
+  vtkDataArray* density = field(poly->GetPointData(), "density_kg_m3", 1);
+  vtkDataArray* id = field(poly->GetPointData(), "id", 1);
+  for (vtkIdType n = 0; n < count; ++n) {
+    double x[3];
+    poly->GetPoint(n, x);
+    snapshot.position.push_back({x[0], x[1], x[2]});
+    snapshot.speed.push_back(speed->GetComponent(n, 0));
+    snapshot.density.push_back(density->GetComponent(n, 0));
+    snapshot.id.push_back(static_cast<std::uint32_t>(id->GetComponent(n, 0)));
+  }
+  return snapshot;
 }
 
 void write_pvd(const std::filesystem::path& path, const std::vector<CollectionEntry>& entries) {

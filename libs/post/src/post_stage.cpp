@@ -1,5 +1,6 @@
 #include "runout/post/post_stage.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -15,6 +16,7 @@
 #include "runout/io/particle_file.hpp"
 #include "runout/io/terrain_file.hpp"
 #include "runout/io/vector.hpp"
+#include "runout/io/vtk_writer.hpp"
 #include "runout/post/compare.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/post/deposit.hpp"
@@ -153,7 +155,34 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
       world_start[n][d] = start.position[n][d] + start.origin[d];
       world_end[n][d] = end.position[n][d] + end.origin[d];
     }
-  const io::GridGeometry grid = grid_around(world_end, dx, cell);
+  // Every snapshot, for the maximum-over-time rasters; the grid covers them all.
+  std::vector<fs::path> snapshot_paths;
+  for (const auto& entry : fs::directory_iterator(run))
+    if (entry.path().filename().string().rfind("snapshot_", 0) == 0 && entry.path().extension() == ".vtp")
+      snapshot_paths.push_back(entry.path());
+  std::sort(snapshot_paths.begin(), snapshot_paths.end());
+  struct Frame {
+    std::vector<Point3> position;
+    std::vector<double> volume, speed;
+  };
+  std::vector<Frame> frames;
+  std::vector<Point3> everywhere = world_end;
+  for (const auto& path : snapshot_paths) {
+    const io::SolverSnapshot snapshot = io::read_solver_snapshot_vtp(path);
+    Frame frame;
+    for (std::size_t k = 0; k < snapshot.id.size(); ++k) {
+      const std::uint32_t n = snapshot.id[k];
+      if (n >= start.size() || !(snapshot.density[k] > 0) || !std::isfinite(snapshot.speed[k]))
+        throw InputDataError("snapshot '" + path.string() + "': particle " + std::to_string(n) + " is not one of the scene's or not finite");
+      frame.position.push_back({snapshot.position[k][0] + snapshot.origin[0], snapshot.position[k][1] + snapshot.origin[1],
+                                snapshot.position[k][2] + snapshot.origin[2]});
+      frame.volume.push_back(start.mass[n] / snapshot.density[k]);
+      frame.speed.push_back(snapshot.speed[k]);
+    }
+    everywhere.insert(everywhere.end(), frame.position.begin(), frame.position.end());
+    frames.push_back(std::move(frame));
+  }
+  const io::GridGeometry grid = grid_around(everywhere, dx, cell);
   if (grid.cell_count() > 4e8) throw InputDataError("post: the deposit spans over 4e8 cells of " + std::to_string(cell) + " m");
   double outside = 0.0;
   const std::vector<double> thickness = deposit_thickness(world_end, end.volume, dx, grid, &outside);
@@ -175,6 +204,24 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
             << " m); lower threshold_m";
     throw InputDataError(message.str());
   }
+  // Maximum over the snapshots (and the end) of the thickness, and of the speed of the
+  // particles standing on each cell.
+  std::vector<double> max_thickness = thickness, max_speed(thickness.size(), 0.0);
+  for (const auto& frame : frames) {
+    const std::vector<double> now = deposit_thickness(frame.position, frame.volume, dx, grid);
+    for (std::size_t k = 0; k < now.size(); ++k) max_thickness[k] = std::max(max_thickness[k], now[k]);
+    for (std::size_t n = 0; n < frame.position.size(); ++n) {
+      const int column = static_cast<int>(std::floor((frame.position[n][0] - grid.origin_x) / grid.cell_width));
+      const int row = static_cast<int>(std::floor((grid.origin_y - frame.position[n][1]) / grid.cell_height));
+      if (column >= 0 && column < grid.columns && row >= 0 && row < grid.rows)
+        max_speed[grid.index(column, row)] = std::max(max_speed[grid.index(column, row)], frame.speed[n]);
+    }
+  }
+  double thickest_ever = 0.0, fastest_cell = 0.0;
+  for (std::size_t k = 0; k < max_thickness.size(); ++k) {
+    thickest_ever = std::max(thickest_ever, max_thickness[k]);
+    fastest_cell = std::max(fastest_cell, max_speed[k]);
+  }
   // The toe is taken among particles standing on a cell above the threshold.
   std::vector<char> in_deposit(end.size(), 0);
   for (std::size_t n = 0; n < end.size(); ++n) {
@@ -194,6 +241,11 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
   log.attach_file(folder.stage("post.log").string());
   std::vector<float> band(thickness.begin(), thickness.end());
   io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, end.crs_wkt, {&band}, {"deposit thickness [m]"});
+  if (!frames.empty()) {
+    const std::vector<float> thickest_band(max_thickness.begin(), max_thickness.end()), speed_band(max_speed.begin(), max_speed.end());
+    io::write_geotiff(folder.stage("max_thickness.tif"), grid, end.crs_wkt, {&thickest_band}, {"largest thickness over the snapshots [m]"});
+    io::write_geotiff(folder.stage("max_speed.tif"), grid, end.crs_wkt, {&speed_band}, {"largest particle speed over the snapshots [m/s]"});
+  }
   // GeoPackage counts its features while open (the GeoJSON writer reports none until closed).
   std::string simulated_wkt;
   const std::size_t polygons =
@@ -270,6 +322,7 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
          {"peak_kinetic_energy", {{"kinetic_energy_J", peak_energy[1]}, {"time_s", peak_energy[0]}}},
          {"peak_speed", {{"speed_m_s", peak_speed[2]}, {"time_s", peak_speed[0]}}},
          {"final_kinetic_energy_J", energy.back()[1]},
+         {"over_time", {{"snapshots", frames.size()}, {"max_thickness_m", thickest_ever}, {"max_cell_speed_m_s", fastest_cell}}},
          {"comparison", comparison}}}});
   std::ostringstream done;
   done << "post: L_M " << metrics.largest_displacement << " m, H_M " << metrics.largest_drop << " m, deposit " << deposit_cells * cell_area

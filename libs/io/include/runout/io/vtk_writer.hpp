@@ -40,6 +40,18 @@ void write_solver_particles_vtp(const std::filesystem::path& path, const sph::Pa
                                 const std::vector<sph::Vec3>& start_position, bool walls = false,
                                 const std::vector<PointScalars>& extra = {});
 
+/// What post needs of a snapshot written by write_solver_particles_vtp.
+struct SolverSnapshot {
+  double time_s = 0.0;
+  std::array<double, 3> origin{};                 ///< origin_m of the file
+  std::vector<std::array<double, 3>> position;    ///< local frame (add origin for world)
+  std::vector<double> speed, density;             ///< [m/s], [kg/m^3]
+  std::vector<std::uint32_t> id;                  ///< the particle's index in the fill's particle file
+};
+/// Reads a snapshot back with VTK's own XML reader.
+/// \throws InputDataError if the file is missing, unreadable or lacks a field.
+SolverSnapshot read_solver_snapshot_vtp(const std::filesystem::path& path);
+
 /// One entry of a ParaView collection.
 struct CollectionEntry {
   double time_s = 0.0;
