@@ -204,18 +204,20 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
             << " m); lower threshold_m";
     throw InputDataError(message.str());
   }
+  // The cell a plan position stands on, or none off the grid.
+  const auto cell_at = [&](const Point3& p) -> std::optional<std::size_t> {
+    const double column = std::floor((p[0] - grid.origin_x) / grid.cell_width), row = std::floor((grid.origin_y - p[1]) / grid.cell_height);
+    if (!(column >= 0 && column < grid.columns && row >= 0 && row < grid.rows)) return std::nullopt;
+    return grid.index(static_cast<int>(column), static_cast<int>(row));
+  };
   // Maximum over the snapshots (and the end) of the thickness, and of the speed of the
   // particles standing on each cell.
   std::vector<double> max_thickness = thickness, max_speed(thickness.size(), 0.0);
   for (const auto& frame : frames) {
     const std::vector<double> now = deposit_thickness(frame.position, frame.volume, dx, grid);
     for (std::size_t k = 0; k < now.size(); ++k) max_thickness[k] = std::max(max_thickness[k], now[k]);
-    for (std::size_t n = 0; n < frame.position.size(); ++n) {
-      const int column = static_cast<int>(std::floor((frame.position[n][0] - grid.origin_x) / grid.cell_width));
-      const int row = static_cast<int>(std::floor((grid.origin_y - frame.position[n][1]) / grid.cell_height));
-      if (column >= 0 && column < grid.columns && row >= 0 && row < grid.rows)
-        max_speed[grid.index(column, row)] = std::max(max_speed[grid.index(column, row)], frame.speed[n]);
-    }
+    for (std::size_t n = 0; n < frame.position.size(); ++n)
+      if (const auto k = cell_at(frame.position[n])) max_speed[*k] = std::max(max_speed[*k], frame.speed[n]);
   }
   double thickest_ever = 0.0, fastest_cell = 0.0;
   for (std::size_t k = 0; k < max_thickness.size(); ++k) {
@@ -225,9 +227,8 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
   // The toe is taken among particles standing on a cell above the threshold.
   std::vector<char> in_deposit(end.size(), 0);
   for (std::size_t n = 0; n < end.size(); ++n) {
-    const int column = static_cast<int>(std::floor((world_end[n][0] - grid.origin_x) / grid.cell_width));
-    const int row = static_cast<int>(std::floor((grid.origin_y - world_end[n][1]) / grid.cell_height));
-    in_deposit[n] = column >= 0 && column < grid.columns && row >= 0 && row < grid.rows && thickness[grid.index(column, row)] >= threshold;
+    const auto k = cell_at(world_end[n]);
+    in_deposit[n] = k && thickness[*k] >= threshold;
   }
   const RunoutMetrics metrics = runout_metrics(world_start, world_end, end.mass, in_deposit);
   std::array<double, 3> peak_energy{}, peak_speed{};
