@@ -56,6 +56,7 @@ fs::path write_run(const fs::path& folder, const std::array<double, 3>& shift, s
   runout::ParticleSet end = start;
   for (auto& x : end.position)
     for (int d = 0; d < 3; ++d) x[d] += shift[d];
+  for (auto& u : end.pore_pressure) u = -5e4;
   for (std::size_t n = 0; n < drop_last; ++n) {
     end.position.pop_back();
     end.volume.pop_back();
@@ -115,6 +116,23 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   EXPECT_LT(transform[0], 500160.0);
   EXPECT_GT(transform[0], 500160.0 - 3 * kDx);
   GDALClose(raster);
+  // The per-particle fields: every particle moved by |shift|; their pore pressure is -5e4 Pa.
+  GDALDataset* fields = static_cast<GDALDataset*>(GDALOpen((folder / "out" / "final_fields.tif").c_str(), GA_ReadOnly));
+  ASSERT_NE(fields, nullptr);
+  ASSERT_EQ(fields->GetRasterCount(), 2);
+  const int columns = fields->GetRasterXSize(), rows = fields->GetRasterYSize();
+  std::vector<float> moved(static_cast<std::size_t>(columns) * rows), pore(moved.size());
+  ASSERT_EQ(fields->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, columns, rows, moved.data(), columns, rows, GDT_Float32, 0, 0), CE_None);
+  ASSERT_EQ(fields->GetRasterBand(2)->RasterIO(GF_Read, 0, 0, columns, rows, pore.data(), columns, rows, GDT_Float32, 0, 0), CE_None);
+  int covered = 0;
+  for (std::size_t k = 0; k < moved.size(); ++k)
+    if (moved[k] != -9999.0f) {
+      ++covered;
+      EXPECT_NEAR(moved[k], std::sqrt(10400.0), 1e-3);
+      EXPECT_NEAR(pore[k], -5e4, 1e-2);
+    }
+  EXPECT_EQ(covered, 80) << "the 10 x 8 deposit cells, NoData elsewhere";
+  GDALClose(fields);
 
   // The outline with OGR, in GeoJSON and GeoPackage: one 50 x 40 m rectangle in UTM 33N.
   for (const char* name : {"deposit_outline.geojson", "deposit_outline.gpkg"}) {

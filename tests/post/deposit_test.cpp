@@ -71,6 +71,20 @@ TEST(DepositThickness, UniformLayerHasItsThickness) {
   EXPECT_NEAR(thickness[grid.index(column, row)], 15.0, 1e-12);
 }
 
+// Two particles on one 10 m cell (footprints inside it) with values 1 and 3 and volumes 1 and
+// 3: the volume-weighted mean is (1 + 9) / 4 = 2.5; a cell without particles is NaN.
+TEST(DepositThickness, FieldRasterIsTheVolumeWeightedMean) {
+  runout::io::GridGeometry grid;
+  grid.columns = 2;
+  grid.rows = 1;
+  grid.cell_width = grid.cell_height = 10.0;
+  grid.origin_x = 0.0;
+  grid.origin_y = 10.0;
+  const auto mean = runout::post::volume_weighted_mean({{3, 5, 0}, {6, 5, 0}}, {1.0, 3.0}, {1.0, 3.0}, 2.0, grid);
+  EXPECT_NEAR(mean[0], 2.5, 1e-12);
+  EXPECT_TRUE(std::isnan(mean[1]));
+}
+
 // A block of 3 x 3 x 2 particles (spacing 1 m) moved by (30, 40, -12) m.
 //   L_M = |v| = sqrt(900 + 1600 + 144) = 51.4198 m; H_M = 12 m; atan(12 / 51.4198) = 13.136 deg.
 //   Crown: the first highest start particle, (0.5, 0.5, 1.5). Toe: the end particle farthest in

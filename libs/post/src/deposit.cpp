@@ -2,45 +2,74 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 
 namespace runout::post {
 
-std::vector<double> deposit_thickness(const std::vector<Point3>& positions, const std::vector<double>& volume, double footprint,
-                                      const io::GridGeometry& grid, double* outside_volume) {
+namespace {
+
+/// Calls share(cell, volume placed in it) for every cell a particle's footprint overlaps;
+/// returns the volume placed off the grid.
+template <typename TShare>
+double spread(const Point3& position, double volume, double footprint, const io::GridGeometry& grid, TShare&& share) {
+  const double half = 0.5 * footprint;
+  // The footprint in cell units: columns from the west edge, rows from the north edge.
+  const double west = (position[0] - half - grid.origin_x) / grid.cell_width;
+  const double east = (position[0] + half - grid.origin_x) / grid.cell_width;
+  const double north = (grid.origin_y - (position[1] + half)) / grid.cell_height;
+  const double south = (grid.origin_y - (position[1] - half)) / grid.cell_height;
+  const double density = volume / (footprint * footprint);  // volume per plan area [m]
+  double placed = 0.0;
+  for (long row = std::max(0L, static_cast<long>(std::floor(north))); row < std::min<long>(grid.rows, static_cast<long>(std::ceil(south)));
+       ++row) {
+    const double dy = (std::min(south, row + 1.0) - std::max(north, static_cast<double>(row))) * grid.cell_height;
+    if (dy <= 0) continue;
+    for (long column = std::max(0L, static_cast<long>(std::floor(west))); column < std::min<long>(grid.columns, static_cast<long>(std::ceil(east)));
+         ++column) {
+      const double dx = (std::min(east, column + 1.0) - std::max(west, static_cast<double>(column))) * grid.cell_width;
+      if (dx <= 0) continue;
+      const double part = density * dx * dy;
+      share(grid.index(static_cast<int>(column), static_cast<int>(row)), part);
+      placed += part;
+    }
+  }
+  return volume - placed;
+}
+
+void check(const std::vector<Point3>& positions, const std::vector<double>& volume, double footprint, const io::GridGeometry& grid) {
   if (positions.size() != volume.size()) throw std::invalid_argument("deposit: one volume per particle");
   if (!(footprint > 0) || grid.columns <= 0 || grid.rows <= 0) throw std::invalid_argument("deposit: empty grid or footprint");
+}
+
+}  // namespace
+
+std::vector<double> deposit_thickness(const std::vector<Point3>& positions, const std::vector<double>& volume, double footprint,
+                                      const io::GridGeometry& grid, double* outside_volume) {
+  check(positions, volume, footprint, grid);
   std::vector<double> cell_volume(grid.cell_count(), 0.0);
   double outside = 0.0;
-  const double half = 0.5 * footprint, area = footprint * footprint;
-  for (std::size_t n = 0; n < positions.size(); ++n) {
-    // The footprint in cell units: columns from the west edge, rows from the north edge.
-    const double west = (positions[n][0] - half - grid.origin_x) / grid.cell_width;
-    const double east = (positions[n][0] + half - grid.origin_x) / grid.cell_width;
-    const double north = (grid.origin_y - (positions[n][1] + half)) / grid.cell_height;
-    const double south = (grid.origin_y - (positions[n][1] - half)) / grid.cell_height;
-    const double density = volume[n] / area;  // volume per plan area [m]
-    double placed = 0.0;
-    for (long row = std::max(0L, static_cast<long>(std::floor(north))); row < std::min<long>(grid.rows, static_cast<long>(std::ceil(south)));
-         ++row) {
-      const double dy = (std::min(south, row + 1.0) - std::max(north, static_cast<double>(row))) * grid.cell_height;
-      if (dy <= 0) continue;
-      for (long column = std::max(0L, static_cast<long>(std::floor(west)));
-           column < std::min<long>(grid.columns, static_cast<long>(std::ceil(east))); ++column) {
-        const double dx = (std::min(east, column + 1.0) - std::max(west, static_cast<double>(column))) * grid.cell_width;
-        if (dx <= 0) continue;
-        const double share = density * dx * dy;
-        cell_volume[grid.index(static_cast<int>(column), static_cast<int>(row))] += share;
-        placed += share;
-      }
-    }
-    outside += volume[n] - placed;
-  }
+  for (std::size_t n = 0; n < positions.size(); ++n)
+    outside += spread(positions[n], volume[n], footprint, grid, [&](std::size_t k, double part) { cell_volume[k] += part; });
   if (outside_volume != nullptr) *outside_volume = outside;
   const double cell_area = grid.cell_width * grid.cell_height;
   for (double& v : cell_volume) v /= cell_area;
   return cell_volume;
+}
+
+std::vector<double> volume_weighted_mean(const std::vector<Point3>& positions, const std::vector<double>& volume,
+                                         const std::vector<double>& value, double footprint, const io::GridGeometry& grid) {
+  check(positions, volume, footprint, grid);
+  if (value.size() != positions.size()) throw std::invalid_argument("deposit: one value per particle");
+  std::vector<double> weight(grid.cell_count(), 0.0), sum(grid.cell_count(), 0.0);
+  for (std::size_t n = 0; n < positions.size(); ++n)
+    spread(positions[n], volume[n], footprint, grid, [&](std::size_t k, double part) {
+      weight[k] += part;
+      sum[k] += part * value[n];
+    });
+  for (std::size_t k = 0; k < sum.size(); ++k) sum[k] = weight[k] > 0 ? sum[k] / weight[k] : std::numeric_limits<double>::quiet_NaN();
+  return sum;
 }
 
 io::GridGeometry grid_around(const std::vector<Point3>& positions, double footprint, double cell) {

@@ -242,6 +242,18 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
   log.attach_file(folder.stage("post.log").string());
   std::vector<float> band(thickness.begin(), thickness.end());
   io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, end.crs_wkt, {&band}, {"deposit thickness [m]"});
+  // Per-particle fields at the end as rasters (volume-weighted cell means, NoData off the deposit).
+  {
+    std::vector<double> displacement(end.size());
+    for (std::size_t n = 0; n < end.size(); ++n)
+      displacement[n] = std::sqrt(std::pow(world_end[n][0] - world_start[n][0], 2) + std::pow(world_end[n][1] - world_start[n][1], 2) +
+                                  std::pow(world_end[n][2] - world_start[n][2], 2));
+    const auto as_float = [](const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); };
+    const std::vector<float> moved = as_float(volume_weighted_mean(world_end, end.volume, displacement, dx, grid));
+    const std::vector<float> pore = as_float(volume_weighted_mean(world_end, end.volume, end.pore_pressure, dx, grid));
+    io::write_geotiff(folder.stage("final_fields.tif"), grid, end.crs_wkt, {&moved, &pore},
+                      {"displacement since the start [m]", "pore pressure u_f [Pa] (compression negative)"});
+  }
   if (!frames.empty()) {
     const std::vector<float> thickest_band(max_thickness.begin(), max_thickness.end()), speed_band(max_speed.begin(), max_speed.end());
     io::write_geotiff(folder.stage("max_thickness.tif"), grid, end.crs_wkt, {&thickest_band}, {"largest thickness over the snapshots [m]"});

@@ -22,6 +22,11 @@ using Point3 = std::array<double, 3>;
 std::vector<double> deposit_thickness(const std::vector<Point3>& positions, const std::vector<double>& volume, double footprint,
                                       const io::GridGeometry& grid, double* outside_volume = nullptr);
 
+/// Per cell, the mean of `value` over the particles weighted by the volume each places in the
+/// cell (the footprint sharing of deposit_thickness); NaN where no particle places any.
+std::vector<double> volume_weighted_mean(const std::vector<Point3>& positions, const std::vector<double>& volume,
+                                         const std::vector<double>& value, double footprint, const io::GridGeometry& grid);
+
 /// The smallest grid of `cell` [m] cells, aligned to multiples of `cell`, that holds every
 /// particle's footprint with one cell of margin.
 io::GridGeometry grid_around(const std::vector<Point3>& positions, double footprint, double cell);
