@@ -2,7 +2,8 @@
 // period 2 L / c with the bar speed c = sqrt(E / rho) (validation case 4 of issue 4; the bar is
 // ten times longer than wide, so the Rayleigh-Love lateral-inertia correction, nu^2 pi^2 k^2 /
 // lambda^2 = 4e-4, is negligible), and total energy kept within 1% over five periods without
-// damping (case 6). Walls are left out on purpose: with the present wall particles an elastic
+// damping (case 6), both with the plain kernel gradient and with the corrected one of Bonet &
+// Lok (1999) in its energy-consistent momentum form. Walls are left out on purpose: with the present wall particles an elastic
 // solid standing on a wall is unstable (docs/sph.md); that is terrain contact's work (issue 5).
 
 #include <gtest/gtest.h>
@@ -22,7 +23,7 @@ struct BarRun {
   std::size_t crossings = 0;
 };
 
-BarRun run_bar() {
+BarRun run_bar(bool corrected, int columns = 8) {
   constexpr double kLength = 1.0, kDx = 0.025, kRho = 1000.0;
   constexpr double kYoung = 1e6, kPoisson = 0.3;
   const double bulk = runout::material::bulk_from_young(kYoung, kPoisson);
@@ -30,7 +31,7 @@ BarRun run_bar() {
   const runout::material::LinearElastic solid(bulk, shear, kRho);
   const double bar_speed = std::sqrt(kYoung / kRho);  // 31.6 m/s
   const double period = 2.0 * kLength / bar_speed;    // free-free bar: 0.0632 s
-  const int columns = 8, layers = static_cast<int>(kLength / kDx);
+  const int layers = static_cast<int>(kLength / kDx);
   runout::sph::Particles particles;
   // Fundamental free-free mode: v_z = v0 cos(pi z / L), the ends moving against each other.
   constexpr double kAmplitude = 0.01;  // [m/s]: strain ~ v0 / c = 3e-4
@@ -46,7 +47,7 @@ BarRun run_bar() {
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.gravity = {0, 0, 0};
   settings.artificial_viscosity_alpha = 0.0;  // a conservative run
-  settings.velocity_gradient_correction = false;
+  settings.velocity_gradient_correction = corrected;
   runout::sph::Solver solver(std::move(particles), {&solid}, {}, settings);
 
   // Total energy: kinetic plus the elastic strain energy (sigma_m^2 / 2K + s:s / 4G) V.
@@ -91,25 +92,32 @@ BarRun run_bar() {
   run.period_expected = period;
   run.period_measured = crossings.size() > 1 ? (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1) : 0.0;
   run.worst_energy = worst_energy;
-  std::cout << "elastic bar: period " << run.period_measured << " s against 2L/c = " << period << " s ("
+  std::cout << "elastic bar " << columns << " wide" << (corrected ? ", corrected gradient" : "") << ": period " << run.period_measured << " s against 2L/c = " << period << " s ("
             << 100.0 * (run.period_measured - period) / period << "%), energy drift up to " << 100.0 * worst_energy << "% over "
             << crossings.size() << " periods, " << solver.status().steps << " steps\n";
   return run;
 }
 
 TEST(SphElasticBar, TotalEnergyIsKeptWithoutDamping) {
-  const BarRun run = run_bar();
-  ASSERT_GE(run.crossings, 4u);
-  EXPECT_LT(run.worst_energy, 0.01);
+  for (const bool corrected : {false, true}) {
+    const BarRun run = run_bar(corrected);
+    ASSERT_GE(run.crossings, 4u);
+    EXPECT_LT(run.worst_energy, 0.01) << (corrected ? "corrected gradient" : "plain gradient");
+  }
 }
 
-// DISABLED until it passes (issue 4 open). Measured 2026-12-14 for bars 4, 8, 12, 16 particles
-// wide: period 27.5%, 12.8%, 8.9%, 7.2% longer than 2L/c. The kernel is truncated within 2h of
-// the free lateral surfaces, which softens the bar; the Bonet-Lok correction of L halves the
-// error for the 4-wide bar but breaks energy conservation (30% drift). See docs/sph.md.
-TEST(SphElasticBar, DISABLED_AxialModePeriodMatchesTheBarSpeed) {
-  const BarRun run = run_bar();
-  EXPECT_NEAR(run.period_measured, run.period_expected, 0.03 * run.period_expected);
+// With the plain kernel gradient the period is 27.5%, 12.8%, 8.9%, 7.2% longer than 2L/c for
+// bars 4, 8, 12, 16 particles wide (measured 2026-12-14): the kernel is truncated within 2h of
+// the free lateral surfaces, L there is too small and the bar too soft. The corrected gradient
+// with its energy-consistent momentum form (SolverSettings::velocity_gradient_correction) is
+// exact for linear fields up to the surface: 0.18% (4 wide) and 0.35% (8 wide), measured
+// 2026-12-15.
+TEST(SphElasticBar, AxialModePeriodMatchesTheBarSpeedWithTheCorrectedGradient) {
+  for (const int width : {4, 8}) {
+    const BarRun run = run_bar(true, width);
+    ASSERT_GE(run.crossings, 4u);
+    EXPECT_NEAR(run.period_measured, run.period_expected, 0.03 * run.period_expected) << width << " particles wide";
+  }
 }
 
 }  // namespace

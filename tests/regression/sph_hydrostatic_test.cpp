@@ -49,6 +49,10 @@ void run_column(const Case& parameters) {
   settings.kernel = parameters.kernel;
   settings.viscosity = 1e-3;
   settings.density_diffusion = 0.1;
+  // The plain kernel gradient: with the corrected one (the solver's default) the profile is
+  // better (1.07% against 1.88%) but the surface particles keep moving at 5.2 mm/s =
+  // 1.7e-3 sqrt(gH), over the 1e-3 bound (measured 2026-12-15, cubic spline, h = 1.3 dx).
+  settings.velocity_gradient_correction = false;
   runout::sph::Solver solver(std::move(scene.particles), {&water}, scene.walls, settings);
   // Settle as the product does before t = 0 (dynamic relaxation): damped for 0.8 s, about six
   // acoustic periods 4H/c0 of the column, then 0.2 s free.

@@ -102,7 +102,9 @@ core::OptionSet declare_options() {
       .set_default(0.0)
       .set_minimum(0.0)
       .set_maximum(1.0);
-  options.add("velocity_gradient_correction", OptionType::boolean, "Bonet-Lok corrected velocity gradient").set_default(false);
+  options.add("velocity_gradient_correction", OptionType::boolean,
+              "Bonet-Lok corrected kernel gradient with its energy-consistent momentum form; exact for linear fields at free surfaces (docs/sph.md)")
+      .set_default(true);
   options.add("gravity_m_s2", OptionType::number, "|g|, acting along -z").set_default(9.81).set_minimum(0.0);
   options.add("wall_layers", OptionType::integer, "Layers of wall particles; default: enough for the kernel support, ceil(2 h / dx)")
       .set_minimum(1)

@@ -23,6 +23,9 @@ double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[
 /// writes only its own entries.
 constexpr int kChunk = 256;
 
+/// Below this det M a particle has too few neighbours for a 3D moment matrix and keeps B = I.
+constexpr double kMinimumMomentDeterminant = 1e-3;
+
 }  // namespace
 
 double BasalFriction::coefficient(double speed) const {
@@ -159,6 +162,7 @@ void Solver::rates_of_deformation() {
   auto& p = particles_;
   volume_.resize(particles_.size());
   pair_factor_.resize(neighbours_.neighbours.size());
+  if (correct) gradient_correction_.assign(particles_.size(), Matrix3::Identity());
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < count; ++i) volume_[i] = p.mass[i] / p.density[i];
 #pragma omp parallel for schedule(dynamic, kChunk)
@@ -171,6 +175,7 @@ void Solver::rates_of_deformation() {
     double compression = 0.0;   // -div v = sum_j V_j (v_i - v_j) . grad_i W_ij [1/s]
     const Vec3& xi = p.position[i];
     const Vec3& vi = p.velocity[i];
+    bool touches_terrain = false;
     for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
       const std::uint32_t j = neighbours_.neighbours[k];
       const Vec3 rij = {xi[0] - p.position[j][0], xi[1] - p.position[j][1], xi[2] - p.position[j][2]};
@@ -179,6 +184,7 @@ void Solver::rates_of_deformation() {
         pair_factor_[k] = 0.0f;
         continue;
       }
+      touches_terrain = touches_terrain || p.wall[j] == kTerrainWall;
       // sqrt and the division run side by side: 1/q = h r / r^2.
       const double r = std::sqrt(r2);
       const double inverse_r2 = 1.0 / r2;
@@ -207,12 +213,21 @@ void Solver::rates_of_deformation() {
     Matrix3 velocity_gradient;
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) velocity_gradient(a, b) = gradient[a][b];
-    if (correct) {
-      // L B with B = M^-1; a particle with too few neighbours for an invertible M keeps L.
+    if (correct && !touches_terrain) {
+      // L B with B = M^-1; a particle with too few neighbours for an invertible M keeps L, and
+      // so does one in the terrain's reach: there the contact's own treatment acts (normal
+      // push of the staircase of wall particles, friction law), validated with B = I, and
+      // any choice of B_i stays energy-consistent as long as momentum uses the same one.
       Matrix3 m;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) m(a, b) = moment[a][b];
-      if (std::abs(m.determinant()) > 1e-3) velocity_gradient = velocity_gradient * m.inverse();
+      if (m.determinant() > kMinimumMomentDeterminant) {
+        const Matrix3 inverse = m.inverse();
+        velocity_gradient = velocity_gradient * inverse;
+        gradient_correction_[i] = inverse.transpose();
+      } else {
+        gradient_correction_[i] = Matrix3::Identity();
+      }
     }
     p.velocity_gradient[i] = velocity_gradient;
     p.density_rate[i] = p.density[i] * compression + density_rate;
@@ -296,8 +311,19 @@ void Solver::accelerations() {
     terrain_push_.resize(particles_.size());
     in_contact_.resize(particles_.size());
   }
+  // The corrected gradient's momentum form (see SolverSettings::velocity_gradient_correction):
+  // a_i = (1 / rho_i) sum_j V_j (sigma_i B_i + sigma_j B_j) grad_i W_ij, B = M^-T. The loop
+  // below is written for sum_j m_j w_j S_j grad W with S = sigma, w = 1 / rho^2; the corrected
+  // form is the same loop with S = sigma B and w = 1 / (rho_i rho_j), the 1 / rho_i applied
+  // per particle.
+  const bool correct = settings_.velocity_gradient_correction;
+  if (correct) corrected_stress_.resize(particles_.size());
 #pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < count; ++i) inverse_density_squared_[i] = 1.0 / (p.density[i] * p.density[i]);
+  for (std::ptrdiff_t i = 0; i < count; ++i) {
+    inverse_density_squared_[i] = correct ? 1.0 / p.density[i] : 1.0 / (p.density[i] * p.density[i]);
+    if (correct) corrected_stress_[i] = p.kind[i] == ParticleKind::soil ? Matrix3(p.stress[i] * gradient_correction_[i]) : p.stress[i];
+  }
+  const std::vector<Matrix3>& force_stress = correct ? corrected_stress_ : p.stress;
 #pragma omp parallel for schedule(dynamic, kChunk)
   for (std::ptrdiff_t i = 0; i < count; ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
@@ -313,6 +339,7 @@ void Solver::accelerations() {
     // particle's shear stress as a no-slip-like traction.
     double terrain_gradient[3] = {0, 0, 0};
     double terrain_force[3] = {0, 0, 0};  // the terrain pairs' other terms; only their normal part acts
+    const double own_scale = correct ? inverse_density_squared_[i] : 1.0;  // 1 / rho_i or 1
     for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
       const std::uint32_t j = neighbours_.neighbours[k];
       // The kernel gradient factor of this pair from the deformation pass (same positions);
@@ -326,12 +353,16 @@ void Solver::accelerations() {
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};  // m_j grad_i W_ij
       const bool terrain_pair = terrain_ != nullptr && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall;
       double* sum = terrain_pair ? terrain_force : a;
-      if (terrain_pair)
+      if (terrain_pair && correct)
+        for (int d = 0; d < 3; ++d) terrain_gradient[d] += inverse_density_squared_[j] * grad[d];  // V_j grad W
+      else if (terrain_pair)
         for (int d = 0; d < 3; ++d) terrain_gradient[d] += grad[d];
+      else if (correct)
+        for (int d = 0; d < 3; ++d) weighted_gradient[d] += inverse_density_squared_[j] * grad[d];  // V_j grad W
       else
         for (int d = 0; d < 3; ++d) weighted_gradient[d] += grad[d];
-      const Matrix3& sj = p.stress[j];
-      const double wj = inverse_density_squared_[j];
+      const Matrix3& sj = force_stress[j];
+      const double wj = own_scale * inverse_density_squared_[j];
       for (int d = 0; d < 3; ++d) sum[d] += wj * (sj(d, 0) * grad[0] + sj(d, 1) * grad[1] + sj(d, 2) * grad[2]);
       if (with_artificial_stress && p.kind[j] == ParticleKind::soil) {
         const Matrix3 term =
@@ -350,7 +381,7 @@ void Solver::accelerations() {
         for (int d = 0; d < 3; ++d) sum[d] -= viscous * grad[d];
       }
     }
-    const Matrix3& si = p.stress[i];
+    const Matrix3& si = force_stress[i];
     const double wi = inverse_density_squared_[i];
     if (terrain_gradient[0] != 0.0 || terrain_gradient[1] != 0.0 || terrain_gradient[2] != 0.0) {
       // The terrain's push: the normal part of its pairs' force. (Wall particles on the
@@ -360,6 +391,8 @@ void Solver::accelerations() {
       if (!terrain_->sample(xi[0], xi[1], surface)) surface.normal = {0, 0, 1};
       const Vec3& n = surface.normal;
       const Eigen::Vector3d normal(n[0], n[1], n[2]);
+      // (A particle with terrain pairs keeps B = I, so the corrected form differs here only in
+      // its weights V_j / rho_i.)
       const double normal_stress = normal.dot(si * normal);
       double push = 0.0;
       for (int d = 0; d < 3; ++d) push += (terrain_force[d] + wi * normal_stress * terrain_gradient[d]) * n[d];

@@ -94,9 +94,14 @@ struct SolverSettings {
   double particle_spacing = 0.0;            ///< dx [m], needed by the artificial stress
   /// Multiply L_i by the inverse of its kernel moment matrix sum_j V_j (x_j - x_i) (x) grad_i W_ij
   /// (Bonet & Lok 1999, doi:10.1016/S0045-7825(99)00051-1), making the velocity gradient exact
-  /// for linear fields also where the kernel is truncated (free surfaces). Momentum keeps the
-  /// uncorrected, conservative form.
-  bool velocity_gradient_correction = false;
+  /// for linear fields also where the kernel is truncated (free surfaces), B = M^-T applied to
+  /// each kernel gradient. Momentum then takes the form the corrected gradient implies for
+  /// energy, a_i = (1 / rho_i) sum_j V_j (sigma_i B_i + sigma_j B_j) grad_i W_ij: the internal
+  /// forces do exactly the work sum_i V_i sigma_i : L_i the stresses take up, and the pair
+  /// terms stay antisymmetric, so momentum is kept too. Particles within the terrain's reach
+  /// keep B = I (the contact's normal push and friction law act there, docs/sph.md).
+  /// On by default; the hydrostatic column is validated with it off (docs/sph.md).
+  bool velocity_gradient_correction = true;
   double neighbour_skin = 0.2;     ///< extra search radius / h; lists are rebuilt once a particle moved half of it
   double max_dt = 1e30;            ///< [s]
   /// Bounds of a soil particle's density as multiples of its model's reference density. A
@@ -235,6 +240,8 @@ class Solver {
   std::vector<material::Matrix3> artificial_stress_;  ///< R per particle
   std::vector<double> inverse_density_squared_;       ///< 1 / rho^2 per particle, for the momentum pass
   std::vector<double> volume_;                        ///< m / rho per particle, for the deformation pass
+  std::vector<material::Matrix3> gradient_correction_;  ///< B = M^-T per particle (Bonet & Lok), when corrected
+  std::vector<material::Matrix3> corrected_stress_;     ///< sigma B per particle, for the corrected momentum pass
   /// (dW/dr)/r of each neighbour-list entry at the current positions, written by the
   /// deformation pass and read by the momentum pass (float: 4 bytes an entry keep a particle
   /// under 1 KB; its rounding, 6e-8, is far below the discretisation error).
