@@ -2,7 +2,8 @@
 // rigid-block solution of Newton's second law with Coulomb friction on the effective normal
 // stress, a = g (sin theta - (1 - r_u) tan(delta) cos theta), and held at rest below the
 // friction angle. The block is one particle thick (10 x 4 particles, each in contact), an
-// elastic plate; a block four particles thick is DISABLED below with its figures.
+// elastic plate; a granular block four particles thick passes too, an elastic one is DISABLED
+// below with its figures.
 
 #include <gtest/gtest.h>
 
@@ -12,6 +13,7 @@
 #include <tuple>
 #include <vector>
 
+#include "runout/material/drucker_prager.hpp"
 #include "runout/material/linear_elastic.hpp"
 #include "runout/sph/solver.hpp"
 #include "runout/sph/wall_particles.hpp"
@@ -50,8 +52,10 @@ struct BlockRun {
 /// A block of nx x 4 x nz particles resting on the slope, geostatic normal stress, pore
 /// pressure u = r_u sigma_nn (renewed every step), sliding for `duration`; fits s(t) = s0 + v0 t + a t^2 / 2 to the
 /// centre of mass along the slope sampled every 0.02 s after `settle`.
+enum class Block { elastic, granular };
+
 BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx, int nz, double duration, double settle,
-               const runout::sph::FrictionZones* zones = nullptr) {
+               const runout::sph::FrictionZones* zones = nullptr, Block material = Block::elastic) {
   const double theta = radians(theta_deg);
   const Vec3 along = {std::cos(theta), 0.0, -std::sin(theta)}, normal = {std::sin(theta), 0.0, std::cos(theta)};
   const double height = nz * kDx;
@@ -81,7 +85,12 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
   settings.smoothing_length = 1.3 * kDx;
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.particle_spacing = kDx;
-  runout::sph::Solver solver(std::move(particles), {&block}, {}, settings);
+  // The granular block: Drucker-Prager, phi = 40 deg (above the slope, so it slides as a body),
+  // c = 0: it cannot take tension, as the product's soils cannot.
+  const runout::material::DruckerPrager granular(runout::material::bulk_from_young(1e6, 0.3),
+                                                 runout::material::shear_from_young(1e6, 0.3), kDensity, radians(40.0), 0.0);
+  const runout::material::ConstitutiveModel* model = material == Block::granular ? static_cast<const runout::material::ConstitutiveModel*>(&granular) : &block;
+  runout::sph::Solver solver(std::move(particles), {model}, {}, settings);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = radians(friction_deg);
   solver.attach_terrain(&terrain, friction);
@@ -154,17 +163,34 @@ TEST(TerrainContact, StaticFrictionHoldsABlockBelowTheFrictionAngle) {
   EXPECT_LT(std::abs(run.displacement), 0.1 * kDx);
 }
 
-// DISABLED: a block 4 particles thick slides 6% slower than the rigid-block law (1.766 against
-// 1.880 m/s^2). Its per-particle terrain forces turn noisy after 0.3 s (positive and negative,
-// summing to the weight); friction on the raw positive ones exceeded mu N by up to 3x (-18%).
-// Friction now acts on the push averaged over the neighbours in contact, which brought it to
-// -6%; averaged over all soil neighbours it is +14%. Frictionless, the same block accelerates
-// at g sin(theta) to 0.01%. See docs/sph.md, "Terrain contact".
-TEST(TerrainContact, DISABLED_ThickBlockSlidesWithCoulombAcceleration) {
+// A granular block 4 particles thick (Drucker-Prager, c = 0): its per-particle terrain forces are
+// positive, as a material without tensile strength gives, and friction on them adds up to mu N.
+// Measured 2026-12-15: 1.904 against 1.880 m/s^2 (+1.3%), with the corrected gradient and with
+// the plain one alike.
+TEST(TerrainContact, ThickGranularBlockSlidesWithCoulombAcceleration) {
+  const double theta = radians(35.0), delta = radians(25.0);
+  const double expected = kGravity * (std::sin(theta) - std::tan(delta) * std::cos(theta));
+  const BlockRun run = slide(35.0, 25.0, 0.0, 10, 4, 1.0, 0.1, nullptr, Block::granular);
+  std::cout << "thick granular block: acceleration " << run.acceleration << " m/s^2 against " << expected << " ("
+            << 100.0 * (run.acceleration - expected) / expected << "%)\n";
+  EXPECT_NEAR(run.acceleration, expected, 0.03 * expected);
+  EXPECT_EQ(run.status.terrain_violations, 0u);
+}
+
+// DISABLED: an elastic block 4 particles thick slides slower than the rigid-block law: 1.308
+// against 1.880 m/s^2 (-30%) with the corrected gradient, 1.766 (-6%) with the plain one
+// (2026-12-15). It bounces on the terrain and goes into tension near its base, so the
+// per-particle terrain forces turn positive and negative (summing to the weight: 2564 N
+// against 2571 N averaged over the run), and friction on the positive ones is 16% more than
+// mu N. (Spreading each particle's normal force conservatively over its neighbours in contact
+// gave -3.6% with the plain gradient but raised the energy of the cliff and spike cases to
+// 0.06 and 0.08 of m g H; not kept.) The granular block above has no tension and passes. See
+// docs/sph.md, "Terrain contact".
+TEST(TerrainContact, DISABLED_ThickElasticBlockSlidesWithCoulombAcceleration) {
   const double theta = radians(35.0), delta = radians(25.0);
   const double expected = kGravity * (std::sin(theta) - std::tan(delta) * std::cos(theta));
   const BlockRun run = slide(35.0, 25.0, 0.0, 10, 4, 1.0, 0.1);
-  std::cout << "thick sliding block: acceleration " << run.acceleration << " m/s^2 against " << expected << " ("
+  std::cout << "thick elastic block: acceleration " << run.acceleration << " m/s^2 against " << expected << " ("
             << 100.0 * (run.acceleration - expected) / expected << "%)\n";
   EXPECT_NEAR(run.acceleration, expected, 0.03 * expected);
 }

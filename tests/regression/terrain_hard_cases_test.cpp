@@ -244,14 +244,15 @@ std::string case_name(const ::testing::TestParamInfo<HardCase>& param_info) { re
 
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
-INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kSpike, kSlivers, kOnEdges, kPit),
+// Largest energy rise as a share of the blob's m g H, measured 2026-12-15 with the solver's
+// default (corrected) gradient: V valley 1.9e-4, cliff 0.0097, ridge 0.0097, spike 6e-16,
+// slivers 4e-16, on vertices 1.1e-6, pit 1.1e-4 (limit 0.01). The cliff and the ridge sit just
+// under the limit and are sensitive to the trajectory: with Courant numbers 0.18-0.22 they
+// range over 0.006-0.0097 (cliff) and 0.0047-0.0100 (ridge); with the plain gradient 0.0024-
+// 0.0050 and 0.0052-0.0121 (the ridge failed at the default 0.2, 2026-12-14). Where the energy
+// comes from: at the ridge the wall particles of two faces overlap under the crest and push
+// harder than the soil's stress warrants, and the guard's lift adds potential energy.
+INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
-// DISABLED: on the sharp ridge the total energy rises by 0.0121 of the blob's m g H (2026-12-14;
-// the limit is 0.01). The others now pass: the energy counted before was kinetic +
-// gravitational only, and a blob that bounces stores its impact elastically and gives it back
-// (cliff 0.052 -> 0.0035, pit 0.26 -> 8e-15 once strain energy counts). At the ridge the wall
-// particles of two faces overlap under the crest and push harder than the soil's stress
-// warrants. No particle ends a step below the terrain, none turns non-finite (the suite above).
-INSTANTIATE_TEST_SUITE_P(DISABLED_Unstable, TerrainHardCaseEnergy, ::testing::Values(kRidge), case_name);
 
 }  // namespace
