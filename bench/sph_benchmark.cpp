@@ -10,7 +10,11 @@
 // With --model liang2017_dilatancy the column is the saturated fill of Liang et al. (2017),
 // Table 1 (hydrostatic pore pressure), so the constitutive share of the paper's model shows.
 //
+// With --gradient plain the kernel gradient is left uncorrected (the solver's default corrects
+// it, docs/sph.md), for the cost of the correction.
+//
 //   runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10] [--model drucker_prager|liang2017_dilatancy]
+//                    [--gradient corrected|plain]
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -35,7 +39,7 @@
 
 namespace {
 
-int child(int n, int steps, const std::string& report, const std::string& model) {
+int child(int n, int steps, const std::string& report, const std::string& model, const std::string& gradient) {
   constexpr double kDx = 0.01;
   const runout::material::DruckerPrager drucker_prager(runout::material::bulk_from_young(5e6, 0.3),
                                                        runout::material::shear_from_young(5e6, 0.3), 2000.0,
@@ -64,6 +68,7 @@ int child(int n, int steps, const std::string& report, const std::string& model)
   runout::sph::SolverSettings settings;
   settings.smoothing_length = 1.2 * kDx;
   settings.kernel = runout::sph::KernelType::cubic_spline;
+  settings.velocity_gradient_correction = gradient == "corrected";
   const std::size_t soil_count = static_cast<std::size_t>(n) * n * 2 * n;
   runout::sph::Solver solver(std::move(particles), {&soil}, {{{0, 0, 0}, {0, 0, 1}, false}}, settings);
   solver.step();  // start-up: first lists and rates
@@ -88,6 +93,7 @@ int child(int n, int steps, const std::string& report, const std::string& model)
                                  {"first_build_s", warm.neighbour_search},
                                  {"peak_rss_bytes", static_cast<double>(usage.ru_maxrss) * 1024.0},
                                  {"model", model},
+                                 {"gradient", gradient},
                                  {"threads", std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default"}};
   std::ofstream(report) << result.dump() << "\n";
   return 0;
@@ -103,14 +109,16 @@ std::vector<int> parse_list(const std::string& text) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 6 && std::string(argv[1]) == "--child") return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4], argv[5]);
+  if (argc == 7 && std::string(argv[1]) == "--child") return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4], argv[5], argv[6]);
   std::vector<int> sizes = {17, 37, 79}, steps = {200, 50, 10};
   std::string model = runout::material::DruckerPrager::kMethodName;
+  std::string gradient = "corrected";  // the solver's default
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     if (flag == "--sizes") sizes = parse_list(argv[i + 1]);
     else if (flag == "--steps") steps = parse_list(argv[i + 1]);
     else if (flag == "--model") model = argv[i + 1];
+    else if (flag == "--gradient") gradient = argv[i + 1];
     else {
       std::cerr << "runout_bench_sph: unknown flag " << flag << "\n";
       return 2;
@@ -118,6 +126,10 @@ int main(int argc, char** argv) {
   }
   if (model != runout::material::DruckerPrager::kMethodName && model != runout::material::DilatancyModel::kMethodName) {
     std::cerr << "runout_bench_sph: --model must be drucker_prager or liang2017_dilatancy\n";
+    return 2;
+  }
+  if (gradient != "corrected" && gradient != "plain") {
+    std::cerr << "runout_bench_sph: --gradient must be corrected or plain\n";
     return 2;
   }
   if (steps.size() != sizes.size()) {
@@ -132,7 +144,7 @@ int main(int argc, char** argv) {
   double first_cost = 0.0;
   for (std::size_t k = 0; k < sizes.size(); ++k) {
     const std::string report = (work / ("run_" + std::to_string(sizes[k]) + ".json")).string();
-    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report, model},
+    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report, model, gradient},
                                                 work / ("run_" + std::to_string(sizes[k]) + ".log"));
     if (run.exit_code != 0) {
       std::cerr << "runout_bench_sph: size " << sizes[k] << " failed\n";
