@@ -3,8 +3,9 @@
 // ten times longer than wide, so the Rayleigh-Love lateral-inertia correction, nu^2 pi^2 k^2 /
 // lambda^2 = 4e-4, is negligible), and total energy kept within 1% over five periods without
 // damping (case 6), both with the plain kernel gradient and with the corrected one of Bonet &
-// Lok (1999) in its energy-consistent momentum form. Walls are left out on purpose: with the present wall particles an elastic
-// solid standing on a wall is unstable (docs/sph.md); that is terrain contact's work (issue 5).
+// Lok (1999) in its energy-consistent momentum form. Walls are left out on purpose: with the
+// present wall particles an elastic solid standing on a wall is unstable (docs/sph.md); that is
+// terrain contact's work (issue 5).
 
 #include <gtest/gtest.h>
 

@@ -92,9 +92,9 @@ CollapseRun run_collapse(double dx) {
     }
   }
   scene.particles = std::move(kept);
-  const double x0 = -0.1, x1 = 2.5 * kLength + 0.1, y0 = -0.1, y1 = ny * dx + 0.1;
+  const double west = -0.1, east = 2.5 * kLength + 0.1, south = -0.1, north = ny * dx + 0.1;
   const runout::sph::Box3 bed_domain{{0.0, 0.0, -0.1}, {2.5 * kLength, ny * dx, 2.0 * kHeight}};
-  const runout::sph::TerrainSurface bed(std::vector<Vec3>{{x0, y0, 0.0}, {x1, y0, 0.0}, {x1, y1, 0.0}, {x0, y1, 0.0}},
+  const runout::sph::TerrainSurface bed(std::vector<Vec3>{{west, south, 0.0}, {east, south, 0.0}, {east, north, 0.0}, {west, north, 0.0}},
                                         std::vector<std::array<std::uint32_t, 3>>{{0, 1, 2}, {0, 2, 3}}, bed_domain);
   runout::sph::add_terrain_wall_particles(scene.particles, bed, bed_domain, dx, 3, kDensity);
   std::vector<Vec3> start;
@@ -179,7 +179,8 @@ CollapseRun run_collapse(double dx) {
   const auto& status = solver.status();
   run.kinetic_share = status.kinetic_energy / potential;
   const double expected_runout = 1.2 * kAspect * kLength;
-  std::cout << "granular collapse a = " << kAspect << ", dx = " << dx << " m, t = " << status.time << " s, " << status.steps << " steps: runout L_inf - L0 = " << run.runout
+  std::cout << "granular collapse a = " << kAspect << ", dx = " << dx << " m, t = " << status.time << " s, " << status.steps
+            << " steps: runout L_inf - L0 = " << run.runout
             << " m (Lube et al. 2005: " << expected_runout << " m, " << 100.0 * (run.runout - expected_runout) / expected_runout
             << "%), H_inf = " << height << " m (H0 = " << kHeight << " m), early failure surface " << run.angle << " deg over "
             << zs.size() << " layers (45 + phi/2 = " << 45.0 + kPhiDeg / 2 << "), kinetic energy " << run.kinetic_share

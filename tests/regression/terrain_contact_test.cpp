@@ -89,7 +89,8 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
   // c = 0: it cannot take tension, as the product's soils cannot.
   const runout::material::DruckerPrager granular(runout::material::bulk_from_young(1e6, 0.3),
                                                  runout::material::shear_from_young(1e6, 0.3), kDensity, radians(40.0), 0.0);
-  const runout::material::ConstitutiveModel* model = material == Block::granular ? static_cast<const runout::material::ConstitutiveModel*>(&granular) : &block;
+  const runout::material::ConstitutiveModel* model = &block;
+  if (material == Block::granular) model = &granular;
   runout::sph::Solver solver(std::move(particles), {model}, {}, settings);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = radians(friction_deg);

@@ -184,7 +184,7 @@ void Solver::rates_of_deformation() {
         pair_factor_[k] = 0.0f;
         continue;
       }
-      touches_terrain = touches_terrain || p.wall[j] == kTerrainWall;
+      touches_terrain = touches_terrain || (correct && p.wall[j] == kTerrainWall);
       // sqrt and the division run side by side: 1/q = h r / r^2.
       const double r = std::sqrt(r2);
       const double inverse_r2 = 1.0 / r2;
@@ -305,8 +305,8 @@ void Solver::accelerations() {
   const double exponent = settings_.artificial_stress_exponent;
   const auto count = static_cast<std::ptrdiff_t>(particles_.size());
   auto& p = particles_;
-  // 1 / rho^2 per particle once, not per pair (a 3 x 3 divided by a scalar is nine divisions).
-  inverse_density_squared_.resize(particles_.size());
+  // The density weights per particle once, not per pair (a 3 x 3 divided by a scalar is nine divisions).
+  density_weight_.resize(particles_.size());
   if (terrain_ != nullptr) {
     terrain_push_.resize(particles_.size());
     in_contact_.resize(particles_.size());
@@ -320,7 +320,7 @@ void Solver::accelerations() {
   if (correct) corrected_stress_.resize(particles_.size());
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < count; ++i) {
-    inverse_density_squared_[i] = correct ? 1.0 / p.density[i] : 1.0 / (p.density[i] * p.density[i]);
+    density_weight_[i] = correct ? 1.0 / p.density[i] : 1.0 / (p.density[i] * p.density[i]);
     if (correct) corrected_stress_[i] = p.kind[i] == ParticleKind::soil ? Matrix3(p.stress[i] * gradient_correction_[i]) : p.stress[i];
   }
   const std::vector<Matrix3>& force_stress = correct ? corrected_stress_ : p.stress;
@@ -339,7 +339,7 @@ void Solver::accelerations() {
     // particle's shear stress as a no-slip-like traction.
     double terrain_gradient[3] = {0, 0, 0};
     double terrain_force[3] = {0, 0, 0};  // the terrain pairs' other terms; only their normal part acts
-    const double own_scale = correct ? inverse_density_squared_[i] : 1.0;  // 1 / rho_i or 1
+    const double own_scale = correct ? density_weight_[i] : 1.0;  // 1 / rho_i or 1
     for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
       const std::uint32_t j = neighbours_.neighbours[k];
       // The kernel gradient factor of this pair from the deformation pass (same positions);
@@ -354,15 +354,15 @@ void Solver::accelerations() {
       const bool terrain_pair = terrain_ != nullptr && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall;
       double* sum = terrain_pair ? terrain_force : a;
       if (terrain_pair && correct)
-        for (int d = 0; d < 3; ++d) terrain_gradient[d] += inverse_density_squared_[j] * grad[d];  // V_j grad W
+        for (int d = 0; d < 3; ++d) terrain_gradient[d] += density_weight_[j] * grad[d];  // V_j grad W
       else if (terrain_pair)
         for (int d = 0; d < 3; ++d) terrain_gradient[d] += grad[d];
       else if (correct)
-        for (int d = 0; d < 3; ++d) weighted_gradient[d] += inverse_density_squared_[j] * grad[d];  // V_j grad W
+        for (int d = 0; d < 3; ++d) weighted_gradient[d] += density_weight_[j] * grad[d];  // V_j grad W
       else
         for (int d = 0; d < 3; ++d) weighted_gradient[d] += grad[d];
       const Matrix3& sj = force_stress[j];
-      const double wj = own_scale * inverse_density_squared_[j];
+      const double wj = own_scale * density_weight_[j];
       for (int d = 0; d < 3; ++d) sum[d] += wj * (sj(d, 0) * grad[0] + sj(d, 1) * grad[1] + sj(d, 2) * grad[2]);
       if (with_artificial_stress && p.kind[j] == ParticleKind::soil) {
         const Matrix3 term =
@@ -382,7 +382,7 @@ void Solver::accelerations() {
       }
     }
     const Matrix3& si = force_stress[i];
-    const double wi = inverse_density_squared_[i];
+    const double wi = density_weight_[i];
     if (terrain_gradient[0] != 0.0 || terrain_gradient[1] != 0.0 || terrain_gradient[2] != 0.0) {
       // The terrain's push: the normal part of its pairs' force. (Wall particles on the
       // axis-aligned lattice under a slope form a staircase whose gradient sum leans along

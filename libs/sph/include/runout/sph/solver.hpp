@@ -238,7 +238,7 @@ class Solver {
   std::vector<Vec3> positions_at_build_;
   std::vector<double> sound_speed_;
   std::vector<material::Matrix3> artificial_stress_;  ///< R per particle
-  std::vector<double> inverse_density_squared_;       ///< 1 / rho^2 per particle, for the momentum pass
+  std::vector<double> density_weight_;                ///< 1 / rho^2 (plain gradient) or 1 / rho (corrected) per particle, for the momentum pass
   std::vector<double> volume_;                        ///< m / rho per particle, for the deformation pass
   std::vector<material::Matrix3> gradient_correction_;  ///< B = M^-T per particle (Bonet & Lok), when corrected
   std::vector<material::Matrix3> corrected_stress_;     ///< sigma B per particle, for the corrected momentum pass
