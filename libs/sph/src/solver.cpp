@@ -221,12 +221,10 @@ void Solver::rates_of_deformation() {
       Matrix3 m;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) m(a, b) = moment[a][b];
-      if (m.determinant() > kMinimumMomentDeterminant) {
+      if (m.determinant() > kMinimumMomentDeterminant) {  // else B stays I
         const Matrix3 inverse = m.inverse();
         velocity_gradient = velocity_gradient * inverse;
         gradient_correction_[i] = inverse.transpose();
-      } else {
-        gradient_correction_[i] = Matrix3::Identity();
       }
     }
     p.velocity_gradient[i] = velocity_gradient;
@@ -353,14 +351,10 @@ void Solver::accelerations() {
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};  // m_j grad_i W_ij
       const bool terrain_pair = terrain_ != nullptr && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall;
       double* sum = terrain_pair ? terrain_force : a;
-      if (terrain_pair && correct)
-        for (int d = 0; d < 3; ++d) terrain_gradient[d] += density_weight_[j] * grad[d];  // V_j grad W
-      else if (terrain_pair)
-        for (int d = 0; d < 3; ++d) terrain_gradient[d] += grad[d];
-      else if (correct)
-        for (int d = 0; d < 3; ++d) weighted_gradient[d] += density_weight_[j] * grad[d];  // V_j grad W
-      else
-        for (int d = 0; d < 3; ++d) weighted_gradient[d] += grad[d];
+      // The own-stress term's gradient sum: m_j grad W (plain), V_j grad W (corrected).
+      double* gradient_sum = terrain_pair ? terrain_gradient : weighted_gradient;
+      const double gradient_weight = correct ? density_weight_[j] : 1.0;
+      for (int d = 0; d < 3; ++d) gradient_sum[d] += gradient_weight * grad[d];
       const Matrix3& sj = force_stress[j];
       const double wj = own_scale * density_weight_[j];
       for (int d = 0; d < 3; ++d) sum[d] += wj * (sj(d, 0) * grad[0] + sj(d, 1) * grad[1] + sj(d, 2) * grad[2]);
