@@ -123,6 +123,13 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
   EXPECT_NEAR(sweep["rows"][0]["deposit_iou_with_reference"].get<double>(), 1.0, 1e-9);
   EXPECT_TRUE(sweep["rows"][1]["deposit_iou_with_reference"].is_number());
   EXPECT_TRUE(fs::exists(folder / "run" / "sweep" / "sweep_speed_error.png"));
+  // The case m0 = 0.57 is the pipeline's own chain: its figures are those stages', not a second run.
+  EXPECT_FALSE(fs::exists(folder / "run" / "sweep" / "fill.m0=0.57")) << "the base case must not be simulated twice";
+  const auto post = json::parse(std::ifstream(folder / "run" / "post" / "post.json"));
+  EXPECT_EQ(sweep["rows"][0]["L_M"], post["figures"]["L_M_m"]);
+  std::ifstream log_file(folder / "run" / "pipeline.log");
+  const std::string log((std::istreambuf_iterator<char>(log_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("fill.m0=0.57]: the pipeline's own stages, not run again"), std::string::npos) << log;
   std::ifstream report_file(folder / "run" / "report.md");
   const std::string report((std::istreambuf_iterator<char>(report_file)), std::istreambuf_iterator<char>());
   EXPECT_NE(report.find("![deposit_map.png](post/deposit_map.png)"), std::string::npos);

@@ -185,6 +185,9 @@ struct PlannedSweep {
   std::vector<json> values;              ///< the parameter's value per case (null for named cases)
   std::optional<std::size_t> reference;  ///< the case the others' errors are measured against
   std::vector<std::vector<PlannedStage>> cases;
+  /// Per case: its overrides leave every stage of the chain as the pipeline's own, so its
+  /// results are those stages' (run once, not twice).
+  std::vector<bool> same_as_pipeline;
 };
 
 struct Plan {
@@ -338,6 +341,9 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
             throw ConfigError(case_where + ": '" + target + "' must be stage.key with the stage one of the sweep's stages");
           at_path(case_options[stage_name], target.substr(dot + 1), case_where + ": '" + target + "'") = value;
         }
+        bool unchanged = true;
+        for (const auto& stage_name : chain) unchanged = unchanged && case_options.at(stage_name) == raw_options.at(stage_name);
+        sweep.same_as_pipeline.push_back(unchanged);
         // Labels become folder names: keep them to safe characters.
         std::string folder_name = sweep.labels[c];
         for (char& ch : folder_name)
@@ -658,10 +664,12 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   run_log.line("pipeline: " + plan.effective.at("name").get<std::string>() + " into " + plan.run_folder.string() + " (" + version_line() + ")");
   std::map<std::string, std::string> keys;
   json records = json::array();
+  std::map<std::string, json> stage_records;  // of the pipeline's own stages, by name
   std::vector<json> sweeps;
   for (const auto& step : plan.steps) {
     if (const auto* stage = std::get_if<PlannedStage>(&step)) {
       records.push_back(run_stage(*stage, registry, log, request.threads, request.force, run_log, keys, stage->name));
+      stage_records[stage->name] = records.back();
       continue;
     }
     const PlannedSweep& sweep = std::get<PlannedSweep>(step);
@@ -670,10 +678,19 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
     for (std::size_t c = 0; c < sweep.cases.size(); ++c) {
       std::map<std::string, std::string> case_keys = keys;
       std::vector<json> stages;
+      const std::string case_label = sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] + "]";
+      if (sweep.same_as_pipeline[c]) {
+        run_log.line("pipeline: " + case_label + ": the pipeline's own stages, not run again");
+        for (const auto& stage : sweep.cases[c]) {
+          json record = stage_records.at(stage.name);
+          record["status"] = "same as the pipeline's stage";
+          stages.push_back(record);
+        }
+        case_records.push_back(stages);
+        continue;
+      }
       for (const auto& stage : sweep.cases[c])
-        stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys,
-                                   sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " +
-                                       sweep.labels[c] + "] " + stage.name));
+        stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
       case_records.push_back(stages);
     }
     sweeps.push_back(gather_sweep(sweep, case_records));
