@@ -134,6 +134,7 @@ const std::vector<std::uint8_t>& Solver::wall_flags() {
 void Solver::find_active_walls() {
   auto& p = particles_;
   active_walls_.clear();
+  active_wall_normals_.clear();
   for (std::size_t w = 0; w < p.size(); ++w) {
     if (p.kind[w] != ParticleKind::wall) continue;
     bool reached = false;
@@ -141,6 +142,13 @@ void Solver::find_active_walls() {
       reached = p.kind[neighbours_.neighbours[k]] == ParticleKind::soil;
     if (reached) {
       active_walls_.push_back(static_cast<std::uint32_t>(w));
+      // Wall particles do not move: the terrain's normal over one is looked up once per list
+      // build, not twice per step (the lookup was a third of the walls' time on terrain).
+      Vec3 normal = {0, 0, 1};
+      TerrainSurface::Sample surface;
+      if (p.wall[w] == kTerrainWall && terrain_ != nullptr && terrain_->sample(p.position[w][0], p.position[w][1], surface))
+        normal = surface.normal;
+      active_wall_normals_.push_back(normal);
     } else {
       // What extrapolate_walls would give it: no soil within the kernel's support.
       p.stress[w] = Matrix3::Zero();
@@ -271,9 +279,7 @@ void Solver::extrapolate_walls() {
     if (p.wall[w] == kTerrainWall) {
       // Terrain: only the normal stress, as an isotropic stress, so the wall pushes along its
       // normal and the basal shear is the friction law's alone; free-slip velocity mirror.
-      TerrainSurface::Sample surface;
-      if (!terrain_->sample(xw[0], xw[1], surface)) surface.normal = {0, 0, 1};
-      const Vec3& n = surface.normal;
+      const Vec3& n = active_wall_normals_[a];
       const Eigen::Vector3d normal(n[0], n[1], n[2]);
       const double normal_stress = normal.dot(p.stress[w] * normal);
       p.stress[w] = normal_stress * Matrix3::Identity();
@@ -315,13 +321,13 @@ void Solver::accelerations() {
   // form is the same loop with S = sigma B and w = 1 / (rho_i rho_j), the 1 / rho_i applied
   // per particle.
   const bool correct = settings_.velocity_gradient_correction;
-  if (correct) corrected_stress_.resize(particles_.size());
+  // B is needed no more once sigma B is formed: the same buffer holds it (72 B per particle less).
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < count; ++i) {
     density_weight_[i] = correct ? 1.0 / p.density[i] : 1.0 / (p.density[i] * p.density[i]);
-    if (correct) corrected_stress_[i] = p.kind[i] == ParticleKind::soil ? Matrix3(p.stress[i] * gradient_correction_[i]) : p.stress[i];
+    if (correct) gradient_correction_[i] = p.kind[i] == ParticleKind::soil ? Matrix3(p.stress[i] * gradient_correction_[i]) : p.stress[i];
   }
-  const std::vector<Matrix3>& force_stress = correct ? corrected_stress_ : p.stress;
+  const std::vector<Matrix3>& force_stress = correct ? gradient_correction_ : p.stress;
 #pragma omp parallel for schedule(dynamic, kChunk)
   for (std::ptrdiff_t i = 0; i < count; ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;

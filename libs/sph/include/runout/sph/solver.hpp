@@ -231,6 +231,7 @@ class Solver {
   /// Wall particles with a soil particle in their list; the others are out of every soil
   /// particle's reach until the next rebuild (the skin), so their extrapolation is skipped.
   std::vector<std::uint32_t> active_walls_;
+  std::vector<Vec3> active_wall_normals_;  ///< the terrain's unit normal over each active wall ({0, 0, 1} off the terrain or for a plane wall)
   std::vector<std::uint8_t> wall_flags_;
   const std::vector<std::uint8_t>& wall_flags();
   TimeStepLimit last_limit_;
@@ -240,8 +241,9 @@ class Solver {
   std::vector<material::Matrix3> artificial_stress_;  ///< R per particle
   std::vector<double> density_weight_;                ///< 1 / rho^2 (plain gradient) or 1 / rho (corrected) per particle, for the momentum pass
   std::vector<double> volume_;                        ///< m / rho per particle, for the deformation pass
-  std::vector<material::Matrix3> gradient_correction_;  ///< B = M^-T per particle (Bonet & Lok), when corrected
-  std::vector<material::Matrix3> corrected_stress_;     ///< sigma B per particle, for the corrected momentum pass
+  /// B = M^-T per particle (Bonet & Lok), when corrected, from the deformation pass; the
+  /// momentum pass turns it into sigma B in place.
+  std::vector<material::Matrix3> gradient_correction_;
   /// (dW/dr)/r of each neighbour-list entry at the current positions, written by the
   /// deformation pass and read by the momentum pass (float: 4 bytes an entry keep a particle
   /// under 1 KB; its rounding, 6e-8, is far below the discretisation error).
