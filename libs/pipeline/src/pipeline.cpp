@@ -678,7 +678,8 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
     for (std::size_t c = 0; c < sweep.cases.size(); ++c) {
       std::map<std::string, std::string> case_keys = keys;
       std::vector<json> stages;
-      const std::string case_label = sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] + "]";
+      const std::string case_label =
+          sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] + "]";
       if (sweep.same_as_pipeline[c]) {
         run_log.line("pipeline: " + case_label + ": the pipeline's own stages, not run again");
         for (const auto& stage : sweep.cases[c]) {
@@ -690,7 +691,8 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
         continue;
       }
       for (const auto& stage : sweep.cases[c])
-        stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
+        stages.push_back(
+            run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
       case_records.push_back(stages);
     }
     sweeps.push_back(gather_sweep(sweep, case_records));

@@ -143,7 +143,7 @@ void Solver::find_active_walls() {
     if (reached) {
       active_walls_.push_back(static_cast<std::uint32_t>(w));
       // Wall particles do not move: the terrain's normal over one is looked up once per list
-      // build, not twice per step (the lookup was a third of the walls' time on terrain).
+      // build, not twice per step (the lookups were over a quarter of the walls' time on terrain).
       Vec3 normal = {0, 0, 1};
       TerrainSurface::Sample surface;
       if (p.wall[w] == kTerrainWall && terrain_ != nullptr && terrain_->sample(p.position[w][0], p.position[w][1], surface))

@@ -231,7 +231,8 @@ class Solver {
   /// Wall particles with a soil particle in their list; the others are out of every soil
   /// particle's reach until the next rebuild (the skin), so their extrapolation is skipped.
   std::vector<std::uint32_t> active_walls_;
-  std::vector<Vec3> active_wall_normals_;  ///< the terrain's unit normal over each active wall ({0, 0, 1} off the terrain or for a plane wall)
+  /// The terrain's unit normal over each active wall ({0, 0, 1} off the terrain or for a plane wall).
+  std::vector<Vec3> active_wall_normals_;
   std::vector<std::uint8_t> wall_flags_;
   const std::vector<std::uint8_t>& wall_flags();
   TimeStepLimit last_limit_;
