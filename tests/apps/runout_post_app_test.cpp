@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "runout/io/particle_file.hpp"
 #include "runout/io/raster.hpp"
@@ -270,7 +272,12 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
       if (k == 1) particles.velocity.back() = {6.0, 8.0, 0.0};
     }
     std::vector<runout::io::PointScalars> derived;
-    if (k == 2) derived.emplace_back("tan_psi", std::vector<double>(particles.size(), 0.25));
+    if (k == 2) {
+      derived.emplace_back("tan_psi", std::vector<double>(particles.size(), 0.25));
+      std::vector<double> ramp(particles.size());  // 0, 1, ..., N - 1: known quantiles
+      for (std::size_t n = 0; n < ramp.size(); ++n) ramp[n] = static_cast<double>(n);
+      derived.emplace_back("ramp", ramp);
+    }
     runout::io::write_solver_particles_vtu(run / ("snapshot_000" + std::to_string(k) + ".vtu"), particles, start.origin,
                                            k == 2 ? 20.0 : 5.0 * k, {}, false, derived);
   }
@@ -311,6 +318,31 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
     }
   EXPECT_EQ(covered, 80);
   GDALClose(fields);
+
+  // field_statistics.csv: every snapshot's fields over the particles. The speed is 10 m/s for
+  // all at 5 s; the ramp 0 .. N - 1 at 20 s has mean (N - 1) / 2 and nearest-rank quantiles
+  // round(q (N - 1)).
+  std::ifstream statistics(folder / "out" / "field_statistics.csv");
+  std::string line;
+  std::getline(statistics, line);
+  EXPECT_EQ(line, "time_s,field,particles,mean,min,p10,p50,p90,max");
+  std::map<std::string, std::vector<double>> statistics_rows;  // "time field" -> particles, mean, min, p10, p50, p90, max
+  while (std::getline(statistics, line)) {
+    std::stringstream fields_of(line);
+    std::string time, name, cell;
+    std::getline(fields_of, time, ',');
+    std::getline(fields_of, name, ',');
+    std::vector<double> numbers;
+    while (std::getline(fields_of, cell, ',')) numbers.push_back(std::stod(cell));
+    statistics_rows[time + " " + name] = numbers;
+  }
+  const double n = static_cast<double>(start.size());
+  ASSERT_TRUE(statistics_rows.count("5 speed_m_s"));
+  EXPECT_EQ(statistics_rows["5 speed_m_s"], (std::vector<double>{n, 10, 10, 10, 10, 10, 10}));
+  ASSERT_TRUE(statistics_rows.count("20 ramp"));
+  EXPECT_EQ(statistics_rows["20 ramp"],
+            (std::vector<double>{n, (n - 1) / 2, 0, std::round(0.1 * (n - 1)), std::round(0.5 * (n - 1)), std::round(0.9 * (n - 1)), n - 1}));
+  EXPECT_FALSE(statistics_rows.count("0 ramp")) << "the ramp is a field of the last snapshot only";
 }
 
 TEST(RunoutPostApp, BadInputsGiveOneLineErrors) {

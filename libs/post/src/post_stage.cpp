@@ -29,6 +29,12 @@ namespace runout::post {
 
 namespace {
 
+/// The value at rank round(q (n - 1)) of `sorted` (ascending, not empty): the nearest-rank
+/// quantile q of a particle field.
+double nearest_rank(const std::vector<double>& sorted, double q) {
+  return sorted[static_cast<std::size_t>(std::llround(q * static_cast<double>(sorted.size() - 1)))];
+}
+
 namespace fs = std::filesystem;
 using core::OptionType;
 using nlohmann::json;
@@ -472,6 +478,28 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
           << "hausdorff_distance," << comparison["hausdorff_distance_m"].get<double>() << ",m\n"
           << "mean_distance," << comparison["mean_distance_m"].get<double>() << ",m\n";
     if (!csv) throw Error("post: cannot write metrics.csv");
+  }
+  if (!frames.empty()) {
+    // How each particle field is distributed at each snapshot (e.g. whether the median tan psi
+    // of a dense fill turns negative as it spreads), without opening the snapshots.
+    std::ofstream csv(folder.stage("field_statistics.csv"));
+    csv.precision(10);
+    csv << "time_s,field,particles,mean,min,p10,p50,p90,max\n";
+    const auto write_row = [&](double time, const std::string& name, std::vector<double> values) {
+      if (values.empty()) return;
+      std::sort(values.begin(), values.end());
+      double sum = 0.0;
+      for (const double v : values) sum += v;
+      csv << time << "," << name << "," << values.size() << "," << sum / static_cast<double>(values.size()) << "," << values.front()
+          << "," << nearest_rank(values, 0.1) << "," << nearest_rank(values, 0.5) << "," << nearest_rank(values, 0.9) << ","
+          << values.back() << "\n";
+    };
+    for (const Frame& frame : frames) {
+      write_row(frame.time_s, "speed_m_s", frame.speed);
+      for (const auto& [name, values] : frame.scalars)
+        if (name != "id" && name != "material" && name != "speed_m_s") write_row(frame.time_s, name, values);
+    }
+    if (!csv) throw Error("post: cannot write field_statistics.csv");
   }
   const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
   json summary = core::summary_header("post", context);
