@@ -496,8 +496,8 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
     };
     for (const Frame& frame : frames) {
       write_row(frame.time_s, "speed_m_s", frame.speed);
-      for (const auto& [name, values] : frame.scalars)
-        if (name != "id" && name != "material" && name != "speed_m_s") write_row(frame.time_s, name, values);
+      // The snapshot's other fields (the reader leaves out speed, density, id and material).
+      for (const auto& [name, values] : frame.scalars) write_row(frame.time_s, name, values);
     }
     if (!csv) throw Error("post: cannot write field_statistics.csv");
   }
