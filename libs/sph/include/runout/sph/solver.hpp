@@ -7,6 +7,7 @@
 ///                   (V_j = m_j / rho_j: the rate is relative, so particles of unequal mass -- the fill's
 ///                   truncated top layer spans 25x in volume -- do not drive a light one's density
 ///                   towards zero, as the m_j form did on real terrain)
+///                   (with the corrected gradient, see SolverSettings: d rho_i / dt = -rho_i tr(L_i), L_i corrected)
 ///   velocity grad.  L_i = sum_j (m_j / rho_j) (v_j - v_i) (x) grad_i W_ij
 ///   momentum        d v_i / dt = sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2 - Pi_ij I [+ f^n (R_i + R_j)]) grad_i W_ij
 ///                   + g - xi v_i
@@ -100,6 +101,8 @@ struct SolverSettings {
   /// forces do exactly the work sum_i V_i sigma_i : L_i the stresses take up, and the pair
   /// terms stay antisymmetric, so momentum is kept too. Particles within the terrain's reach
   /// keep B = I (the contact's normal push and friction law act there, docs/sph.md).
+  /// Continuity then takes the corrected divergence, d rho_i / dt = -rho_i tr(L_i B_i), so
+  /// that density and stress see the same volumetric strain rate (exact for linear fields).
   /// On by default; the hydrostatic column is validated with it off (docs/sph.md).
   bool velocity_gradient_correction = true;
   double neighbour_skin = 0.2;     ///< extra search radius / h; lists are rebuilt once a particle moved half of it
