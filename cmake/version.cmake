@@ -1,15 +1,14 @@
 # Bake the version and the git commit into a generated source so every log line and summary
-# can say exactly which code produced it.
+# can say exactly which code produced it. The commit is read at every build, not only at
+# configure time (write_version.cmake): a binary rebuilt after a commit, or from changed
+# files, must not name the commit its build folder was configured at.
 find_package(Git QUIET)
-set(RUNOUT_GIT_SHA "unknown")
-if(GIT_FOUND AND EXISTS "${CMAKE_SOURCE_DIR}/.git")
-  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD
-                  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                  OUTPUT_VARIABLE RUNOUT_GIT_SHA OUTPUT_STRIP_TRAILING_WHITESPACE
-                  ERROR_QUIET RESULT_VARIABLE git_result)
-  if(NOT git_result EQUAL 0)
-    set(RUNOUT_GIT_SHA "unknown")
-  endif()
-endif()
-configure_file(${CMAKE_SOURCE_DIR}/libs/core/src/version.cpp.in
-               ${CMAKE_BINARY_DIR}/generated/version.cpp @ONLY)
+set(RUNOUT_VERSION_SOURCE ${CMAKE_BINARY_DIR}/generated/version.cpp)
+set(runout_write_version
+    ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${RUNOUT_VERSION_SOURCE}
+    -DPROJECT_VERSION=${PROJECT_VERSION} -DGIT_EXECUTABLE=${GIT_EXECUTABLE}
+    -P ${CMAKE_SOURCE_DIR}/cmake/write_version.cmake)
+# Once now, so that the file exists when the targets are generated.
+execute_process(COMMAND ${runout_write_version})
+add_custom_target(runout_version COMMAND ${runout_write_version} BYPRODUCTS ${RUNOUT_VERSION_SOURCE}
+                  COMMENT "Reading the git commit for the version stamp")
