@@ -48,6 +48,8 @@ runout_add_test(site_unit_test LABEL unit FILES site/shenzhen_site_test.cpp LINK
 runout_add_test(dilatancy_slope_test LABEL regression FILES regression/dilatancy_slope_test.cpp LINK runout::sph runout::material)
 runout_add_test(terrain_contact_test LABEL regression FILES regression/terrain_contact_test.cpp regression/terrain_hard_cases_test.cpp
   LINK runout::sph runout::material)
+runout_add_test(terrain_restart_test LABEL regression FILES regression/terrain_restart_test.cpp
+  LINK runout::sph runout::material runout::io)
 runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp apps/runout_fill_app_test.cpp apps/runout_simulate_app_test.cpp
   apps/runout_real_dem_rest_test.cpp apps/runout_post_app_test.cpp apps/runout_pipeline_app_test.cpp
   LINK runout::io)

@@ -47,6 +47,7 @@ struct BlockRun {
   double acceleration = 0.0;  ///< fitted centre-of-mass acceleration along the slope [m/s^2]
   double displacement = 0.0;  ///< centre-of-mass displacement at the end [m]
   runout::sph::SolverStatus status;
+  std::size_t terrain_walls_held = 0;  ///< terrain wall particles in the solver's arrays at the end
 };
 
 /// A block of nx x 4 x nz particles resting on the slope, geostatic normal stress, pore
@@ -55,7 +56,7 @@ struct BlockRun {
 enum class Block { elastic, granular };
 
 BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx, int nz, double duration, double settle,
-               const runout::sph::FrictionZones* zones = nullptr, Block material = Block::elastic) {
+               const runout::sph::FrictionZones* zones = nullptr, Block material = Block::elastic, bool walls_near_flow = false) {
   const double theta = radians(theta_deg);
   const Vec3 along = {std::cos(theta), 0.0, -std::sin(theta)}, normal = {std::sin(theta), 0.0, std::cos(theta)};
   const double height = nz * kDx;
@@ -79,7 +80,7 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
   inclined_plane(theta, vertices, triangles);
   const runout::sph::Box3 domain{{-0.5, -0.5, -5.0}, {5.5, 0.9, 2.0}};
   const runout::sph::TerrainSurface terrain(vertices, triangles, domain);
-  runout::sph::add_terrain_wall_particles(particles, terrain, domain, kDx, 3, kDensity);
+  if (!walls_near_flow) runout::sph::add_terrain_wall_particles(particles, terrain, domain, kDx, 3, kDensity);
 
   runout::sph::SolverSettings settings;
   settings.smoothing_length = 1.3 * kDx;
@@ -96,6 +97,7 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
   friction.static_angle_rad = friction.weakened_angle_rad = radians(friction_deg);
   solver.attach_terrain(&terrain, friction);
   if (zones != nullptr) solver.set_friction_zones(*zones);
+  if (walls_near_flow) solver.make_terrain_walls_near_soil(runout::sph::TerrainWallLattice::over(domain, kDx, 3, kDensity));
 
   const auto centre = [&]() {
     const auto& p = solver.particles();
@@ -133,7 +135,10 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
     right += basis * positions[k];
   }
   const Eigen::Vector3d coefficients = normal_matrix.ldlt().solve(right);
-  return {2.0 * coefficients[2], positions.back(), solver.status()};
+  BlockRun run{2.0 * coefficients[2], positions.back(), solver.status()};
+  for (std::size_t i = 0; i < solver.particles().size(); ++i)
+    run.terrain_walls_held += solver.particles().wall[i] == runout::sph::kTerrainWall;
+  return run;
 }
 
 TEST(TerrainContact, BlockSlidesWithCoulombAcceleration) {
@@ -238,6 +243,28 @@ TEST(TerrainContact, FrictionFollowsTheZoneUnderTheParticle) {
               << expected << " (" << degrees << " deg law, " << 100.0 * (run.acceleration - expected) / expected << "%)\n";
     EXPECT_NEAR(run.acceleration, expected, 0.03 * expected);
   }
+}
+
+// The terrain's wall particles made near the flow (the simulate stage's default) instead of
+// over the whole domain up front: the same rigid-block law, the same slide to round-off (the
+// particles' order differs, so sums are taken in another order), with a fraction of the walls.
+TEST(TerrainContact, WallsMadeNearTheFlowGiveTheSameSlide) {
+  const double theta = radians(35.0), delta = radians(25.0);
+  const double expected = kGravity * (std::sin(theta) - std::tan(delta) * std::cos(theta));
+  const BlockRun everywhere = slide(35.0, 25.0, 0.0, 10, 4, 1.0, 0.1, nullptr, Block::granular, false);
+  const BlockRun near_flow = slide(35.0, 25.0, 0.0, 10, 4, 1.0, 0.1, nullptr, Block::granular, true);
+  std::cout << "thick granular block, walls near the flow: acceleration " << near_flow.acceleration << " m/s^2 against "
+            << expected << " (" << 100.0 * (near_flow.acceleration - expected) / expected << "%); made up front "
+            << everywhere.acceleration << " m/s^2, relative difference "
+            << std::abs(near_flow.acceleration - everywhere.acceleration) / everywhere.acceleration << "; terrain walls "
+            << near_flow.status.peak_terrain_wall_particles << " at most against " << everywhere.terrain_walls_held << "\n";
+  EXPECT_NEAR(near_flow.acceleration, expected, 0.03 * expected);
+  EXPECT_NEAR(near_flow.acceleration, everywhere.acceleration, 1e-6 * everywhere.acceleration);
+  EXPECT_NEAR(near_flow.displacement, everywhere.displacement, 1e-6 * std::abs(everywhere.displacement));
+  EXPECT_EQ(near_flow.status.terrain_violations, 0u);
+  EXPECT_GT(near_flow.status.neighbour_rebuilds, 2u) << "the walls must be remade as the block slides";
+  EXPECT_EQ(near_flow.terrain_walls_held, near_flow.status.terrain_wall_particles);
+  EXPECT_LT(near_flow.status.peak_terrain_wall_particles, everywhere.terrain_walls_held / 2);
 }
 
 }  // namespace

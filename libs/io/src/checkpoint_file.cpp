@@ -45,10 +45,11 @@ void write_checkpoint_hdf5(const fs::path& path, const sph::SolverState& state, 
   write_string_attribute(file.get(), "metadata", metadata, where);
   const auto& s = state.status;
   const double reals[6] = {s.time, s.dt, s.kinetic_energy, s.max_speed, s.mean_neighbours, state.started ? 1.0 : 0.0};
-  const unsigned long long counts[8] = {s.steps,      s.neighbour_rebuilds, s.wall_corrections, s.terrain_corrections,
-                                        s.terrain_violations, s.off_terrain,  s.departed,         s.density_limited};
+  const unsigned long long counts[10] = {s.steps,         s.neighbour_rebuilds, s.wall_corrections, s.terrain_corrections,
+                                         s.terrain_violations, s.off_terrain,     s.departed,         s.density_limited,
+                                         s.terrain_wall_particles, s.peak_terrain_wall_particles};
   write_numeric_attribute(file.get(), "status_reals", H5T_NATIVE_DOUBLE, 6, reals, where);
-  write_numeric_attribute(file.get(), "status_counts", H5T_NATIVE_ULLONG, 8, counts, where);
+  write_numeric_attribute(file.get(), "status_counts", H5T_NATIVE_ULLONG, 10, counts, where);
   const auto& p = state.particles;
   put(file.get(), "position", H5T_NATIVE_DOUBLE, p.position, 3, where);
   put(file.get(), "velocity", H5T_NATIVE_DOUBLE, p.velocity, 3, where);
@@ -64,6 +65,7 @@ void write_checkpoint_hdf5(const fs::path& path, const sph::SolverState& state, 
   put(file.get(), "wall", H5T_NATIVE_UINT32, p.wall, 1, where);
   put(file.get(), "id", H5T_NATIVE_UINT32, p.id, 1, where);
   put(file.get(), "positions_at_build", H5T_NATIVE_DOUBLE, state.positions_at_build, 3, where);
+  put(file.get(), "basal_push", H5T_NATIVE_DOUBLE, state.basal_push, 1, where);
   check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where + ": cannot flush");
 }
 
@@ -73,7 +75,7 @@ sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadat
   if (metadata != nullptr) *metadata = read_string_attribute(file.get(), "metadata", where);
   sph::SolverState state;
   const auto reals = read_numeric_attribute<double>(file.get(), "status_reals", H5T_NATIVE_DOUBLE, 6, where);
-  const auto counts = read_numeric_attribute<unsigned long long>(file.get(), "status_counts", H5T_NATIVE_ULLONG, 8, where);
+  const auto counts = read_numeric_attribute<unsigned long long>(file.get(), "status_counts", H5T_NATIVE_ULLONG, 10, where);
   state.status.time = reals[0];
   state.status.dt = reals[1];
   state.status.kinetic_energy = reals[2];
@@ -88,6 +90,8 @@ sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadat
   state.status.off_terrain = counts[5];
   state.status.departed = counts[6];
   state.status.density_limited = counts[7];
+  state.status.terrain_wall_particles = counts[8];
+  state.status.peak_terrain_wall_particles = counts[9];
   auto& p = state.particles;
   const std::size_t n = get(file.get(), "position", H5T_NATIVE_DOUBLE, p.position, 3, where);
   const bool lengths_agree =
@@ -103,7 +107,8 @@ sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadat
       get(file.get(), "kind", H5T_NATIVE_UINT8, p.kind, 1, where) == n &&
       get(file.get(), "wall", H5T_NATIVE_UINT32, p.wall, 1, where) == n &&
       get(file.get(), "id", H5T_NATIVE_UINT32, p.id, 1, where) == n &&
-      get(file.get(), "positions_at_build", H5T_NATIVE_DOUBLE, state.positions_at_build, 3, where) == n;
+      get(file.get(), "positions_at_build", H5T_NATIVE_DOUBLE, state.positions_at_build, 3, where) == n &&
+      get(file.get(), "basal_push", H5T_NATIVE_DOUBLE, state.basal_push, 1, where) == n;
   if (!lengths_agree) throw InputDataError(where + ": arrays of different lengths");
   return state;
 }

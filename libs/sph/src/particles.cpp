@@ -28,7 +28,7 @@ void Particles::add_wall(const Vec3& x, double m, double rho, std::uint32_t wall
 namespace {
 template <typename T>
 void apply(std::vector<T>& values, const std::vector<std::uint32_t>& order) {
-  std::vector<T> sorted(values.size());
+  std::vector<T> sorted(order.size());
   for (std::size_t i = 0; i < order.size(); ++i) sorted[i] = values[order[i]];
   values.swap(sorted);
 }

@@ -60,6 +60,17 @@ void Solver::attach_terrain(const TerrainSurface* surface, BasalFriction frictio
   friction_ = friction;
 }
 
+void Solver::make_terrain_walls_near_soil(const TerrainWallLattice& lattice) {
+  if (started_) throw std::logic_error("sph solver: choose how the terrain walls are made before the first step");
+  if (terrain_ == nullptr) throw std::logic_error("sph solver: terrain walls need the terrain");
+  if (!(lattice.spacing > 0) || lattice.layers < 1 || !(lattice.density > 0))
+    throw std::invalid_argument("sph solver: the terrain wall lattice needs a spacing, layers and a density");
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    if (particles_.kind[i] == ParticleKind::wall && particles_.wall[i] == kTerrainWall)
+      throw std::invalid_argument("sph solver: the particles already carry terrain walls");
+  terrain_wall_lattice_ = lattice;
+}
+
 Solver::Solver(Particles particles, std::vector<const material::ConstitutiveModel*> models, std::vector<PlaneWall> walls,
                SolverSettings settings)
     : particles_(std::move(particles)), models_(std::move(models)), walls_(std::move(walls)), settings_(settings) {
@@ -110,6 +121,7 @@ void Solver::update_neighbours(bool force) {
     }
     if (std::sqrt(largest) < 0.5 * settings_.neighbour_skin * h) return;
   }
+  if (terrain_wall_lattice_) remake_terrain_walls(radius);
   // Reorder by cell for memory locality, then list neighbours on the reordered arrays.
   cells_.build(particles_.position, radius);
   const std::vector<std::uint32_t> order = cells_.cell_order();
@@ -122,6 +134,59 @@ void Solver::update_neighbours(bool force) {
   find_active_walls();
   positions_at_build_ = particles_.position;
   ++status_.neighbour_rebuilds;
+}
+
+void Solver::remake_terrain_walls(double radius) {
+  auto& p = particles_;
+  // Drop the terrain walls of the last build; the rest keep their order. (Wall particles carry
+  // no history: their stress, velocity and density are extrapolated from the soil each step.)
+  std::vector<std::uint32_t> kept;
+  kept.reserve(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.kind[i] != ParticleKind::wall || p.wall[i] != kTerrainWall) kept.push_back(static_cast<std::uint32_t>(i));
+  if (kept.size() != p.size()) {
+    p.permute(kept);
+    std::vector<double> speeds(kept.size());
+    for (std::size_t i = 0; i < kept.size(); ++i) speeds[i] = sound_speed_[kept[i]];
+    sound_speed_.swap(speeds);
+  }
+  // Plan cells of side `radius` that hold soil, grown by one cell: every column within
+  // `radius` in plan of a soil particle lies in them (a superset is harmless: walls that no
+  // soil lists stay inactive).
+  const auto cell_of = [&](double coordinate) { return static_cast<long long>(std::floor(coordinate / radius)); };
+  constexpr long long kBias = 1LL << 31;
+  const auto key = [&](long long column, long long row) {
+    return (static_cast<std::uint64_t>(row + kBias) << 32) | static_cast<std::uint64_t>(column + kBias);
+  };
+  std::vector<std::uint64_t> cells;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.kind[i] == ParticleKind::soil) cells.push_back(key(cell_of(p.position[i][0]), cell_of(p.position[i][1])));
+  std::sort(cells.begin(), cells.end());
+  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+  std::vector<std::uint64_t> grown;
+  grown.reserve(9 * cells.size());
+  for (const std::uint64_t cell : cells) {
+    const long long column = static_cast<long long>(cell & 0xFFFFFFFFULL) - kBias, row = static_cast<long long>(cell >> 32) - kBias;
+    for (long long dj = -1; dj <= 1; ++dj)
+      for (long long di = -1; di <= 1; ++di) grown.push_back(key(column + di, row + dj));
+  }
+  std::sort(grown.begin(), grown.end());
+  grown.erase(std::unique(grown.begin(), grown.end()), grown.end());
+  // The lattice columns whose centre (i + 1/2) dx lies in each cell, in the cells' order.
+  const TerrainWallLattice& lattice = *terrain_wall_lattice_;
+  const double dx = lattice.spacing;
+  const auto first_index = [&](long long cell) { return static_cast<long>(std::ceil(static_cast<double>(cell) * radius / dx - 0.5)); };
+  std::uint64_t added = 0;
+  for (const std::uint64_t cell : grown) {
+    const long long column = static_cast<long long>(cell & 0xFFFFFFFFULL) - kBias, row = static_cast<long long>(cell >> 32) - kBias;
+    const long i0 = std::max(lattice.first_column, first_index(column)), i1 = std::min(lattice.end_column, first_index(column + 1));
+    const long j0 = std::max(lattice.first_row, first_index(row)), j1 = std::min(lattice.end_row, first_index(row + 1));
+    for (long j = j0; j < j1; ++j)
+      for (long i = i0; i < i1; ++i) added += lattice.add_column(p, *terrain_, i, j);
+  }
+  sound_speed_.resize(p.size(), 0.0);
+  status_.terrain_wall_particles = added;
+  status_.peak_terrain_wall_particles = std::max(status_.peak_terrain_wall_particles, added);
 }
 
 const std::vector<std::uint8_t>& Solver::wall_flags() {
@@ -417,15 +482,21 @@ void Solver::accelerations() {
   }
 }
 
-SolverState Solver::state() const { return {particles_, status_, positions_at_build_, started_}; }
+SolverState Solver::state() const {
+  std::vector<double> basal_push = smoothed_push_;
+  basal_push.resize(particles_.size(), 0.0);  // empty before the first step or without terrain
+  return {particles_, status_, positions_at_build_, std::move(basal_push), started_};
+}
 
 void Solver::restore(SolverState state) {
-  if (state.positions_at_build.size() != state.particles.size())
+  if (state.positions_at_build.size() != state.particles.size() || state.basal_push.size() != state.particles.size())
     throw std::invalid_argument("sph solver: checkpoint arrays do not fit together");
+
   particles_ = std::move(state.particles);
   status_ = state.status;
   positions_at_build_ = std::move(state.positions_at_build);
   started_ = state.started;
+  if (terrain_ != nullptr) smoothed_push_ = std::move(state.basal_push);
   sound_speed_.assign(particles_.size(), 0.0);
   refresh_sound_speeds();
   // The lists of the interrupted run were built from positions_at_build on the same order.

@@ -89,33 +89,52 @@ std::size_t add_plane_wall_particles(Particles& particles, const std::vector<Pla
   return kept.size();
 }
 
-std::size_t add_terrain_wall_particles(Particles& particles, const TerrainSurface& terrain, const Box3& domain, double spacing,
-                                       int layers, double density) {
+TerrainWallLattice TerrainWallLattice::over(const Box3& domain, double spacing, int layers, double density) {
   if (!(spacing > 0)) throw std::invalid_argument("wall particles: spacing must be positive");
   if (layers < 1) throw std::invalid_argument("wall particles: at least one layer");
+  if (!(density > 0)) throw std::invalid_argument("wall particles: density must be positive");
   const double thickness = layers * spacing;
-  const long i0 = static_cast<long>(std::floor((domain.min[0] - thickness) / spacing));
-  const long i1 = static_cast<long>(std::ceil((domain.max[0] + thickness) / spacing));
-  const long j0 = static_cast<long>(std::floor((domain.min[1] - thickness) / spacing));
-  const long j1 = static_cast<long>(std::ceil((domain.max[1] + thickness) / spacing));
+  TerrainWallLattice lattice;
+  lattice.spacing = spacing;
+  lattice.layers = layers;
+  lattice.density = density;
+  const double bounds[4] = {std::floor((domain.min[0] - thickness) / spacing), std::ceil((domain.max[0] + thickness) / spacing),
+                            std::floor((domain.min[1] - thickness) / spacing), std::ceil((domain.max[1] + thickness) / spacing)};
+  for (const double bound : bounds)
+    if (!(std::abs(bound) < 1073741824.0))  // 2^30; also refuses NaN
+      throw std::invalid_argument("wall particles: the plan lies more than 2^30 spacings from the origin");
+  lattice.first_column = static_cast<long>(bounds[0]);
+  lattice.end_column = static_cast<long>(bounds[1]);
+  lattice.first_row = static_cast<long>(bounds[2]);
+  lattice.end_row = static_cast<long>(bounds[3]);
+  return lattice;
+}
+
+std::size_t TerrainWallLattice::add_column(Particles& particles, const TerrainSurface& terrain, long i, long j) const {
+  const double x = (i + 0.5) * spacing, y = (j + 0.5) * spacing;
+  TerrainSurface::Sample surface;
+  if (!terrain.sample(x, y, surface)) return 0;
+  // Vertical depth of a layer `layers` dx thick along the normal; a near-vertical face gets at
+  // most four times that (its neighbours' columns carry the rest).
+  const double depth = layers * spacing / std::max(surface.normal[2], 0.25);
+  // Each column starts half a spacing below the surface, as a plane wall's first layer does: on
+  // a global lattice the top site could lie just under the surface, and soil the guard puts
+  // onto the surface would then sit on top of it.
   const double mass = density * spacing * spacing * spacing;
   std::size_t added = 0;
-  for (long j = j0; j < j1; ++j)
-    for (long i = i0; i < i1; ++i) {
-      const double x = (i + 0.5) * spacing, y = (j + 0.5) * spacing;
-      TerrainSurface::Sample surface;
-      if (!terrain.sample(x, y, surface)) continue;
-      // Vertical depth of a layer `thickness` thick along the normal; a near-vertical face
-      // gets at most four times that (its neighbours' columns carry the rest).
-      const double depth = thickness / std::max(surface.normal[2], 0.25);
-      // Each column starts half a spacing below the surface, as a plane wall's first layer
-      // does: on a global lattice the top site could lie just under the surface, and soil
-      // the guard puts onto the surface would then sit on top of it.
-      for (int k = 0; (k + 0.5) * spacing < depth; ++k) {
-        particles.add_wall({x, y, surface.height - (k + 0.5) * spacing}, mass, density, kTerrainWall);
-        ++added;
-      }
-    }
+  for (int k = 0; (k + 0.5) * spacing < depth; ++k) {
+    particles.add_wall({x, y, surface.height - (k + 0.5) * spacing}, mass, density, kTerrainWall);
+    ++added;
+  }
+  return added;
+}
+
+std::size_t add_terrain_wall_particles(Particles& particles, const TerrainSurface& terrain, const Box3& domain, double spacing,
+                                       int layers, double density) {
+  const TerrainWallLattice lattice = TerrainWallLattice::over(domain, spacing, layers, density);
+  std::size_t added = 0;
+  for (long j = lattice.first_row; j < lattice.end_row; ++j)
+    for (long i = lattice.first_column; i < lattice.end_column; ++i) added += lattice.add_column(particles, terrain, i, j);
   return added;
 }
 

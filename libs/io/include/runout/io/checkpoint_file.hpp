@@ -10,7 +10,8 @@
 
 namespace runout::io {
 
-inline constexpr int kCheckpointFormatVersion = 3;  ///< 2: pore pressure and terrain counters; 3: density_limited
+/// 2: pore pressure and terrain counters; 3: density_limited; 4: basal_push and the terrain wall counts
+inline constexpr int kCheckpointFormatVersion = 4;
 
 /// Writes `state`, with `metadata` (text the caller needs to resume, e.g. its own JSON
 /// bookkeeping) stored beside it. \throws Error if HDF5 cannot write the file.

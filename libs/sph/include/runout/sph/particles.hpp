@@ -42,7 +42,8 @@ struct Particles {
                 double pore_pressure = 0.0);
   /// Appends a wall particle of wall `wall_index`.
   void add_wall(const Vec3& x, double m, double rho, std::uint32_t wall_index);
-  /// Reorders every array by `order` (new i = old order[i]).
+  /// Reorders every array by `order` (new i = old order[i]); an `order` that names only some
+  /// particles keeps just those.
   void permute(const std::vector<std::uint32_t>& order);
 };
 

@@ -28,12 +28,14 @@
 /// wall plane back onto it and removes its inward normal velocity; such corrections are counted.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "runout/material/constitutive_model.hpp"
 #include "runout/sph/cell_list.hpp"
 #include "runout/sph/particles.hpp"
 #include "runout/sph/terrain_surface.hpp"
+#include "runout/sph/terrain_wall_lattice.hpp"
 
 namespace runout::sph {
 
@@ -142,6 +144,10 @@ struct SolverStatus {
   std::uint64_t off_terrain = 0;          ///< particle-steps spent beyond the terrain's kept triangles
   std::uint64_t departed = 0;             ///< soil particles that left the domain (frozen there)
   std::uint64_t density_limited = 0;      ///< particle-steps whose density was held at a bound (SolverSettings)
+  /// Terrain wall particles made near the soil at the last list build, and the most held at
+  /// once (Solver::make_terrain_walls_near_soil; 0 when the caller made them all up front).
+  std::uint64_t terrain_wall_particles = 0;
+  std::uint64_t peak_terrain_wall_particles = 0;
   double kinetic_energy = 0.0;           ///< sum 1/2 m |v|^2 of soil [J]
   double max_speed = 0.0;                ///< [m/s]
   double mean_neighbours = 0.0;          ///< list entries per soil particle (soil and wall neighbours within 2h + skin)
@@ -149,12 +155,16 @@ struct SolverStatus {
 };
 
 /// Everything a run needs to continue bit-identically (with the same thread count): the
-/// particles in their current order, the status, and where the particles were when the
-/// neighbour lists were last built (the lists are rebuilt from those positions on restore).
+/// particles in their current order, the status, where the particles were when the
+/// neighbour lists were last built (the lists are rebuilt from those positions on restore),
+/// and the terrain's smoothed normal push per particle, which the first half kick of the next
+/// step applies friction with (without it a resumed run over terrain took one frictionless
+/// half step and parted from the uninterrupted one).
 struct SolverState {
   Particles particles;
   SolverStatus status;
   std::vector<Vec3> positions_at_build;
+  std::vector<double> basal_push;  ///< [m/s^2] per particle, 0 away from the terrain
   bool started = false;
 };
 
@@ -200,6 +210,15 @@ class Solver {
   /// attach_terrain and before the first step. \throws std::invalid_argument for an empty or
   /// inconsistent grid or a non-positive weakening speed.
   void set_friction_zones(FrictionZones zones);
+  /// Makes the terrain's wall particles itself, on `lattice` (add_terrain_wall_particles's
+  /// columns), and only where the flow can reach them: at each neighbour-list build the
+  /// terrain walls are dropped and made anew in the columns within (2 + skin) h in plan of a
+  /// soil particle -- beyond that no list can hold them before the next build. Memory and list
+  /// work then scale with the flow, not with the DEM (a small fill on a large fine terrain made
+  /// millions of wall particles for a few thousand soil ones). The particles handed to the
+  /// constructor must not carry terrain walls of their own. Call after attach_terrain and
+  /// before the first step.
+  void make_terrain_walls_near_soil(const TerrainWallLattice& lattice);
   /// Soil leaving `domain` is frozen there as ParticleKind::departed: what leaves the scene
   /// costs nothing and cannot fall for ever.
   void set_domain(const Box3& domain) { domain_ = domain; has_domain_ = true; }
@@ -215,6 +234,7 @@ class Solver {
   template <typename TKernel> void extrapolate_walls();
   template <typename TKernel> void accelerations();
   void update_neighbours(bool force);
+  void remake_terrain_walls(double radius);
   void constitutive_update(double dt);
   void enforce_walls();
   void enforce_terrain();
@@ -259,6 +279,7 @@ class Solver {
   std::vector<double> smoothed_push_;  ///< its Shepard average over the contact layer, what friction acts on
   std::vector<std::uint8_t> in_contact_;  ///< 1 where the particle has terrain wall neighbours
   BasalFriction friction_;
+  std::optional<TerrainWallLattice> terrain_wall_lattice_;  ///< set: terrain walls made near the soil
   FrictionZones friction_zones_;  ///< used where it has laws
   bool started_ = false;
 };

@@ -11,6 +11,7 @@
 #include "runout/sph/particles.hpp"
 #include "runout/sph/solver.hpp"
 #include "runout/sph/terrain_surface.hpp"
+#include "runout/sph/terrain_wall_lattice.hpp"
 
 namespace runout::sph {
 
