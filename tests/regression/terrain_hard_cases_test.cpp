@@ -81,7 +81,10 @@ struct HardRun {
   runout::sph::SolverStatus status;
 };
 
-HardRun run_case(const HardCase& scene) {
+/// The Courant number of the issue-5 suite (each run at least 1e5 particle-steps).
+constexpr double kSuiteCourant = 0.2;
+
+HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
   const Terrain terrain = scene.terrain();
   const runout::material::DruckerPrager soil(runout::material::bulk_from_young(1e6, 0.3), runout::material::shear_from_young(1e6, 0.3),
                                               kDensity, 30.0 * std::numbers::pi / 180.0, 0.0);
@@ -116,6 +119,7 @@ HardRun run_case(const HardCase& scene) {
   settings.smoothing_length = 1.3 * kDx;
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.particle_spacing = kDx;
+  settings.cfl = courant;
   runout::sph::Solver solver(std::move(particles), {&soil}, {}, settings);
   solver.set_domain(domain);
   runout::sph::BasalFriction friction;
@@ -172,7 +176,7 @@ HardRun run_case(const HardCase& scene) {
     if (non_finite > 0) break;
   }
   const double particle_steps = static_cast<double>(steps) * static_cast<double>(soil_count);
-  std::cout << scene.name << ": " << steps << " steps, " << particle_steps << " particle-steps, " << below
+  std::cout << scene.name << " (C_cfl " << courant << "): " << steps << " steps, " << particle_steps << " particle-steps, " << below
             << " particle-steps below the surface (deepest " << deepest << " m), " << non_finite << " non-finite, guard corrections "
             << solver.status().terrain_corrections << ", largest energy rise " << largest_rise / energy_scale
             << " of m g H_blob, particle-steps off the terrain " << solver.status().off_terrain << ", departed "
@@ -182,6 +186,7 @@ HardRun run_case(const HardCase& scene) {
 
 class TerrainHardCase : public ::testing::TestWithParam<HardCase> {};
 class TerrainHardCaseEnergy : public ::testing::TestWithParam<HardCase> {};
+class TerrainHardCaseDefaultStep : public ::testing::TestWithParam<HardCase> {};
 
 TEST_P(TerrainHardCase, NoLeakNoNaNMassKept) {
   const HardRun run = run_case(GetParam());
@@ -193,6 +198,20 @@ TEST_P(TerrainHardCase, NoLeakNoNaNMassKept) {
 
 TEST_P(TerrainHardCaseEnergy, EnergyNeverRises) {
   const HardRun run = run_case(GetParam());
+  EXPECT_LE(run.largest_rise, 0.01 * run.energy_scale) << "mechanical energy rose in a dissipative run";
+}
+
+// The same cases at the solver's default Courant number (0.4, twice the suite's step): no leak,
+// no NaN, mass kept, and the same energy bound. Measured 2026-12-16 over C_cfl = 0.2 ... 1.0
+// (docs/sph.md, "Time step"): no case leaked or diverged even at 1.0; the energy bound held up
+// to 0.5 and failed at 0.6 (spike 0.045) and 0.8 (spike 0.047, cliff 0.018). At 0.4 the spike
+// comes to 0.0099967 of m g H_blob, just under the bound: its rise is trajectory noise of
+// that size (0.0022 at 0.5, 0.0018 at 1.0), as the cliff's and the ridge's are at 0.2.
+TEST_P(TerrainHardCaseDefaultStep, NoLeakNoNaNMassKeptEnergyBounded) {
+  const HardRun run = run_case(GetParam(), runout::sph::SolverSettings{}.cfl);
+  EXPECT_EQ(run.below, 0u);
+  EXPECT_EQ(run.non_finite, 0u);
+  EXPECT_EQ(run.status.terrain_violations, 0u);
   EXPECT_LE(run.largest_rise, 0.01 * run.energy_scale) << "mechanical energy rose in a dissipative run";
 }
 
@@ -254,5 +273,8 @@ INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kC
 // harder than the soil's stress warrants, and the guard's lift adds potential energy.
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
+
+INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseDefaultStep,
+                         ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit), case_name);
 
 }  // namespace

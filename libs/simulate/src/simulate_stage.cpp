@@ -89,7 +89,7 @@ core::OptionSet declare_options() {
       .set_choices({"cubic_spline", "wendland_c2"});
   options.add("smoothing_ratio", OptionType::number, "h / dx").set_default(1.3).set_minimum(1.0).set_maximum(2.5);
   options.add("cfl", OptionType::number, "Courant number C_cfl of dt = C_cfl h / max(c + |v|)")
-      .set_default(0.2)
+      .set_default(0.4)
       .set_minimum(0.0, true)
       .set_maximum(1.0);
   options.add("artificial_viscosity_alpha", OptionType::number, "Monaghan's alpha").set_default(0.1).set_minimum(0.0);
@@ -109,6 +109,21 @@ core::OptionSet declare_options() {
   options.add("wall_layers", OptionType::integer, "Layers of wall particles; default: enough for the kernel support, ceil(2 h / dx)")
       .set_minimum(1)
       .set_maximum(8);
+  options.add("position_perturbation_m", OptionType::number,
+              "Moves every soil particle by a pseudo-random offset of up to this much along each axis before the run [m]: "
+              "a round-off-level perturbation (1e-9 m, say) measures how far the chaotic figures (L_M, E_k) spread; 0 = none")
+      .set_default(0.0)
+      .set_minimum(0.0)
+      .set_maximum(1.0);
+  options.add("perturbation_seed", OptionType::integer, "Seed of the position perturbation's generator")
+      .set_default(1)
+      .set_minimum(0);
+  options.add("terrain_walls", OptionType::string,
+              "Where the terrain's wall particles are made: near_flow, anew at each neighbour-list build in the columns the soil "
+              "can reach before the next (memory and work scale with the flow), or everywhere over the domain up front (the "
+              "earlier scheme; the same physics, for comparison)")
+      .set_default("near_flow")
+      .set_choices({"near_flow", "everywhere"});
   options.add("relaxation_time_s", OptionType::number,
               "Dynamic relaxation before t = 0: damped steps over this simulated time; 0 = none")
       .set_default(0.0)
@@ -633,6 +648,18 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   const int layers = config.contains("wall_layers") ? config.at("wall_layers").get<int>()
                                                     : static_cast<int>(std::ceil(2.0 * settings.smoothing_length / dx - 1e-9));
 
+  // The round-off-level perturbation for measuring the spread of chaotic figures: splitmix64
+  // (Steele, Lea & Flood 2014), so that a seed gives the same offsets with any standard library.
+  const double perturbation = config.at("position_perturbation_m").get<double>();
+  std::uint64_t generator_state = config.at("perturbation_seed").get<std::uint64_t>();
+  const auto next_offset = [&]() {
+    std::uint64_t z = (generator_state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    const double unit = static_cast<double>(z >> 11) * 0x1.0p-53;  // [0, 1)
+    return perturbation * (2.0 * unit - 1.0);
+  };
   sph::Particles particles;
   std::vector<Vec3> start_position(input.size());
   double total_mass = 0.0, mean_density = 0.0, low = INFINITY, high = -INFINITY;
@@ -640,7 +667,10 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     const auto& s = input.stress[n];
     material::Matrix3 sigma;
     sigma << s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2];
-    particles.add_soil(input.position[n], input.mass[n], input.density[n], sigma, material_index[n], input.pore_pressure[n]);
+    Vec3 x = input.position[n];
+    if (perturbation > 0.0)
+      for (int d = 0; d < 3; ++d) x[d] += next_offset();
+    particles.add_soil(x, input.mass[n], input.density[n], sigma, material_index[n], input.pore_pressure[n]);
     start_position[n] = input.position[n];
     total_mass += input.mass[n];
     mean_density += input.density[n];
@@ -648,10 +678,19 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     high = std::max(high, input.position[n][2]);
   }
   mean_density /= static_cast<double>(input.size());
-  std::size_t wall_count = walls.empty() ? 0 : sph::add_plane_wall_particles(particles, walls, domain, dx, layers, mean_density);
-  const std::size_t terrain_wall_count =
-      terrain ? sph::add_terrain_wall_particles(particles, *terrain, domain, dx, layers, mean_density) : 0;
-  wall_count += terrain_wall_count;
+  const std::size_t plane_wall_count =
+      walls.empty() ? 0 : sph::add_plane_wall_particles(particles, walls, domain, dx, layers, mean_density);
+  const bool terrain_walls_near_flow = config.at("terrain_walls") == "near_flow";
+  std::optional<sph::TerrainWallLattice> terrain_wall_lattice;
+  std::size_t terrain_wall_count = 0;  // made up front; near the flow: the most held at once, known after the run
+  if (terrain) {
+    try {
+      terrain_wall_lattice = sph::TerrainWallLattice::over(domain, dx, layers, mean_density);
+    } catch (const std::invalid_argument& e) {
+      throw InputDataError(where + ": the domain: " + e.what());
+    }
+    if (!terrain_walls_near_flow) terrain_wall_count = sph::add_terrain_wall_particles(particles, *terrain, domain, dx, layers, mean_density);
+  }
   const std::size_t soil_count = input.size();
 
   // Dynamic relaxation runs each model's relaxation variant where it has one (the dilatancy
@@ -723,7 +762,9 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   }
   log.attach_file((work / "simulate.log").string());
   std::ostringstream summary_line;
-  summary_line << "simulate: " << soil_count << " particles, " << wall_count << " wall particles (" << layers << " layers), dx " << dx
+  summary_line << "simulate: " << soil_count << " particles, " << plane_wall_count + terrain_wall_count << " wall particles";
+  if (terrain && terrain_walls_near_flow) summary_line << " and the terrain's made near the flow";
+  summary_line << " (" << layers << " layers), dx " << dx
         << " m, h " << settings.smoothing_length << " m, " << threads << " threads";
   log.info(summary_line.str());
   if (resumed_state)
@@ -810,6 +851,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     sph::Solver relaxation(particles, relaxation_models, walls, damped);
     if (terrain) relaxation.attach_terrain(&*terrain, friction);
     if (zones) relaxation.set_friction_zones(*zones);
+    if (terrain && terrain_walls_near_flow) relaxation.make_terrain_walls_near_soil(*terrain_wall_lattice);
     relaxation.set_domain(domain);
     if (resumed_state) relaxation.restore(std::move(*resumed_state));
     resumed_state.reset();
@@ -834,6 +876,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   sph::Solver solver(released, models, walls, settings);
   if (terrain) solver.attach_terrain(&*terrain, friction);
   if (zones) solver.set_friction_zones(*zones);
+  if (terrain && terrain_walls_near_flow) solver.make_terrain_walls_near_soil(*terrain_wall_lattice);
   solver.set_domain(domain);
   if (resumed_state) solver.restore(std::move(*resumed_state));
   const auto write_snapshot = [&](std::size_t k) {
@@ -926,8 +969,9 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       {"scene",
        {{"materials", material_list},
         {"walls", config.value("walls", json::array())},
-        {"wall_particles", wall_count},
-        {"terrain_wall_particles", terrain_wall_count},
+        {"wall_particles", plane_wall_count + (terrain_walls_near_flow ? status.peak_terrain_wall_particles : terrain_wall_count)},
+        {"terrain_walls", config.at("terrain_walls")},
+        {"terrain_wall_particles", terrain_walls_near_flow ? status.peak_terrain_wall_particles : terrain_wall_count},
         {"basal_friction",
          terrain ? json{{"static_deg", units::rad_to_deg(friction.static_angle_rad)},
                         {"weakened_deg", units::rad_to_deg(friction.weakened_angle_rad)},

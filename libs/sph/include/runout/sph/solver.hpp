@@ -76,7 +76,10 @@ enum class KernelType { wendland_c2, cubic_spline };
 struct SolverSettings {
   double smoothing_length = 0.0;   ///< h [m] (required)
   KernelType kernel = KernelType::wendland_c2;
-  double cfl = 0.2;                ///< C_cfl
+  /// C_cfl. 0.4: the hard-terrain suite stays leak- and NaN-free up to 1.0 and within its energy
+  /// bound up to 0.5 (0.045 of m g H at 0.6), and the validation figures move by less than their
+  /// tolerances' tenth from 0.2 (docs/sph.md, "Time step").
+  double cfl = 0.4;
   double force_factor = 0.25;      ///< C_force
   double viscous_factor = 0.125;   ///< C_visc
   double viscosity = 0.0;          ///< largest dynamic viscosity of any model [Pa s], for the viscous limit
