@@ -113,6 +113,20 @@ int main(int argc, char** argv) {
   std::vector<int> sizes = {17, 37, 79}, steps = {200, 50, 10};
   std::string model = runout::material::DruckerPrager::kMethodName;
   std::string gradient = "corrected";  // the solver's default
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+      std::cout << "runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10] [--model drucker_prager|liang2017_dilatancy]\n"
+                   "                 [--gradient corrected|plain]\n"
+                   "  --sizes     column edge a in particles (a x a x 2a soil particles), one run each\n"
+                   "  --steps     timed steps per size\n"
+                   "  --model     the soil's constitutive model\n"
+                   "  --gradient  the kernel gradient: Bonet-Lok corrected (the solver's default) or plain\n";
+      return 0;
+    }
+  if (argc % 2 == 0) {
+    std::cerr << "runout_bench_sph: " << argv[argc - 1] << " needs a value (--help lists the options)\n";
+    return 2;
+  }
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     if (flag == "--sizes") sizes = parse_list(argv[i + 1]);

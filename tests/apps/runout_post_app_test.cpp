@@ -38,6 +38,14 @@ std::string utm33_wkt() {
   return wkt;
 }
 
+/// Lists the files of `run` in its simulate.json, as simulate does for what it published.
+void list_published_files(const fs::path& run) {
+  json summary = json::parse(std::ifstream(run / "simulate.json"));
+  summary["files"] = json::array();
+  for (const auto& entry : fs::directory_iterator(run)) summary["files"].push_back(entry.path().string());
+  std::ofstream(run / "simulate.json") << summary.dump();
+}
+
 /// A 10 x 8 x 2 block of particles (volume dx^3) at local (100, 200, 50), moved by `shift`;
 /// writes the fill's particles.h5, final_particles.h5, energy.csv and simulate.json.
 fs::path write_run(const fs::path& folder, const std::array<double, 3>& shift, std::size_t drop_last = 0) {
@@ -77,6 +85,7 @@ fs::path write_run(const fs::path& folder, const std::array<double, 3>& shift, s
   runout::io::write_particles_hdf5(run / "final_particles.h5", end, "test");
   std::ofstream(run / "energy.csv") << "time_s,kinetic_energy_J,max_speed_m_s\n0,0,0\n5,2.5e9,12\n10,1e8,3\n20,0,0\n";
   std::ofstream(run / "simulate.json") << json{{"stage", "simulate"}, {"inputs", {{"particles", {{"path", (folder / "particles.h5").string()}}}}}}.dump();
+  list_published_files(run);
   return run;
 }
 
@@ -280,6 +289,17 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
     }
     runout::io::write_solver_particles_vtu(run / ("snapshot_000" + std::to_string(k) + ".vtu"), particles, start.origin,
                                            k == 2 ? 20.0 : 5.0 * k, {}, false, derived);
+  }
+  list_published_files(run);
+  // A snapshot the run did not publish (an earlier, longer run's, say) is not read: its
+  // particles are much faster than any of the run's.
+  {
+    runout::sph::Particles fast;
+    for (std::size_t n = 0; n < start.size(); ++n) {
+      fast.add_soil(start.position[n], start.mass[n], start.density[n], runout::material::Matrix3::Zero(), 0);
+      fast.velocity.back() = {300.0, 0.0, 0.0};
+    }
+    runout::io::write_solver_particles_vtu(run / "snapshot_0009.vtu", fast, start.origin, 90.0, {}, false, {});
   }
   const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;

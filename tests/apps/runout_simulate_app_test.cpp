@@ -223,14 +223,43 @@ json terrain_config(const fs::path& particles, const fs::path& terrain, const fs
   return config;
 }
 
+// A stage owns its output folder: a shorter run into the folder of a longer one leaves none of
+// the longer one's snapshots (they had been left, and post read them as the new run's: its
+// maximum speed came from the old run); post reads only the snapshots the summary lists
+// (tests/apps/runout_post_app_test.cpp).
+TEST(RunoutSimulateApp, AShorterRunLeavesNoneOfTheLongerOnesSnapshots) {
+  const auto folder = runout::test::temp_path("simulate_app_stale");
+  write_column(folder / "particles.h5", 6, 4, 8);
+  json longer = scene_config(folder / "particles.h5", folder / "out", 0.2);
+  longer["snapshot_interval_s"] = 0.02;  // 11 snapshots
+  ASSERT_EQ(runout::test::run_runout({"--threads", "1", "simulate", "-c", write_config(folder, "long.json", longer).string()}).exit_code, 0);
+  ASSERT_TRUE(fs::exists(folder / "out" / "snapshot_0010.vtu"));
+  json shorter = scene_config(folder / "particles.h5", folder / "out", 0.02);
+  shorter["snapshot_interval_s"] = 0.01;  // 3 snapshots
+  const auto result = runout::test::run_runout({"--threads", "1", "simulate", "-c", write_config(folder, "short.json", shorter).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  std::size_t snapshots = 0;
+  for (const auto& entry : fs::directory_iterator(folder / "out"))
+    snapshots += entry.path().filename().string().rfind("snapshot_", 0) == 0 && entry.path().extension() == ".vtu";
+  EXPECT_EQ(snapshots, 3u);
+  EXPECT_FALSE(fs::exists(folder / "out" / "snapshot_0010.vtu"));
+  // What post reads as the run's snapshots: those its summary lists.
+  const auto summary = json::parse(std::ifstream(folder / "out" / "simulate.json"));
+  std::size_t listed = 0;
+  for (const auto& file : summary["files"]) listed += file.get<std::string>().find("snapshot_") != std::string::npos;
+  EXPECT_EQ(listed, 3u);
+}
+
 TEST(RunoutSimulateApp, RunsOnATerrainWithoutLeaks) {
   const auto folder = runout::test::temp_path("simulate_app_terrain");
   write_column(folder / "particles.h5", 6, 4, 8);
-  const json config = terrain_config(folder / "particles.h5", write_flat_terrain(folder, 0.0), folder / "out");
+  json config = terrain_config(folder / "particles.h5", write_flat_terrain(folder, 0.0), folder / "out");
+  config["relaxation_time_s"] = 0.01;  // the run then starts from the relaxation's particles, its terrain walls among them
   const auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "simulate.json"));
   EXPECT_EQ(summary["figures"]["terrain_violations"], 0);
+  EXPECT_EQ(summary["scene"]["terrain_walls"], "near_flow");
   EXPECT_GT(summary["scene"]["terrain_wall_particles"].get<int>(), 0);
   EXPECT_EQ(summary["inputs"]["terrain"]["triangles"], 14 * 9 * 2);
   EXPECT_EQ(summary["figures"]["mass_kg"]["start"], summary["figures"]["mass_kg"]["end"]);

@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <fstream>
+#include <set>
 
 #include "runout/core/error.hpp"
 #include "runout/core/output_folder.hpp"
@@ -24,7 +28,60 @@ TEST(OutputFolder, FilesAppearOnlyOnCommit) {
   }
   EXPECT_TRUE(fs::exists(folder / "a.txt"));
   EXPECT_TRUE(fs::exists(folder / "b.txt"));
-  EXPECT_EQ(std::distance(fs::directory_iterator(folder), fs::directory_iterator()), 2);
+  EXPECT_TRUE(fs::exists(folder / OutputFolder::kManifest));
+  EXPECT_EQ(std::distance(fs::directory_iterator(folder), fs::directory_iterator()), 3);
+}
+
+/// The names in `folder`, hidden ones included.
+std::set<std::string> names_in(const fs::path& folder) {
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(folder)) names.insert(entry.path().filename().string());
+  return names;
+}
+
+// A stage owns its folder: a shorter run into the folder of a longer one leaves none of the
+// longer one's files (a simulate with 3 snapshots into the folder of one with 10 had left
+// snapshots 3-10, and post read them as the new run's). A user's own file stays.
+TEST(OutputFolder, APublicationRemovesWhatTheLastOneWroteAndThisOneDoesNot) {
+  const fs::path folder = runout::test::temp_path("output_folder_stale");
+  write(folder / "notes.txt", "mine");
+  {
+    OutputFolder output(folder);
+    for (const char* name : {"snapshot_0000.vtu", "snapshot_0001.vtu", "snapshot_0002.vtu", "stage.json"})
+      write(output.stage(name), "long run");
+    output.commit();
+  }
+  {
+    OutputFolder output(folder);
+    for (const char* name : {"snapshot_0000.vtu", "stage.json"}) write(output.stage(name), "short run");
+    output.commit();
+  }
+  EXPECT_EQ(names_in(folder), (std::set<std::string>{"notes.txt", "snapshot_0000.vtu", "stage.json", OutputFolder::kManifest}));
+  std::ifstream in(folder / "snapshot_0000.vtu");
+  std::string text;
+  std::getline(in, text);
+  EXPECT_EQ(text, "short run");
+}
+
+// A run killed while its files were moved into place left hidden staged files beside
+// published ones, and no summary: the next run into the folder removes the dead process's
+// staged files and publishes whole.
+TEST(OutputFolder, TheNextRunPutsRightAPublicationThatWasKilled) {
+  const fs::path folder = runout::test::temp_path("output_folder_killed");
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  ASSERT_GT(child, 0);
+  waitpid(child, nullptr, 0);  // a process id that no longer runs
+  write(folder / (".snapshot_0001.vtu.partial-" + std::to_string(child)), "never renamed");
+  write(folder / "snapshot_0000.vtu", "published before the kill");
+  write(folder / OutputFolder::kManifest, "snapshot_0000.vtu\nsnapshot_0001.vtu\nstage.json\n");
+  {
+    OutputFolder output(folder);
+    EXPECT_FALSE(fs::exists(folder / (".snapshot_0001.vtu.partial-" + std::to_string(child))));
+    for (const char* name : {"snapshot_0000.vtu", "snapshot_0001.vtu", "stage.json"}) write(output.stage(name), "rerun");
+    output.commit();
+  }
+  EXPECT_EQ(names_in(folder), (std::set<std::string>{"snapshot_0000.vtu", "snapshot_0001.vtu", "stage.json", OutputFolder::kManifest}));
 }
 
 TEST(OutputFolder, AFailedRunLeavesNothing) {

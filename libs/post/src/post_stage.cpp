@@ -194,10 +194,17 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
       world_end[n][d] = end.position[n][d] + end.origin[d];
     }
   // Every snapshot, for the maximum-over-time rasters; the grid covers them all.
+  // Only the snapshots that run published (its summary's files), never whatever else lies in
+  // the folder: a shorter run into the folder of a longer one left the longer one's later
+  // snapshots beside it, and they were read as this run's.
   std::vector<fs::path> snapshot_paths;
-  for (const auto& entry : fs::directory_iterator(run))
-    if (entry.path().filename().string().rfind("snapshot_", 0) == 0 && entry.path().extension() == ".vtu")
-      snapshot_paths.push_back(entry.path());
+  if (!simulated.contains("files") || !simulated.at("files").is_array())
+    throw InputDataError(in_run + ": simulate.json lists no files (rerun simulate)");
+  for (const auto& entry : simulated.at("files")) {
+    if (!entry.is_string()) throw InputDataError(in_run + ": simulate.json: a file entry is not a string");
+    const fs::path name = fs::path(entry.get<std::string>()).filename();
+    if (name.string().rfind("snapshot_", 0) == 0 && name.extension() == ".vtu") snapshot_paths.push_back(run / name);
+  }
   std::sort(snapshot_paths.begin(), snapshot_paths.end());
   struct Frame {
     double time_s = 0.0;

@@ -109,6 +109,16 @@ core::OptionSet declare_options() {
   options.add("wall_layers", OptionType::integer, "Layers of wall particles; default: enough for the kernel support, ceil(2 h / dx)")
       .set_minimum(1)
       .set_maximum(8);
+  options.add("density_floor_ratio", OptionType::number,
+              "Lowest density a soil particle may reach, as a multiple of its model's reference density: a particle whose "
+              "neighbours spread apart would otherwise thin without bound and collapse the time step (docs/sph.md)")
+      .set_default(sph::SolverSettings{}.density_floor_ratio)
+      .set_minimum(0.0, true)
+      .set_maximum(1.0);
+  options.add("density_ceiling_ratio", OptionType::number,
+              "Highest density a soil particle may reach, as a multiple of its model's reference density")
+      .set_default(sph::SolverSettings{}.density_ceiling_ratio)
+      .set_minimum(1.0);
   options.add("position_perturbation_m", OptionType::number,
               "Moves every soil particle by a pseudo-random offset of up to this much along each axis before the run [m]: "
               "a round-off-level perturbation (1e-9 m, say) measures how far the chaotic figures (L_M, E_k) spread; 0 = none")
@@ -644,6 +654,8 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   settings.particle_spacing = dx;
   settings.density_diffusion = config.at("density_diffusion").get<double>();
   settings.velocity_gradient_correction = config.at("velocity_gradient_correction").get<bool>();
+  settings.density_floor_ratio = config.at("density_floor_ratio").get<double>();
+  settings.density_ceiling_ratio = config.at("density_ceiling_ratio").get<double>();
   settings.gravity = {0.0, 0.0, -config.at("gravity_m_s2").get<double>()};
   const int layers = config.contains("wall_layers") ? config.at("wall_layers").get<int>()
                                                     : static_cast<int>(std::ceil(2.0 * settings.smoothing_length / dx - 1e-9));
@@ -902,11 +914,20 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   }
 
   // ---- 6. Outputs, staged then renamed. ----------------------------------------------------
+  // The work folder keeps its snapshots until everything is published (they are linked into
+  // the staged names, not moved): a run killed while publishing resumes at this step and
+  // publishes again, where a moved snapshot had been lost to the dead process's staged name.
+  const auto stage_from_work = [&](const std::string& name) {
+    const fs::path staged = folder.stage(name);
+    fs::remove(staged, code);
+    fs::create_hard_link(work / name, staged, code);
+    if (code) fs::copy_file(work / name, staged, fs::copy_options::overwrite_existing, code);
+    if (code) throw Error("simulate: cannot publish " + (work / name).string() + " (" + code.message() + ")");
+  };
   std::vector<io::CollectionEntry> collection;
   for (std::size_t k = 0; k < snapshot_times.size(); ++k) {
     const std::string name = snapshot_name(k);
-    fs::rename(work / name, folder.stage(name), code);
-    if (code) throw Error("simulate: cannot move " + (work / name).string() + " (" + code.message() + ")");
+    stage_from_work(name);
     collection.push_back({snapshot_times[k], name});
   }
   io::write_pvd(folder.stage("snapshots.pvd"), collection);
@@ -1017,8 +1038,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   log.info("simulate: t = " + std::to_string(status.time) + " s after " + std::to_string(status.steps) + " steps; kinetic energy " +
            std::to_string(status.kinetic_energy) + " J, " + std::to_string(status.wall_corrections) + " wall corrections");
   log.detach_file();
-  fs::rename(work / "simulate.log", folder.stage("simulate.log"), code);
-  if (code) throw Error("simulate: cannot move the log (" + code.message() + ")");
+  stage_from_work("simulate.log");
   core::finish_stage(folder, summary, log, "simulate", start);
   fs::remove_all(work, code);
   return summary;

@@ -65,10 +65,7 @@ void Solver::make_terrain_walls_near_soil(const TerrainWallLattice& lattice) {
   if (terrain_ == nullptr) throw std::logic_error("sph solver: terrain walls need the terrain");
   if (!(lattice.spacing > 0) || lattice.layers < 1 || !(lattice.density > 0))
     throw std::invalid_argument("sph solver: the terrain wall lattice needs a spacing, layers and a density");
-  for (std::size_t i = 0; i < particles_.size(); ++i)
-    if (particles_.kind[i] == ParticleKind::wall && particles_.wall[i] == kTerrainWall)
-      throw std::invalid_argument("sph solver: the particles already carry terrain walls");
-  terrain_wall_lattice_ = lattice;
+  terrain_wall_lattice_ = lattice;  // terrain walls the particles carry (a relaxation's) go at the first build
 }
 
 Solver::Solver(Particles particles, std::vector<const material::ConstitutiveModel*> models, std::vector<PlaneWall> walls,
@@ -245,7 +242,6 @@ void Solver::rates_of_deformation() {
     double gradient[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     double moment[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     double density_rate = 0.0;  // [kg/m^3/s], the density diffusion
-    double compression = 0.0;   // -div v = sum_j V_j (v_i - v_j) . grad_i W_ij [1/s]
     const Vec3& xi = p.position[i];
     const Vec3& vi = p.velocity[i];
     bool touches_terrain = false;
@@ -266,7 +262,6 @@ void Solver::rates_of_deformation() {
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};
       const Vec3 vji = {p.velocity[j][0] - vi[0], p.velocity[j][1] - vi[1], p.velocity[j][2] - vi[2]};
       const double volume = volume_[j];
-      compression -= volume * dot(vji, grad);
       if (diffusion > 0.0 && p.kind[j] == ParticleKind::soil) {
         // 2 delta h c sum_j V_j ((rho_i - rho_j) - (rho_i - rho_j)_hydrostatic) (x_ij . grad_i W) / |x_ij|^2,
         // the hydrostatic difference rho0 g . x_ij / c^2 of a column at rest taken out.
@@ -286,6 +281,9 @@ void Solver::rates_of_deformation() {
     Matrix3 velocity_gradient;
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) velocity_gradient(a, b) = gradient[a][b];
+    // -div v = sum_j V_j (v_i - v_j) . grad_i W_ij = -tr(L) [1/s]: the trace of the sum, not a
+    // second sum per pair.
+    double compression = -(gradient[0][0] + gradient[1][1] + gradient[2][2]);
     if (correct && !touches_terrain) {
       // L B with B = M^-1; a particle with too few neighbours for an invertible M keeps L, and
       // so does one in the terrain's reach: there the contact's own treatment acts (normal

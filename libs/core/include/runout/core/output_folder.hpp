@@ -3,6 +3,14 @@
 /// All-or-nothing output: a stage writes every file under a temporary name in its output
 /// folder and renames them all at the end, so a failed or killed run never leaves a file that
 /// looks complete.
+///
+/// A stage owns its folder: what an earlier run published there and this one does not write
+/// is removed when this one publishes (a manifest, `.runout-outputs`, names what was
+/// published), so a shorter run into the folder of a longer one leaves none of the longer
+/// one's files to be read as its own. Files the manifest does not name (a user's) are never
+/// touched. The last file staged -- the stage's summary -- is removed first and published
+/// last: a folder whose summary is there is complete, and one killed while publishing is put
+/// right by the next run into it.
 
 #include <filesystem>
 #include <string>
@@ -13,7 +21,8 @@ namespace runout::core {
 /// An output folder whose files become visible only on commit().
 class OutputFolder {
  public:
-  /// Creates `folder` (and parents) if it does not exist.
+  /// Creates `folder` (and parents) if it does not exist, and removes the staged files that a
+  /// process no longer running left in it (a killed run's `.NAME.partial-PID`).
   /// \throws InputDataError if it exists and is not a folder, or cannot be created.
   explicit OutputFolder(std::filesystem::path folder);
   /// Without commit(): removes every staged file, and the folder if this object created it
@@ -26,12 +35,17 @@ class OutputFolder {
   std::filesystem::path stage(const std::string& file_name);
   /// Final path of `file_name` (valid after commit()).
   std::filesystem::path final_path(const std::string& file_name) const { return folder_ / file_name; }
-  /// Renames every staged file to its final name. \throws Error if a staged file is missing.
+  /// Publishes the staged files: removes what the last publication here wrote and this one
+  /// does not, then renames every staged file to its final name, the last staged one last.
+  /// \throws Error if a staged file is missing or a file cannot be removed or renamed.
   void commit();
 
   /// Names of the files staged so far, in staging order.
   const std::vector<std::string>& file_names() const { return file_names_; }
   const std::filesystem::path& folder() const { return folder_; }
+
+  /// The manifest's file name.
+  static constexpr const char* kManifest = ".runout-outputs";
 
  private:
   std::filesystem::path folder_;

@@ -218,9 +218,9 @@ class Solver {
   /// terrain walls are dropped and made anew in the columns within (2 + skin) h in plan of a
   /// soil particle -- beyond that no list can hold them before the next build. Memory and list
   /// work then scale with the flow, not with the DEM (a small fill on a large fine terrain made
-  /// millions of wall particles for a few thousand soil ones). The particles handed to the
-  /// constructor must not carry terrain walls of their own. Call after attach_terrain and
-  /// before the first step.
+  /// millions of wall particles for a few thousand soil ones). Terrain walls among the
+  /// particles handed to the constructor (those of a relaxation run, say) are dropped at the
+  /// first build. Call after attach_terrain and before the first step.
   void make_terrain_walls_near_soil(const TerrainWallLattice& lattice);
   /// Soil leaving `domain` is frozen there as ParticleKind::departed: what leaves the scene
   /// costs nothing and cannot fall for ever.
