@@ -1,4 +1,4 @@
-// Postprocessing throughput (issue 7's goal: 1e6 particles into a 2000 x 2000 raster with
+// Postprocessing throughput (the goal: 1e6 particles into a 2000 x 2000 raster with
 // outline and metrics in at most 10 s): a deposit of N particles scattered over a lobe
 // 10 km x 10 km wide (cells of 5 m: a 2000 x 2000 raster), timed in three parts: the thickness
 // raster (area-weighted footprints), the runout metrics, and the outline polygonised by GDAL

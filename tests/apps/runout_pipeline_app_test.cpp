@@ -1,4 +1,4 @@
-// `runout site` and `runout pipeline` through the real binary (issue 8): the site's rasters and
+// `runout site` and `runout pipeline` through the real binary: the site's rasters and
 // outline read back with GDAL, CRS and provenance intact; a pipeline validated completely
 // before anything runs (errors name the JSON path); a small chain site -> terrain -> fill ->
 // simulate -> post -> sweep that runs, reuses unchanged stages and reruns what an override

@@ -1,4 +1,4 @@
-// ParaView files of post (issue 7), read back with VTK's own reader or checked against the
+// ParaView files of post, read back with VTK's own reader or checked against the
 // HDF5 file they describe: rasters as VTK image data, particle files through XDMF.
 
 #include <gtest/gtest.h>

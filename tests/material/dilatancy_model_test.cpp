@@ -1,5 +1,5 @@
 // The dilatancy / pore-pressure model of Liang et al. (2017) at one material point, driven by
-// prescribed velocity gradients (issue 6, tests 1-8). References are hand calculations from the
+// prescribed velocity gradients (tests 1-8 of docs/dilatancy.md). References are hand calculations from the
 // paper's equations and Table 1, and the qualitative laws the paper builds on (liquefaction of
 // loose, strengthening of dense mixtures: Iverson et al. 2000; Iverson & George 2014).
 
@@ -332,7 +332,7 @@ TEST(DilatancyModel, AblationsReduceToTheFrictionalCore) {
   EXPECT_NEAR(resistances[0], resistances[1], 1e-3);
 }
 
-// The relaxation variant (MODEL.md, "Initial state"): drained elastic, pore pressure held,
+// The relaxation variant (docs/model.md, "Initial state"): drained elastic, pore pressure held,
 // never fails. Uniaxial compression by -1e-4 changes sigma_xx by (K_1 + 4G/3) * -1e-4.
 TEST(DilatancyModel, RelaxationVariantIsDrainedElastic) {
   const DilatancyModel model(DilatancyParameters{});

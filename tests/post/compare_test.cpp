@@ -1,4 +1,4 @@
-// Outline comparison on known polygons (issue 7): two squares of side a = 100 m, the simulated
+// Outline comparison on known polygons: two squares of side a = 100 m, the simulated
 // one offset by d = 20 m along x. By hand: TP = (a - d) a = 8000 m^2, FP = FN = d a = 2000 m^2,
 // IoU = CSI = (a - d) / (a + d) = 2/3, precision = recall = 0.8, FoC = area ratio = 1;
 // Hausdorff distance between the boundaries = d (at the vertices); mean boundary distance =

@@ -1,5 +1,5 @@
 // Deposit raster and runout metrics on synthetic particle sets whose answers are known by hand
-// (issue 7): volume conservation of the raster, a uniform layer, a block moved by a known vector.
+//: volume conservation of the raster, a uniform layer, a block moved by a known vector.
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// The pictures of post (issue 7): hillshade against its closed form, ticks, the TIN sampled on
+// The pictures of post: hillshade against its closed form, ticks, the TIN sampled on
 // a grid, and PNG files read back with Cairo's own reader showing what the map promises.
 
 #include <cairo.h>

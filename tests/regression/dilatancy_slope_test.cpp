@@ -8,7 +8,7 @@
 // times as far as the dense one (the flume masses differed by far more).
 //
 // The water and grain moduli are scaled down by 20 (K_m = 2.5e8 Pa, still 39 K_1, the
-// undrained bound issue 8 sets) so the time step allows a CI run; the mass is small (dx 0.5 m).
+// undrained bound of docs/shenzhen.md) so the time step allows a CI run; the mass is small (dx 0.5 m).
 
 #include <gtest/gtest.h>
 
@@ -53,7 +53,7 @@ void slope_and_floor(std::vector<Vec3>& vertices, std::vector<std::array<std::ui
 }
 
 struct SlopeRun {
-  double largest_displacement = 0.0;  ///< L_M of MODEL.md [m]
+  double largest_displacement = 0.0;  ///< L_M of docs/model.md [m]
   double centre_displacement = 0.0;   ///< of the centre of mass [m]
   double final_kinetic_energy = 0.0;  ///< [J]
   double peak_kinetic_energy = 0.0;

@@ -1,5 +1,5 @@
 // Fill stage: the geostatic initial state of a flat saturated layer against the analytic
-// column (MODEL.md, "Initial state"; Liang et al. 2017, Eq. 11 for the mixture density).
+// column (docs/model.md, "Initial state"; Liang et al. 2017, Eq. 11 for the mixture density).
 
 #include <gtest/gtest.h>
 
@@ -75,7 +75,7 @@ TEST(FillInitialState, SaturatedLayerMatchesTheAnalyticColumn) {
     EXPECT_NEAR(particles.pore_pressure[i], -kRhoW * kG * depth, 1e-9 * kRhoW * kG * depth + 1e-9);
     EXPECT_DOUBLE_EQ(particles.density[i], kRho0);
     EXPECT_NEAR(particles.mass[i], kRho0 * particles.volume[i], 1e-9 * particles.mass[i]);
-    // MODEL.md's caps hold from the start: u_f <= 0 and u_f >= the total mean stress.
+    // docs/model.md's caps hold from the start: u_f <= 0 and u_f >= the total mean stress.
     const double mean = (particles.stress[i][0] + particles.stress[i][1] + particles.stress[i][2]) / 3.0;
     EXPECT_GE(particles.pore_pressure[i], mean);
     ++checked;
@@ -85,7 +85,7 @@ TEST(FillInitialState, SaturatedLayerMatchesTheAnalyticColumn) {
 
 TEST(FillInitialState, VerticalStressGradientBalancesGravity) {
   // d(sigma_zz)/dz = rho0 g between vertical neighbours: the static balance div(sigma) + rho0 g = 0
-  // of a laterally uniform layer (the SPH divergence is checked with the solver's kernels, issue 4).
+  // of a laterally uniform layer (the SPH divergence is checked with the solver's kernels).
   const auto layer = flat_layer("fill_state_balance");
   const auto run = runout::test::run_fill(
       {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}}, layer.folder / "out");

@@ -1,6 +1,6 @@
 // The fill stage's initial state against the solver's own discretisation: the SPH divergence
 // of the geostatic stress, sum_j m_j (sigma_i / rho_i^2 + sigma_j / rho_j^2) grad_i W_ij,
-// balances gravity at interior particles of a flat layer (issue 3, "the SPH divergence of the
+// balances gravity at interior particles of a flat layer ("the SPH divergence of the
 // initial stress balances rho g in the interior").
 //
 // The bound: for a stress linear in z the symmetric sum reproduces d(sigma_zz)/dz / rho times

@@ -1,6 +1,6 @@
 // SPH solver: collapse of a water column of width a and height 2a (n^2 = 2) on a dry bed;
 // the surge front Z = z/a against T = t sqrt(2 g / a) of Martin & Moyce (1952, Fig. 3) and
-// Koshizuka & Oka (1996), data/martin-moyce-1952-dambreak/ (validation case 3 of issue 4).
+// Koshizuka & Oka (1996), data/martin-moyce-1952-dambreak/ (validation case 3 of docs/sph.md).
 //
 // The product is 3D, so the 2D experiment is a slab four particles thick between free-slip
 // walls. Resolution a / dx = 10; the tank is 15 a long so the front never reaches its end.

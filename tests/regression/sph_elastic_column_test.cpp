@@ -1,11 +1,11 @@
 // SPH solver: the fundamental axial mode of a free-free elastic bar (no walls, no gravity):
-// period 2 L / c with the bar speed c = sqrt(E / rho) (validation case 4 of issue 4; the bar is
+// period 2 L / c with the bar speed c = sqrt(E / rho) (validation case 4 of docs/sph.md; the bar is
 // ten times longer than wide, so the Rayleigh-Love lateral-inertia correction, nu^2 pi^2 k^2 /
 // lambda^2 = 4e-4, is negligible), and total energy kept within 1% over five periods without
 // damping (case 6), both with the plain kernel gradient and with the corrected one of Bonet &
 // Lok (1999) in its energy-consistent momentum form. Walls are left out on purpose: with the
 // present wall particles an elastic solid standing on a wall is unstable (docs/sph.md); that is
-// terrain contact's work (issue 5).
+// terrain contact's work.
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // SPH solver: collapse of a dry granular column, Drucker-Prager with phi = 30 deg, c = 0, on a
-// rough horizontal bed (validation case 5 of issue 4).
+// rough horizontal bed (validation case 5 of docs/sph.md).
 //
 // Reference (experiments, not a code): Lube, Huppert, Sparks & Freundt (2005), "Collapses of
 // two-dimensional granular columns", Phys. Rev. E 72, 041301, doi:10.1103/PhysRevE.72.041301.
@@ -23,7 +23,7 @@
 // a slab four particles thick between free-slip walls (the product is 3D, the experiment 2D),
 // the column against a free-slip back wall, geostatic initial stress with K0 = 1 - sin(phi),
 // the solver's default (corrected) kernel gradient. Material as Bui et al. (2008): E = 0.84 MPa,
-// nu = 0.3, rho = 2650 kg/m^3. The bed is the terrain contact of issue 5 on a flat TIN, with
+// nu = 0.3, rho = 2650 kg/m^3. The bed is the terrain contact of docs/sph.md on a flat TIN, with
 // Coulomb friction tan(delta) on the terrain's normal force and delta = phi: a rough bed where
 // grains slide on grains (an assumption: Lube et al. give no basal friction angle).
 //

@@ -1,5 +1,5 @@
 // SPH solver: a water column at rest in a box must keep the hydrostatic pressure rho g d and
-// stay still (validation case 2 of issue 4).
+// stay still (validation case 2 of docs/sph.md).
 
 #include <gtest/gtest.h>
 

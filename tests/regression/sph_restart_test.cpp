@@ -1,5 +1,5 @@
 // SPH solver: run, checkpoint, restart from the file, continue: the final state equals the
-// uninterrupted run's bit for bit (validation case 7 of issue 4; one OpenMP thread, as CTest
+// uninterrupted run's bit for bit (validation case 7 of docs/sph.md; one OpenMP thread, as CTest
 // runs every test).
 
 #include <gtest/gtest.h>

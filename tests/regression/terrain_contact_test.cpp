@@ -1,4 +1,4 @@
-// Terrain contact (issue 5): a block on an inclined plane made of triangles, against the
+// Terrain contact: a block on an inclined plane made of triangles, against the
 // rigid-block solution of Newton's second law with Coulomb friction on the effective normal
 // stress, a = g (sin theta - (1 - r_u) tan(delta) cos theta), and held at rest below the
 // friction angle. The block is one particle thick (10 x 4 particles, each in contact), an

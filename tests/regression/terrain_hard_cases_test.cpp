@@ -1,4 +1,4 @@
-// Terrain contact on hard terrain shapes (issue 5): a Drucker-Prager mass dropped or released
+// Terrain contact on hard terrain shapes: a Drucker-Prager mass dropped or released
 // onto a 90-degree V valley, over a 70-degree cliff, onto a sharp ridge, onto a single-triangle
 // spike, onto sliver and near-degenerate triangles, starting exactly on edges and vertices, and
 // into a closed pit. Each run is at least 1e5 particle-steps; after every step no particle may
@@ -81,7 +81,7 @@ struct HardRun {
   runout::sph::SolverStatus status;
 };
 
-/// The Courant number of the issue-5 suite (each run at least 1e5 particle-steps).
+/// The Courant number of the suite as first built (each run at least 1e5 particle-steps).
 constexpr double kSuiteCourant = 0.2;
 
 HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {

@@ -1,4 +1,4 @@
-// The synthetic Shenzhen-like site (issue 8) against the figures of docs/shenzhen_site.md
+// The synthetic Shenzhen-like site against the figures of docs/shenzhen_site.md
 // section 9, which were computed independently of this code (exact integrals per segment and a
 // 1 m grid in a separate script): the published elevations it must honour (lip 17 m above the
 // pit floor, a slope of at most 22 deg, the fill from 46 m to 160 m), its volume (5.8-6.3

@@ -3,7 +3,7 @@
 // exactly wherever the kernel moment matrix is invertible, also at the block's faces, edges
 // and corners, where the kernel is truncated. So every particle's velocity gradient must be A
 // and its density rate -rho tr(A): the density, and the volumetric strain the dilatancy model
-// reads from it (MODEL.md, eps_v = rho0 / rho - 1), follow the same rate of deformation as
+// reads from it (docs/model.md, eps_v = rho0 / rho - 1), follow the same rate of deformation as
 // the stress. The plain gradient is printed for comparison: it is short by about half at a
 // face and by more at edges and corners (72% for this block).
 

@@ -58,7 +58,7 @@ core::OptionSet declare_options() {
       .set_minimum(0.0)
       .set_maximum(89.0);
   options.add("k0", OptionType::number, "Earth pressure coefficient at rest; default 1 - sin(phi)").set_minimum(0.0, true);
-  options.add("k0_on", OptionType::string, "Apply K0 to the total stress (MODEL.md) or to the effective stress")
+  options.add("k0_on", OptionType::string, "Apply K0 to the total stress (docs/model.md) or to the effective stress")
       .set_default("total")
       .set_choices({"total", "effective"});
   options.add("zones", OptionType::path,

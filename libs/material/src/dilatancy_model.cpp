@@ -11,7 +11,7 @@ namespace runout::material {
 namespace {
 
 const Matrix3 kIdentity = Matrix3::Identity();
-const double kLargestTotalFriction = units::deg_to_rad(89.0);  // phi + psi is clamped to [0, 89] deg (MODEL.md step 8)
+const double kLargestTotalFriction = units::deg_to_rad(89.0);  // phi + psi is clamped to [0, 89] deg (docs/model.md step 8)
 
 }  // namespace
 

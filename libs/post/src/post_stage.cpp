@@ -289,7 +289,7 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
   }
   const RunoutMetrics metrics = runout_metrics(world_start, world_end, end.mass, in_deposit);
   // L_M over the particles of the main deposit only (the connected cells above the threshold
-  // holding the most volume): a lone particle thrown far, which sets MODEL.md's L_M, is then
+  // holding the most volume): a lone particle thrown far, which sets docs/model.md's L_M, is then
   // visible as the difference of the two.
   std::vector<int> component(thickness.size(), -1);
   std::vector<double> component_volume;

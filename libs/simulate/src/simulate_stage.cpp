@@ -706,7 +706,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   const std::size_t soil_count = input.size();
 
   // Dynamic relaxation runs each model's relaxation variant where it has one (the dilatancy
-  // model: drained elastic, pore pressure held; MODEL.md "Initial state").
+  // model: drained elastic, pore pressure held; docs/model.md "Initial state").
   std::vector<std::unique_ptr<material::ConstitutiveModel>> relaxation_variants;
   std::vector<const material::ConstitutiveModel*> relaxation_models;
   for (const auto& m : materials) {
@@ -812,7 +812,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       ++soil_steps;
       const auto& status = solver.status();
       if (first_dt == 0.0) first_dt = status.dt;
-      // The kinetic-energy history E_k(t) of the run (MODEL.md's runout metrics).
+      // The kinetic-energy history E_k(t) of the run (docs/model.md's runout metrics).
       if (std::string_view(phase) == "run" &&
           (progress.energy.empty() || status.time >= progress.energy.back()[0].get<double>() + end_time / 1000.0))
         progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});

@@ -297,7 +297,7 @@ void Solver::rates_of_deformation() {
         velocity_gradient = velocity_gradient * inverse;
         gradient_correction_[i] = inverse.transpose();
         // The density follows the corrected divergence too, -rho tr(L B): the volumetric strain
-        // eps_v = rho0 / rho - 1 that the dilatancy model reads (MODEL.md) is then the one the
+        // eps_v = rho0 / rho - 1 that the dilatancy model reads (docs/model.md) is then the one the
         // stress took up. The plain sum was short by up to 72% at a free surface
         // (tests/sph/linear_field_test.cpp), and at Shenzhen (m0 = 0.64, dx = 20 m) gave eps_v
         // of -4% where the stress had seen -0.1%, so m_s passed m_crit and the fill dilated.

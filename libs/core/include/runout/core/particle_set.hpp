@@ -13,7 +13,7 @@
 namespace runout {
 
 /// Particles of the soil mass. All vectors have size(); SI units; stress sign convention of
-/// MODEL.md (tension positive, compression negative).
+/// docs/model.md (tension positive, compression negative).
 struct ParticleSet {
   std::vector<std::array<double, 3>> position;  ///< relative to `origin` [m]
   std::vector<double> volume;                   ///< [m^3]

@@ -9,7 +9,7 @@ namespace runout::units {
 
 inline constexpr double kFootInMetres = 0.3048;             ///< international foot [m]
 inline constexpr double kUsSurveyFootInMetres = 1200.0 / 3937.0;  ///< US survey foot [m]
-inline constexpr double kStandardGravity = 9.81;             ///< |g| [m/s^2], MODEL.md convention
+inline constexpr double kStandardGravity = 9.81;             ///< |g| [m/s^2], docs/model.md convention
 
 /// Degrees to radians.
 constexpr double deg_to_rad(double degrees) { return degrees * std::numbers::pi / 180.0; }

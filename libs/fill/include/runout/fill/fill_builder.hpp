@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// Fills the volume between two surfaces with SPH particles on a lattice and gives them the
-/// geostatic initial state of ../shared/MODEL.md ("Initial state"):
+/// geostatic initial state of docs/model.md ("Initial state"):
 ///   sigma_zz = -rho0 g d (d = depth below the fill surface), sigma_xx = sigma_yy = K0 sigma_zz,
 ///   K0 = 1 - sin(phi) (Jaky 1944) unless given, u_f = -rho_w g d_w below the water table,
 /// with the mixture density of Liang et al. (2017), Eq. 11: rho0 = rho_s m0 + rho_w (1 - m0).
@@ -42,7 +42,7 @@ struct FillMaterial {
   double water_density = 1000.0;             ///< rho_w [kg/m^3]
   double friction_angle_rad = 0.5235987755982988;  ///< phi (30 deg), for K0 = 1 - sin(phi)
   std::optional<double> k0;                  ///< earth pressure coefficient at rest, if given
-  bool k0_on_effective_stress = false;       ///< K0 on sigma' (soil mechanics) instead of on total stress (MODEL.md)
+  bool k0_on_effective_stress = false;       ///< K0 on sigma' (soil mechanics) instead of on total stress (docs/model.md)
   std::int32_t material_id = 0;
 
   /// Liang et al. (2017), Eq. 11 [kg/m^3].

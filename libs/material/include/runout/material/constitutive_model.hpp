@@ -3,7 +3,7 @@
 /// The interface every constitutive model implements, and the registry that creates them by
 /// name from a JSON parameter object. Models are point-level: they see one material point's
 /// state and its velocity gradient, never particles or neighbours. Sign convention of
-/// MODEL.md: tension positive, compression negative.
+/// docs/model.md: tension positive, compression negative.
 
 #include <Eigen/Dense>
 #include <functional>
@@ -43,7 +43,7 @@ class ConstitutiveModel {
   virtual double dynamic_viscosity() const { return 0.0; }
   /// True if update() advances `pore_pressure` (models without pore fluid leave it alone).
   virtual bool evolves_pore_pressure() const { return false; }
-  /// The model dynamic relaxation uses before t = 0 (MODEL.md, "Initial state"), or nullptr
+  /// The model dynamic relaxation uses before t = 0 (docs/model.md, "Initial state"), or nullptr
   /// when it is this model itself.
   virtual std::unique_ptr<ConstitutiveModel> for_relaxation() const { return nullptr; }
   /// Names of the per-point quantities the model derives (for output); empty if none.

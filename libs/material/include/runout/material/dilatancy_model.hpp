@@ -3,7 +3,7 @@
 /// The dilatancy / pore-pressure model of Liang, He, Chen, Xu & Zhang (2017), "Dynamic process
 /// simulation of construction solid waste (CSW) landfill landslide based on SPH considering
 /// dilatancy effects", Bull. Eng. Geol. Environ., Eqs. 11-39, with the conventions and the
-/// gap-fillings of ../shared/MODEL.md ("Per-step constitutive update"). Tension positive.
+/// gap-fillings of docs/model.md ("Per-step constitutive update"). Tension positive.
 ///
 /// A saturated mixture of grains (solid fraction m_s), water (m_w) and air (m_a). Its skeleton
 /// stiffness K_1 (Iverson & George 2014) and the mixture's fluid stiffness K_m give the undrained
@@ -17,11 +17,11 @@
 /// rate plus the pore fluid's viscous stress).
 ///
 /// Choices this implementation makes where the paper is silent (docs/materials/dilatancy.md):
-/// - K_f of Eq. 32 is K_m (MODEL.md).
+/// - K_f of Eq. 32 is K_m (docs/model.md).
 /// - Eq. 39 divides by the shear rate gamma_dot. Below `shear_rate_floor` the strain-rate
 ///   direction is noise, so a failing point then keeps the direction of its trial deviator
 ///   (a radial return to tau_y); above it the paper's rule holds exactly.
-/// - Dynamic relaxation (MODEL.md, "Initial state") uses `for_relaxation()`: elastic, no
+/// - Dynamic relaxation (docs/model.md, "Initial state") uses `for_relaxation()`: elastic, no
 ///   failure, no dilatancy, pore pressure held. Holding the pore pressure is the drained
 ///   condition, so the skeleton carries every load change, with bulk modulus K_1 (not K_t,
 ///   which would stiffen the skeleton with the water's modulus while the water takes no load).
@@ -56,7 +56,7 @@ struct DilatancyParameters {
   double shear_rate_floor = 1e-6;            ///< [1/s], below it Eq. 39's direction is the trial deviator's
 };
 
-/// Every quantity the model derives at a point (MODEL.md's list), for output and for tests.
+/// Every quantity the model derives at a point (docs/model.md's list), for output and for tests.
 struct DilatancyDiagnostics {
   double volumetric_strain = 0;        ///< epsilon_v = rho0/rho - 1 (Eq. 12), expansion positive
   double solid_fraction = 0;           ///< m_s (Eq. 13)
@@ -87,7 +87,7 @@ class DilatancyModel final : public ConstitutiveModel {
   static DilatancyModel from_parameters(const nlohmann::json& parameters);
 
   std::string method_name() const override { return kMethodName; }
-  /// MODEL.md steps 1-8; updates stress and pore pressure.
+  /// docs/model.md steps 1-8; updates stress and pore pressure.
   void update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const override;
   /// As update(), and reports what it derived (quantities at the start of the step, except
   /// pore pressure and effective stress, which are the capped new values).

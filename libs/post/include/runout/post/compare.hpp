@@ -1,6 +1,6 @@
 #pragma once
 /// \file
-/// Comparison of a simulated deposit outline with a surveyed one (issue 7), as r.avaflow
+/// Comparison of a simulated deposit outline with a surveyed one, as r.avaflow
 /// reports it (Mergili, Fischer, Krenn & Pudasaini 2017, "r.avaflow v1, an advanced open-source
 /// computational framework for the propagation and interaction of two-phase mass flows",
 /// Geosci. Model Dev. 10:553-569, doi:10.5194/gmd-10-553-2017): with TP the area of both, FP

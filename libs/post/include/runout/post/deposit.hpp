@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// What a run leaves behind, computed from particles alone (no files): the deposit thickness
-/// on a raster grid and the runout metrics of ../shared/MODEL.md ("Runout metrics").
+/// on a raster grid and the runout metrics of docs/model.md ("Runout metrics").
 
 #include <array>
 #include <vector>
@@ -38,7 +38,7 @@ io::GridGeometry grid_around(const std::vector<Point3>& positions, double footpr
 /// CRS), linear on its triangles; NaN where no triangle lies under the centre.
 std::vector<double> terrain_elevation(const TriangleMesh& mesh, const io::GridGeometry& grid);
 
-/// MODEL.md's runout figures from the start and end positions of the same particles.
+/// docs/model.md's runout figures from the start and end positions of the same particles.
 struct RunoutMetrics {
   double largest_displacement = 0;  ///< L_M = max |x(t) - x(0)| [m]
   double largest_drop = 0;          ///< H_M = max z(0) - z(t) [m]

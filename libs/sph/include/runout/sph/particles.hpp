@@ -29,7 +29,7 @@ struct Particles {
   std::vector<double> density;          ///< [kg/m^3]
   std::vector<double> density_rate;     ///< [kg/m^3/s]
   std::vector<material::Matrix3> stress;              ///< total Cauchy stress [Pa], tension positive
-  std::vector<double> pore_pressure;                  ///< u_f [Pa], compression negative (MODEL.md)
+  std::vector<double> pore_pressure;                  ///< u_f [Pa], compression negative (docs/model.md)
   std::vector<material::Matrix3> velocity_gradient;   ///< L = grad v [1/s]
   std::vector<std::uint16_t> material;  ///< index into the solver's models
   std::vector<ParticleKind> kind;

@@ -1,7 +1,7 @@
 #pragma once
 /// \file
 /// The stress-based SPH solver (Bui et al. 2008, doi:10.1002/nag.688; Gray, Monaghan & Swift
-/// 2001, doi:10.1016/S0045-7825(01)00254-7), with the sign convention of MODEL.md (tension
+/// 2001, doi:10.1016/S0045-7825(01)00254-7), with the sign convention of docs/model.md (tension
 /// positive). Per soil particle i, with W_ij = W(|x_i - x_j|, h) and grad_i W_ij:
 ///   continuity      d rho_i / dt = rho_i sum_j V_j (v_i - v_j) . grad_i W_ij  [+ delta h c D_i, see SolverSettings]
 ///                   (V_j = m_j / rho_j: the rate is relative, so particles of unequal mass -- the fill's
@@ -47,7 +47,7 @@ struct PlaneWall {
 };
 
 /// Coulomb friction of the terrain on the effective normal stress with velocity weakening
-/// (MODEL.md; Lucas, Mangeney & Ampuero 2014, doi:10.1038/ncomms4417):
+/// (docs/model.md; Lucas, Mangeney & Ampuero 2014, doi:10.1038/ncomms4417):
 ///   tau_b = -(sigma_n - u_f) mu(U),  mu(U) = mu_w + (mu_s - mu_w) / (1 + U / U_w),
 /// mu = tan(delta), U the particle's speed along the terrain.
 struct BasalFriction {
