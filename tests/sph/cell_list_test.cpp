@@ -53,7 +53,36 @@ TEST(CellList, CellOrderIsAPermutationGroupingCells) {
   for (std::size_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);
 }
 
-TEST(CellList, RejectsARadiusLargerThanTheCells) {
+TEST(CellList, PassiveParticlesListOnlyActiveOnesAndCellOrderKeepsRowsSorted) {
+  auto points = random_points(4000, 5);
+  const double radius = 0.3;
+  CellList cells;
+  cells.build(points, radius);
+  // In cell order, as the solver holds them (the rows then come out sorted without a sort).
+  std::vector<Vec3> ordered;
+  for (const auto index : cells.cell_order()) ordered.push_back(points[index]);
+  points.swap(ordered);
+  cells.build(points, radius);
+  std::vector<std::uint8_t> passive(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) passive[i] = points[i][0] > 2.0 ? 1 : 0;  // a block of "walls"
+  NeighbourLists lists;
+  cells.neighbour_lists(points, radius, lists, &passive);
+  std::size_t passive_pairs = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::vector<std::uint32_t> expected;
+    for (std::size_t j = 0; j < points.size(); ++j) {
+      if (j == i || (passive[i] && passive[j])) continue;
+      const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
+      if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
+    }
+    const std::vector<std::uint32_t> found(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
+    EXPECT_EQ(found, expected) << "particle " << i;
+    if (passive[i]) passive_pairs += expected.size();
+  }
+  EXPECT_GT(passive_pairs, 0u);  // some passive particles are within reach of active ones
+}
+
+TEST(CellList, RejectsARadiusLargerThanTheOneBuiltFor) {
   const auto points = random_points(10, 3);
   CellList cells;
   cells.build(points, 0.5);

@@ -7,16 +7,32 @@
 
 namespace runout::sph {
 
-std::array<long long, 3> CellList::cell_of(const Vec3& position) const {
-  std::array<long long, 3> cell;
-  for (int d = 0; d < 3; ++d)
-    cell[d] = std::clamp(static_cast<long long>(std::floor((position[d] - lower_[d]) / cell_size_)), 0LL, dims_[d] - 1);
-  return cell;
+namespace {
+
+/// Cells per interaction radius along each axis.
+constexpr int kCellsPerRadius = 2;
+
+/// Particles per block of the one-pass list build: each block's rows are written by one thread
+/// into the block's own buffer, so the join in block order does not depend on the schedule.
+constexpr std::size_t kBlock = 512;
+
+/// Distance [m] from `x` to the interval [low, low + width] along one axis (0 inside).
+double gap(double x, double low, double width) {
+  if (x < low) return low - x;
+  if (x > low + width) return x - low - width;
+  return 0.0;
 }
 
-void CellList::build(const std::vector<Vec3>& positions, double cell_size) {
-  if (!(cell_size > 0)) throw std::invalid_argument("cell list: cell size must be positive");
-  cell_size_ = cell_size;
+}  // namespace
+
+long long CellList::cell_of(double coordinate, int axis) const {
+  return std::clamp(static_cast<long long>(std::floor((coordinate - lower_[axis]) / cell_size_)), 0LL, dims_[axis] - 1);
+}
+
+void CellList::build(const std::vector<Vec3>& positions, double radius) {
+  if (!(radius > 0)) throw std::invalid_argument("cell list: the search radius must be positive");
+  radius_ = radius;
+  cell_size_ = radius / kCellsPerRadius;
   Vec3 upper{};
   for (int d = 0; d < 3; ++d) {
     lower_[d] = std::numeric_limits<double>::infinity();
@@ -32,14 +48,14 @@ void CellList::build(const std::vector<Vec3>& positions, double cell_size) {
   for (int d = 0; d < 3; ++d) {
     dims_[d] = static_cast<long long>(std::floor((upper[d] - lower_[d]) / cell_size_)) + 1;
     cells *= dims_[d];
+    if (cells > (1LL << 31)) throw std::invalid_argument("cell list: more than 2^31 cells; the particles are too spread out");
   }
-  if (cells > (1LL << 31)) throw std::invalid_argument("cell list: more than 2^31 cells; the particles are too spread out");
   // Counting sort by linear cell index.
   std::vector<std::uint32_t> cell_index(positions.size());
   cell_start_.assign(static_cast<std::size_t>(cells) + 1, 0);
   for (std::size_t p = 0; p < positions.size(); ++p) {
-    const auto c = cell_of(positions[p]);
-    cell_index[p] = static_cast<std::uint32_t>(linear(c[0], c[1], c[2]));
+    const auto& x = positions[p];
+    cell_index[p] = static_cast<std::uint32_t>(linear(cell_of(x[0], 0), cell_of(x[1], 1), cell_of(x[2], 2)));
     ++cell_start_[cell_index[p] + 1];
   }
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
@@ -49,12 +65,16 @@ void CellList::build(const std::vector<Vec3>& positions, double cell_size) {
 }
 
 void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists,
-                               const std::vector<std::uint8_t>* passive) const {
-  if (radius > cell_size_ * (1.0 + 1e-12)) throw std::invalid_argument("cell list: radius larger than the cell size");
+                               const std::vector<std::uint8_t>* passive) {
+  if (radius > radius_ * (1.0 + 1e-12)) throw std::invalid_argument("cell list: search radius larger than the one it was built for");
   const std::size_t count = positions.size();
+  if (count != order_.size()) throw std::invalid_argument("cell list: the positions are not the ones it was built from");
   if (passive != nullptr && passive->size() != count) throw std::invalid_argument("cell list: one passive flag per particle");
   const double radius_squared = radius * radius;
-  std::vector<std::uint32_t> counts(count, 0);
+  // A cell is skipped when its box lies at least the radius away; the margin keeps a cell whose
+  // computed bounds are off by round-off (the pair test below is exact either way).
+  const double reach_squared = (radius + 1e-9 * cell_size_) * (radius + 1e-9 * cell_size_);
+  constexpr long long kReach = kCellsPerRadius;
   // Cells holding at least one active particle.
   std::vector<std::uint8_t> active_cell;
   if (passive != nullptr) {
@@ -63,57 +83,69 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
       for (std::uint32_t s = cell_start_[cell]; s < cell_start_[cell + 1] && !active_cell[cell]; ++s)
         active_cell[cell] = (*passive)[order_[s]] == 0;
   }
-  const auto near_active = [&](const std::array<long long, 3>& c) {
-    for (long long k = std::max(c[2] - 1, 0LL); k <= std::min(c[2] + 1, dims_[2] - 1); ++k)
-      for (long long j = std::max(c[1] - 1, 0LL); j <= std::min(c[1] + 1, dims_[1] - 1); ++j)
-        for (long long i = std::max(c[0] - 1, 0LL); i <= std::min(c[0] + 1, dims_[0] - 1); ++i)
-          if (active_cell[static_cast<std::size_t>(linear(i, j, k))]) return true;
-    return false;
-  };
-  // Two passes over the same loop: count, then fill; each particle writes only its own row,
-  // so the result does not depend on the thread schedule.
-  const auto visit = [&](std::size_t i, auto&& emit) {
-    const auto c = cell_of(positions[i]);
+  // Appends to `rows` (from `used` on, growing it as needed) every particle within the radius
+  // of particle i, by increasing linear cell index (which, on particles in cell order, is
+  // increasing particle index); returns the new used length. The cells of one x-row within
+  // reach are contiguous in the cell order, so each row is one run of particles (per-cell
+  // loops cost more than the pair tests at three particles a cell). Each candidate is written
+  // and kept or overwritten by the next one without a branch: the pair test is right about
+  // half the time, and its mispredictions had cost more than the arithmetic.
+  const auto visit = [&](std::size_t i, std::vector<std::uint32_t>& rows, std::size_t used) {
+    const Vec3& x = positions[i];
     const bool only_active = passive != nullptr && (*passive)[i] != 0;
-    if (only_active && !near_active(c)) return;
-    for (long long dk = -1; dk <= 1; ++dk) {
-      const long long k = c[2] + dk;
-      if (k < 0 || k >= dims_[2]) continue;
-      for (long long dj = -1; dj <= 1; ++dj) {
-        const long long j = c[1] + dj;
-        if (j < 0 || j >= dims_[1]) continue;
-        for (long long di = -1; di <= 1; ++di) {
-          const long long ii = c[0] + di;
-          if (ii < 0 || ii >= dims_[0]) continue;
-          const long long cell = linear(ii, j, k);
-          for (std::uint32_t s = cell_start_[cell]; s < cell_start_[cell + 1]; ++s) {
-            const std::uint32_t other = order_[s];
-            if (other == i || (only_active && (*passive)[other] != 0)) continue;
-            const double dx = positions[i][0] - positions[other][0];
-            const double dy = positions[i][1] - positions[other][1];
-            const double dz = positions[i][2] - positions[other][2];
-            if (dx * dx + dy * dy + dz * dz < radius_squared) emit(other);
-          }
+    const long long cj = cell_of(x[1], 1), ck = cell_of(x[2], 2);
+    const long long i0 = cell_of(x[0] - radius, 0), i1 = cell_of(x[0] + radius, 0);
+    for (long long k = std::max(ck - kReach, 0LL); k <= std::min(ck + kReach, dims_[2] - 1); ++k) {
+      const double gz = gap(x[2], lower_[2] + static_cast<double>(k) * cell_size_, cell_size_);
+      if (gz * gz >= reach_squared) continue;
+      for (long long j = std::max(cj - kReach, 0LL); j <= std::min(cj + kReach, dims_[1] - 1); ++j) {
+        const double gy = gap(x[1], lower_[1] + static_cast<double>(j) * cell_size_, cell_size_);
+        if (gz * gz + gy * gy >= reach_squared) continue;
+        const auto first_cell = static_cast<std::size_t>(linear(i0, j, k)), last_cell = static_cast<std::size_t>(linear(i1, j, k));
+        if (only_active) {
+          bool any = false;
+          for (std::size_t cell = first_cell; cell <= last_cell && !any; ++cell) any = active_cell[cell] != 0;
+          if (!any) continue;
+        }
+        const std::uint32_t begin = cell_start_[first_cell], end = cell_start_[last_cell + 1];
+        if (rows.size() < used + (end - begin)) rows.resize(std::max(2 * rows.size(), used + (end - begin)));
+        std::uint32_t* out = rows.data();
+        for (std::uint32_t s = begin; s < end; ++s) {
+          const std::uint32_t other = order_[s];
+          const double dx = x[0] - positions[other][0];
+          const double dy = x[1] - positions[other][1];
+          const double dz = x[2] - positions[other][2];
+          const bool keep = (dx * dx + dy * dy + dz * dz < radius_squared) & (other != i) & !(only_active && (*passive)[other] != 0);
+          out[used] = other;
+          used += keep ? 1 : 0;
         }
       }
     }
+    return used;
   };
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < count; ++i) {
-    std::uint32_t n = 0;
-    visit(i, [&](std::uint32_t) { ++n; });
-    counts[i] = n;
-  }
+  // One pass: each block's rows go to the block's buffer, then the buffers are joined.
+  const std::size_t blocks = (count + kBlock - 1) / kBlock;
+  if (block_rows_.size() < blocks) block_rows_.resize(blocks);
   lists.start.assign(count + 1, 0);
-  for (std::size_t i = 0; i < count; ++i) lists.start[i + 1] = lists.start[i] + counts[i];
+#pragma omp parallel for schedule(dynamic, 1)
+  for (std::size_t b = 0; b < blocks; ++b) {
+    std::vector<std::uint32_t>& rows = block_rows_[b];
+    std::size_t used = 0;
+    for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i) {
+      const std::size_t first = used;
+      used = visit(i, rows, used);
+      // Already sorted when the particles are in cell order (the solver's case).
+      const auto row_begin = rows.begin() + static_cast<std::ptrdiff_t>(first), row_end = rows.begin() + static_cast<std::ptrdiff_t>(used);
+      if (!std::is_sorted(row_begin, row_end)) std::sort(row_begin, row_end);
+      lists.start[i + 1] = static_cast<std::uint32_t>(used - first);
+    }
+  }
+  for (std::size_t i = 0; i < count; ++i) lists.start[i + 1] += lists.start[i];
   lists.neighbours.resize(lists.start[count]);
 #pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < count; ++i) {
-    std::uint32_t* row = lists.neighbours.data() + lists.start[i];
-    std::uint32_t n = 0;
-    visit(i, [&](std::uint32_t other) { row[n++] = other; });
-    std::sort(row, row + n);
-  }
+  for (std::size_t b = 0; b < blocks; ++b)
+    std::copy_n(block_rows_[b].begin(), lists.start[std::min(count, (b + 1) * kBlock)] - lists.start[b * kBlock],
+                lists.neighbours.begin() + lists.start[b * kBlock]);
 }
 
 }  // namespace runout::sph
