@@ -240,7 +240,9 @@ void Solver::rates_of_deformation() {
     if (p.kind[i] != ParticleKind::soil) continue;
     // Accumulated as plain doubles: Eigen temporaries per pair cost more than the arithmetic.
     double gradient[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-    double moment[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    // M = sum_j V_j (x_j - x_i) (x) grad_i W_ij = -sum_j V_j (dW/dr / r) x_ij (x) x_ij is
+    // symmetric: six sums, not nine (fewer accumulators than registers).
+    double moment[6] = {0, 0, 0, 0, 0, 0};  // xx, xy, xz, yy, yz, zz
     double density_rate = 0.0;  // [kg/m^3/s], the density diffusion
     const Vec3& xi = p.position[i];
     const Vec3& vi = p.velocity[i];
@@ -259,24 +261,29 @@ void Solver::rates_of_deformation() {
       const double inverse_r2 = 1.0 / r2;
       const double factor = TKernel::gradient_factor(r * inverse_h, h * r * inverse_r2) * gradient_scale;
       pair_factor_[k] = static_cast<float>(factor);
-      const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};
       const Vec3 vji = {p.velocity[j][0] - vi[0], p.velocity[j][1] - vi[1], p.velocity[j][2] - vi[2]};
       const double volume = volume_[j];
+      const double weight = volume * factor;  // V_j grad_i W_ij = weight x_ij
       if (diffusion > 0.0 && p.kind[j] == ParticleKind::soil) {
         // 2 delta h c sum_j V_j ((rho_i - rho_j) - (rho_i - rho_j)_hydrostatic) (x_ij . grad_i W) / |x_ij|^2,
         // the hydrostatic difference rho0 g . x_ij / c^2 of a column at rest taken out.
         const double c = sound_speed_[i];
         const double hydrostatic = p.density[i] * dot(g, rij) / (c * c);
-        density_rate += 2.0 * diffusion * h * c * volume * ((p.density[i] - p.density[j]) - hydrostatic) *
-                        dot(rij, grad) / (r2 + 0.01 * h * h);
+        density_rate += 2.0 * diffusion * h * c * ((p.density[i] - p.density[j]) - hydrostatic) * weight * r2 / (r2 + 0.01 * h * h);
       }
       for (int a = 0; a < 3; ++a) {
-        const double weighted = volume * vji[a];
-        for (int b = 0; b < 3; ++b) gradient[a][b] += weighted * grad[b];
+        const double weighted = weight * vji[a];
+        for (int b = 0; b < 3; ++b) gradient[a][b] += weighted * rij[b];
       }
-      if (correct)
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) moment[a][b] -= volume * rij[a] * grad[b];  // (x_j - x_i) = -x_ij
+      if (correct) {
+        const double wx = weight * rij[0], wy = weight * rij[1], wz = weight * rij[2];
+        moment[0] -= wx * rij[0];
+        moment[1] -= wx * rij[1];
+        moment[2] -= wx * rij[2];
+        moment[3] -= wy * rij[1];
+        moment[4] -= wy * rij[2];
+        moment[5] -= wz * rij[2];
+      }
     }
     Matrix3 velocity_gradient;
     for (int a = 0; a < 3; ++a)
@@ -290,8 +297,7 @@ void Solver::rates_of_deformation() {
       // push of the staircase of wall particles, friction law), validated with B = I, and
       // any choice of B_i stays energy-consistent as long as momentum uses the same one.
       Matrix3 m;
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) m(a, b) = moment[a][b];
+      m << moment[0], moment[1], moment[2], moment[1], moment[3], moment[4], moment[2], moment[4], moment[5];
       if (m.determinant() > kMinimumMomentDeterminant) {  // else B stays I
         const Matrix3 inverse = m.inverse();
         velocity_gradient = velocity_gradient * inverse;
@@ -440,15 +446,15 @@ void Solver::accelerations() {
       }
       const Vec3 vij = {vi[0] - p.velocity[j][0], vi[1] - p.velocity[j][1], vi[2] - p.velocity[j][2]};
       const double approach = dot(vij, rij);
-      if (approach < 0.0) {
-        // (-alpha c mu + beta mu^2) / rho_mean with mu = h v.x / (r^2 + 0.01 h^2), over one division.
-        const double distance_term = r2 + 0.01 * h * h;
-        const double speed = p.kind[j] == ParticleKind::soil ? 0.5 * (sound_speed_[i] + sound_speed_[j]) : sound_speed_[i];
-        const double hv = h * approach;
-        const double viscous = 2.0 * hv * (-alpha * speed * distance_term + beta * hv) /
-                               (distance_term * distance_term * (p.density[i] + p.density[j]));
-        for (int d = 0; d < 3; ++d) sum[d] -= viscous * grad[d];
-      }
+      // Approaching pairs only: (-alpha c mu + beta mu^2) / rho_mean with mu = h v.x / (r^2 +
+      // 0.01 h^2), over one division. Computed for every pair and kept or dropped without a
+      // branch: half the pairs approach, unpredictably, and the mispredictions cost more.
+      const double distance_term = r2 + 0.01 * h * h;
+      const double speed = p.kind[j] == ParticleKind::soil ? 0.5 * (sound_speed_[i] + sound_speed_[j]) : sound_speed_[i];
+      const double hv = h * approach;
+      const double viscous = static_cast<double>(approach < 0.0) * 2.0 * hv * (-alpha * speed * distance_term + beta * hv) /
+                             (distance_term * distance_term * (p.density[i] + p.density[j]));
+      for (int d = 0; d < 3; ++d) sum[d] -= viscous * grad[d];
     }
     const Matrix3& si = force_stress[i];
     const double wi = density_weight_[i];
