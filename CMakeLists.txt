@@ -4,6 +4,15 @@ project(runout VERSION 0.1.0 DESCRIPTION "SPH simulation of fluidized landslides
 option(RUNOUT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RUNOUT_BUILD_APPS "Build the runout command-line program" ON)
 option(RUNOUT_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+# The instruction set of the build machine (-march=native) for every target: the pair loops
+# vectorise wider (about 10% on the 5 m Shenzhen scene, docs/benchmarks.md). Off by default,
+# since such a binary can stop with "illegal instruction" on an older CPU; setup.sh, which builds
+# where it runs, turns it on. One flag for all targets, because Eigen's inline code and its
+# alignment must agree across translation units.
+option(RUNOUT_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
+if(RUNOUT_NATIVE_ARCH)
+  add_compile_options(-march=native)
+endif()
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -36,7 +36,7 @@ if ((${#missing[@]})); then
 fi
 
 jobs=$(nproc)
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DRUNOUT_NATIVE_ARCH=ON  # built and run on this machine
 cmake --build build --parallel "$jobs"
 
 case "${1:-build}" in
