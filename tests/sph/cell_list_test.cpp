@@ -82,6 +82,55 @@ TEST(CellList, PassiveParticlesListOnlyActiveOnesAndCellOrderKeepsRowsSorted) {
   EXPECT_GT(passive_pairs, 0u);  // some passive particles are within reach of active ones
 }
 
+// The rebuild rule against brute force: whenever it says the lists still hold, no pair outside
+// them has come within the support; and a flow that moves together keeps its lists longer than
+// the rule max |d| < skin / 2 would.
+TEST(CellList, ListsStayCompleteWhileTheRebuildRuleSaysSo) {
+  std::mt19937 random(17);
+  const double support = 0.2, skin = 0.04, radius = support + skin;
+  auto at_build = random_points(1500, 23);
+  std::vector<std::uint8_t> fixed(at_build.size());
+  for (std::size_t i = 0; i < fixed.size(); ++i) fixed[i] = at_build[i][2] < -0.7 ? 1 : 0;  // a floor of walls
+  CellList cells;
+  cells.build(at_build, radius);
+  NeighbourLists lists;
+  cells.neighbour_lists(at_build, radius, lists);
+  std::size_t kept = 0, kept_beyond_the_usual_rule = 0;
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), scale(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    // A common drift (up to 0.8 skin) plus, for each particle, a step of `spread` (up to one
+    // skin) in a random direction: two particles can close by up to twice the spread.
+    const Vec3 drift = {0.45 * skin * unit(random), 0.45 * skin * unit(random), 0.45 * skin * unit(random)};
+    const double spread = skin * scale(random);
+    std::vector<Vec3> positions = at_build;
+    double largest = 0.0;
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+      if (fixed[i]) continue;
+      Vec3 direction = {unit(random), unit(random), unit(random)};
+      const double length = std::sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]);
+      Vec3 d;
+      for (int a = 0; a < 3; ++a) d[a] = drift[a] + spread * direction[a] / length;
+      for (int a = 0; a < 3; ++a) positions[i][a] += d[a];
+      largest = std::max(largest, std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+    }
+    if (!runout::sph::lists_still_complete(positions, at_build, fixed, skin)) continue;
+    ++kept;
+    if (largest >= 0.5 * skin) ++kept_beyond_the_usual_rule;
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+      const std::vector<std::uint32_t> row(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
+      for (std::size_t j = 0; j < positions.size(); ++j) {
+        if (j == i || (fixed[i] && fixed[j])) continue;
+        const double dx = positions[i][0] - positions[j][0], dy = positions[i][1] - positions[j][1], dz = positions[i][2] - positions[j][2];
+        if (dx * dx + dy * dy + dz * dz < support * support) {
+          ASSERT_TRUE(std::binary_search(row.begin(), row.end(), static_cast<std::uint32_t>(j))) << "trial " << trial << ": pair " << i << ", " << j;
+        }
+      }
+    }
+  }
+  EXPECT_GT(kept, 20u);
+  EXPECT_GT(kept_beyond_the_usual_rule, 10u) << "the rule should keep lists the usual one rebuilds";
+}
+
 TEST(CellList, RejectsARadiusLargerThanTheOneBuiltFor) {
   const auto points = random_points(10, 3);
   CellList cells;

@@ -25,6 +25,39 @@ double gap(double x, double low, double width) {
 
 }  // namespace
 
+bool lists_still_complete(const std::vector<Vec3>& positions, const std::vector<Vec3>& at_build, const std::vector<std::uint8_t>& fixed,
+                          double skin) {
+  if (at_build.size() != positions.size() || fixed.size() != positions.size()) return false;
+  const auto displacement = [&](std::size_t i) {
+    return Vec3{positions[i][0] - at_build[i][0], positions[i][1] - at_build[i][1], positions[i][2] - at_build[i][2]};
+  };
+  Vec3 low{}, high{};
+  for (int a = 0; a < 3; ++a) {
+    low[a] = std::numeric_limits<double>::infinity();
+    high[a] = -low[a];
+  }
+  double largest = 0.0;  // max |d|^2 [m^2]
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (fixed[i]) continue;
+    const Vec3 d = displacement(i);
+    largest = std::max(largest, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (int a = 0; a < 3; ++a) {
+      low[a] = std::min(low[a], d[a]);
+      high[a] = std::max(high[a], d[a]);
+    }
+  }
+  if (!(largest < skin * skin)) return false;  // also catches NaN
+  const Vec3 middle = {0.5 * (low[0] + high[0]), 0.5 * (low[1] + high[1]), 0.5 * (low[2] + high[2])};
+  double spread = 0.0;  // max |d - u|^2 [m^2]
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (fixed[i]) continue;
+    const Vec3 d = displacement(i);
+    const Vec3 off = {d[0] - middle[0], d[1] - middle[1], d[2] - middle[2]};
+    spread = std::max(spread, off[0] * off[0] + off[1] * off[1] + off[2] * off[2]);
+  }
+  return spread < 0.25 * skin * skin;
+}
+
 long long CellList::cell_of(double coordinate, int axis) const {
   return std::clamp(static_cast<long long>(std::floor((coordinate - lower_[axis]) / cell_size_)), 0LL, dims_[axis] - 1);
 }

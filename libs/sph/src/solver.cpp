@@ -106,18 +106,7 @@ void Solver::compute_artificial_stress() {
 void Solver::update_neighbours(bool force) {
   const double h = settings_.smoothing_length;
   const double radius = (2.0 + settings_.neighbour_skin) * h;
-  if (!force) {
-    // Lists hold every pair within 2h + skin; they stay complete until two particles have
-    // closed the skin, i.e. until some particle moved more than half of it.
-    double largest = 0.0;
-    for (std::size_t i = 0; i < particles_.size(); ++i) {
-      if (particles_.kind[i] == ParticleKind::wall) continue;  // walls do not move
-      const auto& x = particles_.position[i];
-      const auto& x0 = positions_at_build_[i];
-      largest = std::max(largest, (x[0] - x0[0]) * (x[0] - x0[0]) + (x[1] - x0[1]) * (x[1] - x0[1]) + (x[2] - x0[2]) * (x[2] - x0[2]));
-    }
-    if (std::sqrt(largest) < 0.5 * settings_.neighbour_skin * h) return;
-  }
+  if (!force && lists_still_complete(particles_.position, positions_at_build_, wall_flags(), settings_.neighbour_skin * h)) return;
   if (terrain_wall_lattice_) remake_terrain_walls(radius);
   // Reorder by cell for memory locality, then list neighbours on the reordered arrays.
   cells_.build(particles_.position, radius);
@@ -734,14 +723,17 @@ double Solver::step() {
   const double dt = last_limit_.dt;
   status_.dt = dt;
   auto& p = particles_;
-  const auto count = p.size();
-  for (std::size_t i = 0; i < count; ++i)
+  const auto count = static_cast<std::ptrdiff_t>(p.size());
+  // The element-wise updates in parallel too (serial they were 4% of a 5 m Shenzhen step).
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i)
     if (p.kind[i] == ParticleKind::soil)
       for (int d = 0; d < 3; ++d) p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
   lap(timings.integration);
   apply_basal_friction(0.5 * dt);
   lap(timings.contact);
-  for (std::size_t i = 0; i < count; ++i)
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i)
     if (p.kind[i] == ParticleKind::soil)
       for (int d = 0; d < 3; ++d) p.position[i][d] += dt * p.velocity[i][d];
   enforce_walls();
@@ -749,7 +741,7 @@ double Solver::step() {
   enforce_terrain();
   lap(timings.contact);
   if (has_domain_)
-    for (std::size_t i = 0; i < count; ++i) {
+    for (std::ptrdiff_t i = 0; i < count; ++i) {
       if (p.kind[i] != ParticleKind::soil) continue;
       const auto& x = p.position[i];
       bool inside = true;
@@ -772,7 +764,9 @@ double Solver::step() {
     rates_of_deformation<Kernel>();
     lap(timings.deformation);
     std::uint64_t limited = 0;
-    for (std::size_t i = 0; i < p.size(); ++i) {
+    const auto listed = static_cast<std::ptrdiff_t>(p.size());  // the list build may have remade the terrain walls
+#pragma omp parallel for schedule(static) reduction(+ : limited)
+    for (std::ptrdiff_t i = 0; i < listed; ++i) {
       if (p.kind[i] != ParticleKind::soil) continue;
       const double reference = models_[p.material[i]]->reference_density();
       const double updated = p.density[i] + dt * p.density_rate[i];
@@ -789,7 +783,8 @@ double Solver::step() {
     smooth_terrain_push<Kernel>();
     lap(timings.contact);
   });
-  for (std::size_t i = 0; i < p.size(); ++i) {
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(p.size()); ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
     for (int d = 0; d < 3; ++d) p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
   }

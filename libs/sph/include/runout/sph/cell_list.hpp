@@ -26,6 +26,16 @@ struct NeighbourLists {
   std::size_t total() const { return neighbours.size(); }
 };
 
+/// Whether lists built at `at_build` within 2h + `skin` [m] still hold every pair now within 2h
+/// at `positions`. A moving particle and a fixed one (`fixed`: wall particles) have closed by at
+/// most |d_i|, d the displacement since the build; two moving ones by |d_i - d_j| <= |d_i - u| +
+/// |d_j - u| for any u. So the lists stay complete while every |d_i| < skin and every |d_i - u|
+/// < skin / 2, u the midpoint of the displacements' range: a flow moving together (a
+/// landslide's front and tail, displaced one way) then rebuilds about half as often as on the
+/// usual max |d_i| < skin / 2.
+bool lists_still_complete(const std::vector<Vec3>& positions, const std::vector<Vec3>& at_build, const std::vector<std::uint8_t>& fixed,
+                          double skin);
+
 class CellList {
  public:
   /// Bins `positions` for searches within `radius` [m] (cells of radius / 2) over their

@@ -110,7 +110,10 @@ struct SolverSettings {
   /// that density and stress see the same volumetric strain rate (exact for linear fields).
   /// On by default; the hydrostatic column is validated with it off (docs/sph.md).
   bool velocity_gradient_correction = true;
-  double neighbour_skin = 0.2;     ///< extra search radius / h; lists are rebuilt once a particle moved half of it
+  /// Extra search radius / h. The lists are rebuilt once a particle has moved the skin from
+  /// where it was at the build, or half of it from the middle of all the displacements (the
+  /// bound on how far two particles can have closed; Solver::update_neighbours).
+  double neighbour_skin = 0.2;
   double max_dt = 1e30;            ///< [s]
   /// Bounds of a soil particle's density as multiples of its model's reference density. A
   /// particle whose neighbours spread apart (a free surface, a tension-cut granular mass
