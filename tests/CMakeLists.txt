@@ -18,7 +18,7 @@ target_include_directories(runout_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(runout_test_support PUBLIC runout::core runout::io GTest::gtest GDAL::GDAL PRIVATE runout_warnings)
 
 runout_add_test(core_test LABEL unit
-  FILES core/options_test.cpp core/output_folder_test.cpp core/progress_test.cpp)
+  FILES core/json_file_test.cpp core/options_test.cpp core/output_folder_test.cpp core/progress_test.cpp)
 runout_add_test(io_test LABEL unit
   FILES io/terrain_file_test.cpp io/raster_test.cpp io/paraview_files_test.cpp
   LINK VTK::IOXML VTK::CommonDataModel ${HDF5_C_LIBRARIES})

@@ -6,13 +6,32 @@
 
 namespace runout::core {
 
+namespace {
+
+/// Deeper than any configuration needs; a file nested 1e5 deep crashed the recursive walks
+/// over it (the $include resolution, the option checks) with a stack overflow.
+constexpr int kMaxJsonDepth = 64;
+
+struct TooDeep {};
+
+}  // namespace
+
 nlohmann::json read_json_file(const std::filesystem::path& path) {
   std::ifstream stream(path);
   if (!stream) throw InputDataError("'" + path.string() + "': cannot open (missing or unreadable)");
+  const auto bound_depth = [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+    if (depth > kMaxJsonDepth) throw TooDeep{};
+    return true;
+  };
   try {
-    return nlohmann::json::parse(stream);
+    return nlohmann::json::parse(stream, bound_depth);
+  } catch (const TooDeep&) {
+    throw InputDataError("'" + path.string() + "': nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
   } catch (const nlohmann::json::parse_error& error) {
     throw InputDataError("'" + path.string() + "': not valid JSON at byte " + std::to_string(error.byte));
+  } catch (const nlohmann::json::exception& error) {
+    // A number beyond double's range (1e999) and the like.
+    throw InputDataError("'" + path.string() + "': not usable JSON: " + error.what());
   }
 }
 

@@ -1,0 +1,42 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
+#include "support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// The InputDataError message read_json_file gives for `text`, or "" if it parses.
+std::string error_for(const std::string& name, const std::string& text) {
+  const fs::path file = runout::test::temp_path("json_file") / name;
+  std::ofstream(file) << text;
+  try {
+    runout::core::read_json_file(file);
+  } catch (const runout::InputDataError& error) {
+    const std::string message = error.what();
+    EXPECT_NE(message.find(file.string()), std::string::npos) << "names the file: " << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << "one line: " << message;
+    return message;
+  }
+  return "";
+}
+
+TEST(JsonFile, DeepNestingIsAnInputErrorNotAStackOverflow) {
+  const int depth = 100000;
+  EXPECT_NE(error_for("deep.json", std::string(depth, '[') + std::string(depth, ']')).find("nested deeper than 64 levels"),
+            std::string::npos);
+  // A realistic depth passes.
+  EXPECT_EQ(error_for("ok.json", std::string(20, '[') + std::string(20, ']')), "");
+}
+
+TEST(JsonFile, ANumberBeyondDoubleAndBrokenTextNameTheFile) {
+  EXPECT_NE(error_for("huge.json", R"({"end_time_s": 1e999})").find("not usable JSON"), std::string::npos);
+  EXPECT_NE(error_for("broken.json", R"({"end_time_s": )").find("not valid JSON at byte"), std::string::npos);
+}
+
+}  // namespace
