@@ -142,6 +142,14 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
     if (name != "sweep") {
       EXPECT_EQ(status, "reused") << name;
     }
+  // An option named at its default value changes nothing (the reuse key holds the options
+  // with their defaults, so that a default changed between builds is not taken as unchanged).
+  const auto at_default = runout::test::run_runout({"pipeline", "run", file.string(), "--set", "fill.k0_on=effective"});
+  ASSERT_EQ(at_default.exit_code, 0) << at_default.errors;
+  for (const auto& [name, status] : statuses(folder / "run"))
+    if (name != "sweep") {
+      EXPECT_EQ(status, "reused") << name;
+    }
   // An override of the fill reruns the fill and what reads it, not the site or the terrain.
   const auto third = runout::test::run_runout({"pipeline", "run", file.string(), "--set", "fill.m0=0.6"});
   ASSERT_EQ(third.exit_code, 0) << third.errors;
@@ -207,6 +215,16 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   p = small_pipeline(folder);
   p["stages"][5]["options"]["values"] = {0.57, "dense"};
   expect("bad_sweep_value", p, {"/stages/5/options/values/1", "m0"});
+  // Two cases of one folder would overwrite each other's results and give two rows of one name.
+  p = small_pipeline(folder);
+  p["stages"][5]["options"]["values"] = {0.57, 0.6, 0.60};
+  expect("duplicate_sweep_label", p, {"/stages/5/options/values/2", "fill.m0=0.6", "same"});
+  p = small_pipeline(folder);
+  p["stages"][5]["options"].erase("parameter");
+  p["stages"][5]["options"].erase("values");
+  p["stages"][5]["options"].erase("reference");
+  p["stages"][5]["options"]["cases"] = {{{"label", "dense/1"}, {"set", {{"fill.m0", 0.63}}}}, {{"label", "dense:1"}, {"set", {{"fill.m0", 0.64}}}}};
+  expect("same_case_folder", p, {"/stages/5/options/cases/1", "dense_1"});
   expect("bad_set", small_pipeline(folder), {"--set", "no stage named 'fil'"}, {"--set", "fil.m0=0.6"});
   // What only simulate knows (options that need each other, a material's parameters) is
   // checked before the first stage runs too.

@@ -172,6 +172,9 @@ struct PlannedStage {
   std::string name, type;
   fs::path folder;
   json options;                          ///< with "output" and every placeholder resolved
+  /// `options` with the stage's defaults filled in, for the reuse key: a default that changes
+  /// between builds of one release (fill's k0_on did) must not leave a stale result "reused".
+  json options_with_defaults;
   std::vector<std::string> inputs;       ///< files read that no stage of the pipeline writes
   std::vector<std::string> upstream;     ///< names of the stages whose folders it reads
 };
@@ -238,6 +241,7 @@ PlannedStage plan_stage(const core::StageRegistry& registry, const std::string& 
   planned.options = substitute(raw_options, folders, where);
   planned.options["output"] = folder.string();
   validate_options(stage, planned.options, where);
+  planned.options_with_defaults = stage.options().validate(planned.options, where);
   collect_inputs(stage, planned.options, where, true, planned.inputs, run_folder);
   const std::string text = raw_options.dump();
   for (const auto& [other, other_folder] : folders)
@@ -330,6 +334,7 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
           throw ConfigError(where + "/stages: " + stage_name.dump() + " is not an earlier stage of the pipeline");
         chain.push_back(stage_name.get<std::string>());
       }
+      std::vector<std::string> case_folder_names;
       for (std::size_t c = 0; c < sets.size(); ++c) {
         const std::string case_where = where + (options.contains("cases") ? "/cases/" + std::to_string(c) : "/values/" + std::to_string(c));
         std::map<std::string, json> case_options;
@@ -344,10 +349,19 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
         bool unchanged = true;
         for (const auto& stage_name : chain) unchanged = unchanged && case_options.at(stage_name) == raw_options.at(stage_name);
         sweep.same_as_pipeline.push_back(unchanged);
-        // Labels become folder names: keep them to safe characters.
+        // Labels become folder names: keep them to safe characters. Two cases of one folder
+        // would overwrite each other's results.
         std::string folder_name = sweep.labels[c];
         for (char& ch : folder_name)
           if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '-' && ch != '_' && ch != '=') ch = '_';
+        for (std::size_t earlier = 0; earlier < c; ++earlier) {
+          if (sweep.labels[earlier] == sweep.labels[c])
+            throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' is the same as case " + std::to_string(earlier) + "'s");
+          if (case_folder_names[earlier] == folder_name)
+            throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' makes the same folder name, '" + folder_name +
+                              "', as case " + std::to_string(earlier) + "'s ('" + sweep.labels[earlier] + "')");
+        }
+        case_folder_names.push_back(folder_name);
         std::map<std::string, std::string> case_folders = folders;
         std::vector<PlannedStage> stages;
         for (const auto& stage_name : chain) {
@@ -367,11 +381,11 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
   return plan;
 }
 
-/// The reuse key of a planned stage: its type and options, the keys of the stages it reads,
+/// The reuse key of a planned stage: its type and options (defaults filled in), the keys of the stages it reads,
 /// the program's release, and the size and time of every outside input file.
 std::string stage_key(const PlannedStage& stage, const std::map<std::string, std::string>& keys) {
   // The release, not the commit: a rebuild between releases keeps its results (--force reruns).
-  std::string text = std::string(version()) + "\n" + stage.type + "\n" + stage.options.dump() + "\n";
+  std::string text = std::string(version()) + "\n" + stage.type + "\n" + stage.options_with_defaults.dump() + "\n";
   for (const auto& name : stage.upstream) text += name + "=" + (keys.count(name) ? keys.at(name) : "") + "\n";
   for (const auto& input : stage.inputs) {
     std::error_code code;
