@@ -68,9 +68,11 @@ TEST(FillInitialState, SaturatedLayerMatchesTheAnalyticColumn) {
     const double depth = kGround + kThickness - particles.position[i][2];
     ASSERT_GT(depth, 0.0);
     const double sigma_zz = -kRho0 * kG * depth;
+    const double pore = -kRhoW * kG * depth;
     EXPECT_NEAR(particles.stress[i][2], sigma_zz, 1e-9 * std::abs(sigma_zz) + 1e-9);
-    EXPECT_NEAR(particles.stress[i][0], k0 * sigma_zz, 1e-9 * std::abs(sigma_zz) + 1e-9);
-    EXPECT_NEAR(particles.stress[i][1], k0 * sigma_zz, 1e-9 * std::abs(sigma_zz) + 1e-9);
+    // K0 on the effective stress (the default): sigma_h - u = K0 (sigma_v - u).
+    EXPECT_NEAR(particles.stress[i][0], k0 * (sigma_zz - pore) + pore, 1e-9 * std::abs(sigma_zz) + 1e-9);
+    EXPECT_NEAR(particles.stress[i][1], k0 * (sigma_zz - pore) + pore, 1e-9 * std::abs(sigma_zz) + 1e-9);
     EXPECT_EQ(particles.stress[i][3], 0.0);
     EXPECT_NEAR(particles.pore_pressure[i], -kRhoW * kG * depth, 1e-9 * kRhoW * kG * depth + 1e-9);
     EXPECT_DOUBLE_EQ(particles.density[i], kRho0);
@@ -127,7 +129,6 @@ TEST(FillInitialState, GivenK0DryAndLoweredWaterTables) {
   auto lowered = base;
   lowered["water_table"] = "elevation";
   lowered["water_table_elevation_m"] = kGround + 8.0;
-  lowered["k0_on"] = "effective";
   const auto wet = runout::test::run_fill(lowered, layer.folder / "lowered");
   const double k0 = 0.5;
   for_each_interior(wet.particles, [&](std::size_t i) {
@@ -138,6 +139,17 @@ TEST(FillInitialState, GivenK0DryAndLoweredWaterTables) {
     const double sigma_v = wet.particles.stress[i][2];
     EXPECT_NEAR(wet.particles.stress[i][0] - pore, k0 * (sigma_v - pore), 1e-9 * std::abs(sigma_v) + 1e-6);
   });
+  // The other convention on request: K0 on the total stress.
+  auto on_total = lowered;
+  on_total["k0_on"] = "total";
+  const auto total = runout::test::run_fill(on_total, layer.folder / "on_total");
+  std::size_t checked = 0;
+  for_each_interior(total.particles, [&](std::size_t i) {
+    const double sigma_v = total.particles.stress[i][2];
+    EXPECT_NEAR(total.particles.stress[i][0], k0 * sigma_v, 1e-9 * std::abs(sigma_v) + 1e-9);
+    ++checked;
+  });
+  EXPECT_GT(checked, 1000u);
 }
 
 TEST(FillInitialState, MaterialZonesCarryTheirOwnDensityAndK0) {
@@ -164,7 +176,8 @@ TEST(FillInitialState, MaterialZonesCarryTheirOwnDensityAndK0) {
     EXPECT_EQ(run.particles.material[i], east ? 1 : 0);
     EXPECT_DOUBLE_EQ(run.particles.initial_solid_fraction[i], east ? 0.64 : 0.57);
     EXPECT_NEAR(run.particles.stress[i][2], -rho0 * kG * depth, 1e-9 * rho0 * kG * depth + 1e-9);
-    EXPECT_NEAR(run.particles.stress[i][0], (east ? dense_k0 : 0.5) * run.particles.stress[i][2], 1e-6);
+    const double pore = -kRhoW * kG * depth;
+    EXPECT_NEAR(run.particles.stress[i][0], (east ? dense_k0 : 0.5) * (run.particles.stress[i][2] - pore) + pore, 1e-6);
     (east ? dense : loose)++;
   });
   EXPECT_GT(loose, 1000u);

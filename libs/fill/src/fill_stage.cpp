@@ -58,8 +58,8 @@ core::OptionSet declare_options() {
       .set_minimum(0.0)
       .set_maximum(89.0);
   options.add("k0", OptionType::number, "Earth pressure coefficient at rest; default 1 - sin(phi)").set_minimum(0.0, true);
-  options.add("k0_on", OptionType::string, "Apply K0 to the total stress (docs/model.md) or to the effective stress")
-      .set_default("total")
+  options.add("k0_on", OptionType::string, "Apply K0 to the effective stress (soil mechanics, docs/model.md) or to the total stress")
+      .set_default("effective")
       .set_choices({"total", "effective"});
   options.add("zones", OptionType::path,
               "Polygons of material zones (first match wins); particles outside every zone take the options above");
