@@ -16,6 +16,9 @@ constexpr int kCellsPerRadius = 2;
 /// into the block's own buffer, so the join in block order does not depend on the schedule.
 constexpr std::size_t kBlock = 512;
 
+/// Blocks built in parallel before their rows are appended to the lists (16k particles).
+constexpr std::size_t kBlocksPerGroup = 32;
+
 /// Distance [m] from `x` to the interval [low, low + width] along one axis (0 inside).
 double gap(double x, double low, double width) {
   if (x < low) return low - x;
@@ -156,29 +159,46 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
     }
     return used;
   };
-  // One pass: each block's rows go to the block's buffer, then the buffers are joined.
+  // One pass, in groups of blocks: each block's rows go to the block's buffer (in parallel),
+  // then the group's buffers are appended to the lists in block order. Only a group's rows
+  // exist twice, so a build needs little more than the lists themselves (1 KB a particle in
+  // all, docs/benchmarks.md); the lists keep their capacity from the last build.
   const std::size_t blocks = (count + kBlock - 1) / kBlock;
-  if (block_rows_.size() < blocks) block_rows_.resize(blocks);
+  block_rows_.resize(std::min(blocks, kBlocksPerGroup));
   lists.start.assign(count + 1, 0);
+  lists.neighbours.clear();
+  for (std::size_t group = 0; group < blocks; group += kBlocksPerGroup) {
+    const std::size_t group_end = std::min(blocks, group + kBlocksPerGroup);
 #pragma omp parallel for schedule(dynamic, 1)
-  for (std::size_t b = 0; b < blocks; ++b) {
-    std::vector<std::uint32_t>& rows = block_rows_[b];
-    std::size_t used = 0;
-    for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i) {
-      const std::size_t first = used;
-      used = visit(i, rows, used);
-      // Already sorted when the particles are in cell order (the solver's case).
-      const auto row_begin = rows.begin() + static_cast<std::ptrdiff_t>(first), row_end = rows.begin() + static_cast<std::ptrdiff_t>(used);
-      if (!std::is_sorted(row_begin, row_end)) std::sort(row_begin, row_end);
-      lists.start[i + 1] = static_cast<std::uint32_t>(used - first);
+    for (std::size_t b = group; b < group_end; ++b) {
+      std::vector<std::uint32_t>& rows = block_rows_[b - group];
+      std::size_t used = 0;
+      for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i) {
+        const std::size_t first = used;
+        used = visit(i, rows, used);
+        // Already sorted when the particles are in cell order (the solver's case).
+        const auto row_begin = rows.begin() + static_cast<std::ptrdiff_t>(first), row_end = rows.begin() + static_cast<std::ptrdiff_t>(used);
+        if (!std::is_sorted(row_begin, row_end)) std::sort(row_begin, row_end);
+        lists.start[i + 1] = static_cast<std::uint32_t>(used - first);
+      }
+    }
+    for (std::size_t b = group; b < group_end; ++b) {
+      std::size_t used = 0;
+      const std::size_t done = std::min(count, (b + 1) * kBlock);
+      for (std::size_t i = b * kBlock; i < done; ++i) used += lists.start[i + 1];
+      // Beyond the capacity (the first build, or lists that grew): reserve what the rows so far
+      // project for all particles, plus 5%, and at least a quarter more -- not double, so that
+      // the capacity stays near the lists' size and the first build copies little.
+      const std::size_t needed = lists.neighbours.size() + used;
+      if (needed > lists.neighbours.capacity()) {
+        const std::size_t projected = static_cast<std::size_t>(static_cast<double>(needed) * static_cast<double>(count) / static_cast<double>(done) * 1.05);
+        lists.neighbours.reserve(std::max({needed, projected, lists.neighbours.capacity() + lists.neighbours.capacity() / 4}));
+      }
+      lists.neighbours.insert(lists.neighbours.end(), block_rows_[b - group].begin(),
+                              block_rows_[b - group].begin() + static_cast<std::ptrdiff_t>(used));
     }
   }
   for (std::size_t i = 0; i < count; ++i) lists.start[i + 1] += lists.start[i];
-  lists.neighbours.resize(lists.start[count]);
-#pragma omp parallel for schedule(static)
-  for (std::size_t b = 0; b < blocks; ++b)
-    std::copy_n(block_rows_[b].begin(), lists.start[std::min(count, (b + 1) * kBlock)] - lists.start[b * kBlock],
-                lists.neighbours.begin() + lists.start[b * kBlock]);
 }
 
 }  // namespace runout::sph

@@ -31,8 +31,8 @@ struct NeighbourLists {
 /// most |d_i|, d the displacement since the build; two moving ones by |d_i - d_j| <= |d_i - u| +
 /// |d_j - u| for any u. So the lists stay complete while every |d_i| < skin and every |d_i - u|
 /// < skin / 2, u the midpoint of the displacements' range: a flow moving together (a
-/// landslide's front and tail, displaced one way) then rebuilds about half as often as on the
-/// usual max |d_i| < skin / 2.
+/// landslide's front and tail, displaced one way) then rebuilds less often than on the usual
+/// max |d_i| < skin / 2 (a third less on the 5 m Shenzhen run, docs/sph.md).
 bool lists_still_complete(const std::vector<Vec3>& positions, const std::vector<Vec3>& at_build, const std::vector<std::uint8_t>& fixed,
                           double skin);
 
@@ -66,8 +66,8 @@ class CellList {
   std::array<long long, 3> dims_{1, 1, 1};
   std::vector<std::uint32_t> cell_start_;  ///< CSR over cells into order_
   std::vector<std::uint32_t> order_;
-  /// Rows of each block of particles, filled by one thread each and then joined in block
-  /// order (kept between calls to reuse their memory).
+  /// Rows of each block of particles of one group, filled by one thread each and then
+  /// appended to the lists in block order (kept between calls to reuse their memory).
   std::vector<std::vector<std::uint32_t>> block_rows_;
 };
 
