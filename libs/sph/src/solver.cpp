@@ -106,7 +106,8 @@ void Solver::compute_artificial_stress() {
 void Solver::update_neighbours(bool force) {
   const double h = settings_.smoothing_length;
   const double radius = (2.0 + settings_.neighbour_skin) * h;
-  if (!force && lists_still_complete(particles_.position, positions_at_build_, wall_flags(), settings_.neighbour_skin * h)) return;
+  // The wall flags of the last build still hold: walls are made and dropped only at builds.
+  if (!force && lists_still_complete(particles_.position, positions_at_build_, wall_flags_, settings_.neighbour_skin * h)) return;
   if (terrain_wall_lattice_) remake_terrain_walls(radius);
   // Reorder by cell for memory locality, then list neighbours on the reordered arrays.
   cells_.build(particles_.position, radius);
@@ -725,10 +726,14 @@ double Solver::step() {
   auto& p = particles_;
   const auto count = static_cast<std::ptrdiff_t>(p.size());
   // The element-wise updates in parallel too (serial they were 4% of a 5 m Shenzhen step).
+  const auto half_kick = [&] {
+    const auto all = static_cast<std::ptrdiff_t>(p.size());  // the list build may remake the terrain walls
 #pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < count; ++i)
-    if (p.kind[i] == ParticleKind::soil)
-      for (int d = 0; d < 3; ++d) p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
+    for (std::ptrdiff_t i = 0; i < all; ++i)
+      if (p.kind[i] == ParticleKind::soil)
+        for (int d = 0; d < 3; ++d) p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
+  };
+  half_kick();
   lap(timings.integration);
   apply_basal_friction(0.5 * dt);
   lap(timings.contact);
@@ -783,11 +788,7 @@ double Solver::step() {
     smooth_terrain_push<Kernel>();
     lap(timings.contact);
   });
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(p.size()); ++i) {
-    if (p.kind[i] != ParticleKind::soil) continue;
-    for (int d = 0; d < 3; ++d) p.velocity[i][d] += 0.5 * dt * p.acceleration[i][d];
-  }
+  half_kick();
   lap(timings.integration);
   apply_basal_friction(0.5 * dt);
   lap(timings.contact);
