@@ -106,6 +106,13 @@ TEST(RunoutSimulateApp, CollapsesAColumnAndWritesEverything) {
   EXPECT_FALSE(fs::exists(folder / "out" / ".simulate-work")) << "the work folder must go once the run completes";
   const auto& figures = summary["figures"];
   EXPECT_NEAR(figures["time_s"].get<double>(), 0.1, 1e-12);
+  // The density floor and who sits on it, by material and in all.
+  const auto& material = summary["scene"]["materials"][0];
+  EXPECT_EQ(material["density_floor_ratio"].get<double>(), 0.5);
+  EXPECT_GT(material["density_floor_kg_m3"].get<double>(), 0.0);
+  EXPECT_EQ(material["particles_at_density_floor_at_end"], figures["density_floor"]["particles_at_end"]);
+  EXPECT_GE(figures["density_floor"]["share_of_particle_steps_at_a_bound"].get<double>(), 0.0);
+  EXPECT_LE(figures["density_floor"]["share_of_particles_at_end"].get<double>(), 1.0);
   EXPECT_EQ(figures["mass_kg"]["start"], figures["mass_kg"]["end"]);
   // A column twice as high as wide with phi = 30 deg collapses: its front moves out.
   EXPECT_GT(figures["bounds_m"]["max"][0].get<double>(), 0.06 + kDx);
@@ -185,6 +192,9 @@ TEST(RunoutSimulateApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   config = good;
   config["walls"][0]["slip"] = "sticky";
   expect_error(config, {"/walls/0/slip", "sticky"});
+  config = good;
+  config["materials"][0]["density_floor_ratio"] = 1.5;
+  expect_error(config, {"/materials/0/density_floor_ratio", "(0, 1]"});
 }
 
 TEST(RunoutSimulateApp, RefusesToResumeAnotherConfiguration) {

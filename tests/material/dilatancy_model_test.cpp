@@ -310,6 +310,50 @@ TEST(DilatancyModel, ExpansionLetsAirInAndSoftensTheMixture) {
   EXPECT_GT(model.evaluate(point, Matrix3::Zero()).mixture_bulk_modulus, 1000.0 * d.mixture_bulk_modulus);
 }
 
+// The undrained alternative to Eq. 15 (docs/model.md, step 2): while the pore water is under
+// pressure, the expanded point's voids stay water-filled, m_w = 1 - m_s = 1 - 0.57 / 1.05 =
+// 0.457143, so K_m = 1 / (0.542857 / 215e9 + 0.457143 / 2.15e9) = 4.64793e9 Pa, not Eq. 15's
+// 4.16e6. An isotropic expansion tr(D) dt = 1e-5 then decompresses the water by K_m 1e-5 =
+// 46,479 Pa (Eq. 30), where Eq. 15's air takes up the same strain for 42 Pa. At zero gauge
+// pressure both rules let the air in and agree.
+TEST(DilatancyModel, AirEntersAtZeroPorePressureUnderTheUndrainedAlternative) {
+  DilatancyParameters undrained;
+  undrained.air_entry = runout::material::AirEntry::at_zero_pore_pressure;
+  const DilatancyModel paper(DilatancyParameters{}), alternative(undrained);
+  MaterialPoint point;
+  const double strain = 0.05;
+  point.density = paper.reference_density() / (1.0 + strain);
+  point.stress = -200e3 * Matrix3::Identity();
+  point.pore_pressure = -98100.0;
+  const DilatancyDiagnostics d = alternative.evaluate(point, Matrix3::Zero());
+  EXPECT_EQ(d.air_fraction, 0.0);
+  EXPECT_NEAR(d.water_fraction, 1.0 - 0.57 / 1.05, 1e-14);
+  EXPECT_NEAR(d.mixture_bulk_modulus, 4.64793e9, 1e4);
+
+  const double rate = 1e-5, dt = 1.0;  // tr(D) dt = 1e-5
+  const Matrix3 expansion = rate / 3.0 * Matrix3::Identity();
+  MaterialPoint water_filled = point, aerated = point;
+  alternative.update(water_filled, expansion, dt);
+  paper.update(aerated, expansion, dt);
+  EXPECT_NEAR(water_filled.pore_pressure - point.pore_pressure, 4.64793e9 * rate * dt, 1.0);
+  EXPECT_NEAR(aerated.pore_pressure - point.pore_pressure, 4.1567625e6 * rate * dt, 0.1);  // K_a = 1.981e5 Pa
+
+  point.pore_pressure = 0.0;
+  const DilatancyDiagnostics at_zero = alternative.evaluate(point, Matrix3::Zero());
+  EXPECT_NEAR(at_zero.air_fraction, strain / (1.0 + strain), 1e-14);
+  EXPECT_EQ(at_zero.mixture_bulk_modulus, paper.evaluate(point, Matrix3::Zero()).mixture_bulk_modulus);
+
+  // A contracted point has no air under either rule, and the same fractions.
+  point.density = paper.reference_density() * 1.01;
+  point.pore_pressure = -98100.0;
+  EXPECT_EQ(alternative.evaluate(point, Matrix3::Zero()).water_fraction, paper.evaluate(point, Matrix3::Zero()).water_fraction);
+
+  runout::material::ModelRegistry registry;
+  runout::material::register_models(registry);
+  EXPECT_NO_THROW(registry.create("liang2017_dilatancy", {{"air_entry", "at_zero_pore_pressure"}}, "scene.json"));
+  EXPECT_THROW(registry.create("liang2017_dilatancy", {{"air_entry", "sometimes"}}, "scene.json"), runout::ConfigError);
+}
+
 // Test 8. With both ablations (tan psi = 0, Delta u_f^e = 0) the model is its frictional-plastic
 // core: undrained shear leaves the pore pressure alone, the resistance is c - tan(phi) sigma_e
 // (Drucker-Prager on the effective stress) and the initial solid fraction no longer matters.

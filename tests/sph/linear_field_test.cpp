@@ -80,3 +80,63 @@ TEST(SphLinearField, CorrectedGradientAndDensityRateAreExactUpToTheFreeSurface) 
 }
 
 }  // namespace
+
+// The density floor per material (SolverSettings::material_density_floor_ratio): two free blocks
+// of a nearly stress-free solid start to expand isotropically, v = a (x - c), and coast: every
+// length grows as 1 + a t, so rho(t) = rho0 / (1 + a t)^3 (the corrected gradient is exact for
+// linear fields, test above) until each block's density meets its own floor, 0.9 rho0 for one
+// and 0.6 rho0 for the other, where it must stay.
+TEST(SphLinearField, DensityStopsAtEachMaterialsOwnFloor) {
+  constexpr int kSide = 4;
+  constexpr double kDx = 0.1, kRho = 1000.0, kRate = 0.5;  // a [1/s]
+  const runout::material::LinearElastic solid(1e-3, 1e-3, kRho);  // [Pa]: forces far below the inertia of the expansion
+  runout::sph::Particles particles;
+  const double centres[2] = {0.2, 10.2};
+  for (std::uint16_t block = 0; block < 2; ++block)
+    for (int k = 0; k < kSide; ++k)
+      for (int j = 0; j < kSide; ++j)
+        for (int i = 0; i < kSide; ++i) {
+          const runout::sph::Vec3 x = {centres[block] - 0.2 + (i + 0.5) * kDx, (j + 0.5) * kDx, (k + 0.5) * kDx};
+          particles.add_soil(x, kRho * kDx * kDx * kDx, kRho, Matrix3::Zero(), block);
+          particles.velocity.back() = {kRate * (x[0] - centres[block]), kRate * (x[1] - 0.2), kRate * (x[2] - 0.2)};
+        }
+  runout::sph::SolverSettings settings;
+  settings.smoothing_length = 1.3 * kDx;
+  settings.gravity = {0, 0, 0};
+  settings.artificial_viscosity_alpha = 0.0;
+  settings.max_dt = 1e-4;  // [s]
+  settings.material_density_floor_ratio = {0.9, 0.6};
+  runout::sph::Solver solver(std::move(particles), {&solid, &solid}, {}, settings);
+  EXPECT_DOUBLE_EQ(solver.density_floor(0), 0.9 * kRho);
+  EXPECT_DOUBLE_EQ(solver.density_floor(1), 0.6 * kRho);
+
+  const auto density_range = [&](std::uint16_t material) {
+    double low = INFINITY, high = -INFINITY;
+    const auto& p = solver.particles();
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.material[i] == material) low = std::min(low, p.density[i]), high = std::max(high, p.density[i]);
+    return std::pair{low, high};
+  };
+  // Before either floor: 1 / (1 + a t)^3 at t = 0.02 s, 0.97059.
+  while (!solver.reached(0.02)) solver.step_towards(0.02);
+  const double expected = kRho / std::pow(1.0 + kRate * solver.status().time, 3);
+  for (std::uint16_t m = 0; m < 2; ++m) {
+    const auto [low, high] = density_range(m);
+    EXPECT_NEAR(low / expected, 1.0, 1e-5);
+    EXPECT_NEAR(high / expected, 1.0, 1e-5);
+  }
+  EXPECT_EQ(solver.particles_at_density_floor(), 0u);
+  // (1 + a t)^-3 = 0.6 at t = 0.37 s: by 0.45 s both blocks sit on their floors.
+  while (!solver.reached(0.45)) solver.step_towards(0.45);
+  for (std::uint16_t m = 0; m < 2; ++m) {
+    const auto [low, high] = density_range(m);
+    EXPECT_DOUBLE_EQ(low, solver.density_floor(m));
+    EXPECT_DOUBLE_EQ(high, solver.density_floor(m));
+  }
+  EXPECT_EQ(solver.particles_at_density_floor(), 2u * kSide * kSide * kSide);
+  EXPECT_GT(solver.status().density_limited, 0u);
+
+  runout::sph::SolverSettings wrong = settings;
+  wrong.material_density_floor_ratio = {0.9, 1.5};
+  EXPECT_THROW(runout::sph::Solver(runout::sph::Particles{}, {&solid, &solid}, {}, wrong), std::invalid_argument);
+}

@@ -74,6 +74,12 @@ core::OptionSet DilatancyModel::declare_parameters() {
   options.add("dilatancy", OptionType::boolean, "false: tan psi = 0 (the paper's Fig. 5c ablation)").set_default(d.dilatancy);
   options.add("excess_pore_pressure", OptionType::boolean, "false: no excess pore pressure from shear (the paper's Fig. 5d ablation)")
       .set_default(d.excess_pore_pressure);
+  options.add("air_entry", OptionType::string,
+              "When expanding pores take in air: on_expansion (the paper's Eq. 15, any expansion is air) or "
+              "at_zero_pore_pressure (the voids stay water-filled until the pore pressure has fallen to zero gauge; "
+              "docs/model.md)")
+      .set_default(std::string("on_expansion"))
+      .set_choices({"on_expansion", "at_zero_pore_pressure"});
   options.add("shear_rate_floor_per_s", OptionType::number, "Below this shear rate a failing point keeps its trial deviator's direction")
       .set_default(d.shear_rate_floor).set_minimum(0.0, true);
   return options;
@@ -99,6 +105,8 @@ DilatancyModel DilatancyModel::from_parameters(const nlohmann::json& j) {
   p.dilatancy = j.at("dilatancy").get<bool>();
   p.excess_pore_pressure = j.at("excess_pore_pressure").get<bool>();
   p.shear_rate_floor = j.at("shear_rate_floor_per_s").get<double>();
+  p.air_entry = j.at("air_entry").get<std::string>() == "at_zero_pore_pressure" ? AirEntry::at_zero_pore_pressure
+                                                                                 : AirEntry::on_expansion;
   return DilatancyModel(p);
 }
 
@@ -120,6 +128,14 @@ DilatancyDiagnostics DilatancyModel::evaluate(const MaterialPoint& point, const 
   d.solid_fraction = p.initial_solid_fraction / (1.0 + d.volumetric_strain);
   d.water_fraction = (1.0 - p.initial_solid_fraction) / (1.0 + d.volumetric_strain);
   d.air_fraction = std::max(0.0, 1.0 - d.solid_fraction - d.water_fraction);
+  // Under the undrained alternative the pore water, not air, fills the expanded voids while it is
+  // still under pressure: its decompression is what K_m (of water and grains alone) describes.
+  // Air is counted once the cap of Eq. 38 holds u_f at zero gauge; it dissolves again as soon as
+  // a compression raises the pressure (no memory of the air volume, docs/model.md).
+  if (p.air_entry == AirEntry::at_zero_pore_pressure && d.air_fraction > 0.0 && point.pore_pressure < 0.0) {
+    d.air_fraction = 0.0;
+    d.water_fraction = 1.0 - d.solid_fraction;
+  }
   // Step 3: moduli. sigma_e, sigma_0 <= 0, so K_1 > 0 (Eq. 19); K_a is the absolute pore-air
   // pressure of isothermal air (Eqs. 20-21); Eq. 22 mixes the three phases' compliances.
   d.pore_pressure = point.pore_pressure;

@@ -150,6 +150,7 @@ struct SceneMaterial {
   std::string model_name;
   json parameters;
   std::unique_ptr<material::ConstitutiveModel> model;
+  double density_floor_ratio = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the stage's density_floor_ratio
 };
 
 Vec3 vector_of(const json& value, const std::string& where) {
@@ -183,7 +184,7 @@ std::vector<SceneMaterial> parse_materials(const json& list, const std::string& 
   for (std::size_t k = 0; k < list.size(); ++k) {
     const std::string at = where + ": /materials/" + std::to_string(k);
     const json& entry = list[k];
-    check_keys(entry, {"id", "model", "parameters"}, at);
+    check_keys(entry, {"id", "model", "parameters", "density_floor_ratio"}, at);
     if (!entry.contains("id") || !entry["id"].is_number_integer())
       throw ConfigError(at + "/id: required integer (the particles' material id)");
     if (!entry.contains("model") || !entry["model"].is_string()) throw ConfigError(at + "/model: required string");
@@ -193,6 +194,12 @@ std::vector<SceneMaterial> parse_materials(const json& list, const std::string& 
       if (other.id == material.id) throw ConfigError(at + "/id: material id " + std::to_string(material.id) + " given twice");
     material.model_name = entry["model"].get<std::string>();
     material.parameters = entry.value("parameters", json::object());
+    if (entry.contains("density_floor_ratio")) {
+      const json& floor = entry["density_floor_ratio"];
+      if (!floor.is_number() || !(floor.get<double>() > 0.0 && floor.get<double>() <= 1.0))
+        throw ConfigError(at + "/density_floor_ratio: must be a number in (0, 1] (got " + floor.dump() + ")");
+      material.density_floor_ratio = floor.get<double>();
+    }
     try {
       material.model = registry.create(material.model_name, material.parameters, source + ": /materials/" + std::to_string(k) + "/parameters");
     } catch (const ConfigError& e) {
@@ -655,6 +662,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   settings.density_diffusion = config.at("density_diffusion").get<double>();
   settings.velocity_gradient_correction = config.at("velocity_gradient_correction").get<bool>();
   settings.density_floor_ratio = config.at("density_floor_ratio").get<double>();
+  for (const auto& m : materials) settings.material_density_floor_ratio.push_back(m.density_floor_ratio);
   settings.density_ceiling_ratio = config.at("density_ceiling_ratio").get<double>();
   settings.gravity = {0.0, 0.0, -config.at("gravity_m_s2").get<double>()};
   const int layers = config.contains("wall_layers") ? config.at("wall_layers").get<int>()
@@ -977,10 +985,26 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   const double timed = timings.neighbour_search + timings.deformation + timings.constitutive + timings.walls + timings.momentum +
                        timings.integration;
   const auto share = [&](double seconds) { return timed > 0 ? seconds / timed : 0.0; };
+  // Who ends on the density floor, by material: a share of a few percent marks a run whose
+  // thinning rims the floor shaped (docs/sph.md, "Density bounds").
+  std::vector<std::size_t> at_floor(materials.size(), 0);
+  {
+    const auto& p = solver.particles();
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.kind[i] == sph::ParticleKind::soil && p.density[i] <= solver.density_floor(p.material[i])) ++at_floor[p.material[i]];
+  }
+  std::size_t at_floor_total = 0;
   json material_list = json::array();
-  for (std::size_t k = 0; k < materials.size(); ++k)
+  for (std::size_t k = 0; k < materials.size(); ++k) {
+    at_floor_total += at_floor[k];
     material_list.push_back({{"id", materials[k].id}, {"model", materials[k].model_name}, {"parameters", materials[k].parameters},
-                             {"particles", material_counts[k]}});
+                             {"particles", material_counts[k]},
+                             {"density_floor_ratio",
+                              std::isnan(materials[k].density_floor_ratio) ? settings.density_floor_ratio : materials[k].density_floor_ratio},
+                             {"density_floor_kg_m3", solver.density_floor(k)},
+                             {"particles_at_density_floor_at_end", at_floor[k]}});
+  }
+  const double soil_particle_steps = static_cast<double>(status.steps) * static_cast<double>(soil_count);
 
   json summary = core::summary_header("simulate", context);
   summary.update({
@@ -1013,6 +1037,11 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
         {"wall_corrections", status.wall_corrections},
         {"terrain_corrections", status.terrain_corrections},
         {"density_limited_particle_steps", status.density_limited},
+        {"density_floor",
+         {{"particles_at_end", at_floor_total},
+          {"share_of_particles_at_end", soil_count > 0 ? static_cast<double>(at_floor_total) / static_cast<double>(soil_count) : 0.0},
+          {"share_of_particle_steps_at_a_bound",
+           soil_particle_steps > 0 ? static_cast<double>(status.density_limited) / soil_particle_steps : 0.0}}},
         {"terrain_violations", status.terrain_violations},
         {"off_terrain_particle_steps", status.off_terrain},
         {"departed_particles", status.departed},

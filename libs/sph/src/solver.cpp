@@ -79,9 +79,25 @@ Solver::Solver(Particles particles, std::vector<const material::ConstitutiveMode
     if (std::abs(dot(wall.normal, wall.normal) - 1.0) > 1e-9) throw std::invalid_argument("sph solver: wall normal must be a unit vector");
   if (!(settings_.density_floor_ratio > 0 && settings_.density_floor_ratio <= 1 && settings_.density_ceiling_ratio >= 1))
     throw std::invalid_argument("sph solver: density bounds must bracket the reference density");
+  density_floor_.assign(models_.size(), 0.0);
+  for (std::size_t k = 0; k < models_.size(); ++k) {
+    double ratio = settings_.density_floor_ratio;
+    if (k < settings_.material_density_floor_ratio.size() && !std::isnan(settings_.material_density_floor_ratio[k]))
+      ratio = settings_.material_density_floor_ratio[k];
+    if (!(ratio > 0 && ratio <= 1)) throw std::invalid_argument("sph solver: a material's density floor must be in (0, 1]");
+    if (models_[k] != nullptr) density_floor_[k] = ratio * models_[k]->reference_density();
+  }
   sound_speed_.assign(particles_.size(), 0.0);
   if (settings_.artificial_stress > 0 && !(settings_.particle_spacing > 0))
     throw std::invalid_argument("sph solver: the artificial stress needs the particle spacing");
+}
+
+std::size_t Solver::particles_at_density_floor() const {
+  const auto& p = particles_;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.kind[i] == ParticleKind::soil && p.density[i] <= density_floor_[p.material[i]]) ++count;
+  return count;
 }
 
 void Solver::compute_artificial_stress() {
@@ -775,7 +791,7 @@ double Solver::step() {
       if (p.kind[i] != ParticleKind::soil) continue;
       const double reference = models_[p.material[i]]->reference_density();
       const double updated = p.density[i] + dt * p.density_rate[i];
-      p.density[i] = std::clamp(updated, settings_.density_floor_ratio * reference, settings_.density_ceiling_ratio * reference);
+      p.density[i] = std::clamp(updated, density_floor_[p.material[i]], settings_.density_ceiling_ratio * reference);
       if (p.density[i] != updated) ++limited;
     }
     status_.density_limited += limited;

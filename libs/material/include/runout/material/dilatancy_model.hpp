@@ -34,6 +34,14 @@
 
 namespace runout::material {
 
+/// When the pores of an expanding mixture take in air (docs/model.md, step 2).
+enum class AirEntry {
+  on_expansion,          ///< the paper's Eq. 15: any expansion beyond rho0 is air, m_a = 1 - m_s - m_w
+  at_zero_pore_pressure  ///< the voids stay water-filled (m_a = 0) while u_f < 0; an expansion first
+                         ///< decompresses the pore water through K_m, and air enters once u_f has
+                         ///< reached zero gauge pressure (the cap of Eq. 38)
+};
+
 /// Table 1 of Liang et al. (2017); defaults are the paper's values (SI, tension positive).
 struct DilatancyParameters {
   double initial_solid_fraction = 0.57;      ///< m0 [-]
@@ -54,6 +62,7 @@ struct DilatancyParameters {
   bool dilatancy = true;                     ///< false: tan psi = 0 (the paper's Fig. 5c)
   bool excess_pore_pressure = true;          ///< false: Delta u_f^e = 0 (the paper's Fig. 5d)
   double shear_rate_floor = 1e-6;            ///< [1/s], below it Eq. 39's direction is the trial deviator's
+  AirEntry air_entry = AirEntry::on_expansion;  ///< the paper's Eq. 15 unless chosen otherwise
 };
 
 /// Every quantity the model derives at a point (docs/model.md's list), for output and for tests.
@@ -61,7 +70,7 @@ struct DilatancyDiagnostics {
   double volumetric_strain = 0;        ///< epsilon_v = rho0/rho - 1 (Eq. 12), expansion positive
   double solid_fraction = 0;           ///< m_s (Eq. 13)
   double water_fraction = 0;           ///< m_w (Eq. 14)
-  double air_fraction = 0;             ///< m_a (Eq. 15)
+  double air_fraction = 0;             ///< m_a (Eq. 15, or 0 before air entry under AirEntry::at_zero_pore_pressure)
   double skeleton_bulk_modulus = 0;    ///< K_1 [Pa] (Eq. 19)
   double air_bulk_modulus = 0;         ///< K_a [Pa] (Eq. 21), the absolute pore-air pressure
   double mixture_bulk_modulus = 0;     ///< K_m [Pa] (Eq. 22)

@@ -123,6 +123,10 @@ struct SolverSettings {
   /// a few percent; the dilatancy model's expansion (air entering) stays well inside.
   double density_floor_ratio = 0.5;
   double density_ceiling_ratio = 2.0;
+  /// A floor per material index where given (NaN or a missing entry: density_floor_ratio). A
+  /// dense soil that dilates, or a dry granular mass, may need a floor nearer 1 than a loose
+  /// saturated one (docs/sph.md, "Density bounds").
+  std::vector<double> material_density_floor_ratio;
 };
 
 /// Wall-clock seconds spent in each phase of the steps so far.
@@ -194,6 +198,10 @@ class Solver {
   const Particles& particles() const { return particles_; }
   Particles& particles() { return particles_; }
   const SolverStatus& status() const { return status_; }
+  /// The lowest density a soil particle of material index `material` may reach [kg/m^3].
+  double density_floor(std::size_t material) const { return density_floor_.at(material); }
+  /// Soil particles whose density is now held at their material's floor.
+  std::size_t particles_at_density_floor() const;
   SolverSettings& settings() { return settings_; }
   /// The next step's dt from the current state [s].
   double stable_dt() const;
@@ -268,6 +276,7 @@ class Solver {
   void find_active_walls();
   std::vector<Vec3> positions_at_build_;
   std::vector<double> sound_speed_;
+  std::vector<double> density_floor_;  ///< [kg/m^3] per material index (SolverSettings::material_density_floor_ratio)
   std::vector<material::Matrix3> artificial_stress_;  ///< R per particle
   std::vector<double> density_weight_;                ///< 1 / rho^2 (plain gradient) or 1 / rho (corrected) per particle, for the momentum pass
   std::vector<double> volume_;                        ///< m / rho per particle, for the deformation pass
