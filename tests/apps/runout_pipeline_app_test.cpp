@@ -78,7 +78,12 @@ json small_pipeline(const fs::path& folder) {
             {{"name", "post"}, {"stage", "post"}, {"options", {{"simulate", "{simulate}"}, {"surveyed_outline", "{site}/deposit_outline_reconstructed.gpkg"}}}},
             {{"name", "sweep"},
              {"stage", "sweep"},
-             {"options", {{"stages", {"fill", "simulate", "post"}}, {"parameter", "fill.m0"}, {"values", {0.57, 0.6}}, {"reference", "fill.m0=0.57"}}}}}}};
+             {"options",
+              {{"stages", {"fill", "simulate", "post"}},
+               {"parameter", "fill.m0"},
+               {"values", {0.57, 0.6}},
+               {"reference", "fill.m0=0.57"},
+               {"published", {{"label", "Liang et al. (2017)"}, {"values", {0.57, 0.64}}, {"L_M_m", {960.0, nullptr}}}}}}}}}};
 }
 
 fs::path write_pipeline(const fs::path& path, const json& pipeline) {
@@ -106,7 +111,7 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
   ASSERT_EQ(first.exit_code, 0) << first.errors;
   for (const char* name : {"pipeline.json", "pipeline.log", "report.md", "site/site.json", "terrain/terrain.json", "fill/fill.json",
                            "simulate/simulate.json", "post/post.json", "post/deposit_map.png", "sweep/sweep.csv", "sweep/sweep_L_M.png",
-                           "sweep/fill.m0=0.6/post/post.json"})
+                           "sweep/sweep_peak_kinetic_energy.png", "sweep/fill.m0=0.6/post/post.json"})
     EXPECT_TRUE(fs::exists(folder / "run" / name)) << name;
   for (const auto& [name, status] : statuses(folder / "run")) EXPECT_EQ(status, "ran") << name;
   std::ifstream csv(folder / "run" / "sweep" / "sweep.csv");
@@ -223,8 +228,15 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   p["stages"][5]["options"].erase("parameter");
   p["stages"][5]["options"].erase("values");
   p["stages"][5]["options"].erase("reference");
+  p["stages"][5]["options"].erase("published");
   p["stages"][5]["options"]["cases"] = {{{"label", "dense/1"}, {"set", {{"fill.m0", 0.63}}}}, {{"label", "dense:1"}, {"set", {{"fill.m0", 0.64}}}}};
   expect("same_case_folder", p, {"/stages/5/options/cases/1", "dense_1"});
+  // Published values to plot beside the sweep: lists as long as their values, numbers or null.
+  p = small_pipeline(folder);
+  p["stages"][5]["options"]["published"] = {{"label", "paper"}, {"values", {0.57, 0.64}}, {"L_M_m", {960.0}}};
+  expect("short_published_list", p, {"/stages/5/options/published/L_M_m", "1 entries", "values has 2"});
+  p["stages"][5]["options"]["published"]["L_M_m"] = {960.0, "114"};
+  expect("published_text", p, {"/stages/5/options/published/L_M_m/1", "finite number"});
   expect("bad_set", small_pipeline(folder), {"--set", "no stage named 'fil'"}, {"--set", "fil.m0=0.6"});
   // What only simulate knows (options that need each other, a material's parameters) is
   // checked before the first stage runs too.

@@ -4,6 +4,7 @@
 #include <cairo.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
@@ -165,6 +166,42 @@ TEST(LinePlot, DrawsTheCurveWithinItsAxes) {
   EXPECT_GT(blue, 800u) << "a curve about 1000 px long, 2 px wide";
   plot.series[0].y.assign(101, std::nan(""));
   EXPECT_THROW(runout::post::write_line_plot_png(folder / "nothing.png", plot), std::invalid_argument);
+}
+
+// On a logarithmic axis an exponential, y = 10^(x / 10) over ten decades, is a straight line;
+// on the linear axis it is an elbow. The line is judged by the largest distance of the curve's
+// pixels from their least-squares line.
+TEST(LinePlot, LogarithmicAxisStraightensAnExponential) {
+  const auto folder = runout::test::temp_path("figure_log_plot");
+  runout::post::LinePlot plot;
+  plot.title = "peak E_k";
+  runout::post::PlotSeries series;
+  for (int k = 0; k <= 100; ++k) {
+    series.x.push_back(k);
+    series.y.push_back(std::pow(10.0, k / 10.0));
+  }
+  plot.series.push_back(series);
+  const auto largest_residual = [&](bool log_y) {
+    plot.log_y = log_y;
+    plot.y_from_zero = !log_y;
+    runout::post::write_line_plot_png(folder / "plot.png", plot, 800, 500);
+    const Png png = read_png(folder / "plot.png");
+    std::vector<std::array<double, 2>> points;
+    for (int y = 0; y < png.height; ++y)
+      for (int x = 0; x < png.width; ++x) {
+        const std::uint32_t p = png.at(x, y);
+        if (((p >> 16) & 0xFF) < 40 && ((p >> 8) & 0xFF) > 90 && ((p >> 8) & 0xFF) < 140 && (p & 0xFF) > 150) points.push_back({double(x), double(y)});
+      }
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (const auto& [x, y] : points) sx += x, sy += y, sxx += x * x, sxy += x * y;
+    const double n = static_cast<double>(points.size());
+    const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx), intercept = (sy - slope * sx) / n;
+    double worst = 0;
+    for (const auto& [x, y] : points) worst = std::max(worst, std::abs(y - intercept - slope * x) / std::sqrt(1 + slope * slope));
+    return worst;
+  };
+  EXPECT_LT(largest_residual(true), 3.0) << "px from a straight line";
+  EXPECT_GT(largest_residual(false), 50.0) << "px: the linear axis bends the curve";
 }
 
 }  // namespace

@@ -187,6 +187,10 @@ struct PlannedSweep {
   std::vector<std::string> labels;
   std::vector<json> values;              ///< the parameter's value per case (null for named cases)
   std::optional<std::size_t> reference;  ///< the case the others' errors are measured against
+  /// Published values to draw beside the cases' (a paper's figures): label, parameter values,
+  /// and any of L_M_m, L_M_deposit_m, peak_kinetic_energy_J as lists of the same length (null
+  /// where the source gives none).
+  json published = nullptr;
   std::vector<std::vector<PlannedStage>> cases;
   /// Per case: its overrides leave every stage of the chain as the pipeline's own, so its
   /// results are those stages' (run once, not twice).
@@ -297,7 +301,8 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
       const json& options = entry.at("options");
       check_keys(options, where,
                  {{"stages", json::value_t::array}, {"parameter", json::value_t::string}, {"values", json::value_t::array},
-                  {"cases", json::value_t::array}, {"description", json::value_t::string}, {"reference", json::value_t::string}},
+                  {"cases", json::value_t::array}, {"description", json::value_t::string}, {"reference", json::value_t::string},
+                  {"published", json::value_t::object}},
                  {"stages"});
       if (options.contains("parameter") == options.contains("cases") || options.contains("parameter") != options.contains("values"))
         throw ConfigError(where + ": give either parameter with values, or cases");
@@ -322,6 +327,27 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
           sweep.values.push_back(nullptr);
           sets.push_back(item.at("set"));
         }
+      }
+      if (options.contains("published")) {
+        const json& published = options.at("published");
+        const std::string at = where + "/published";
+        check_keys(published, at,
+                   {{"label", json::value_t::string}, {"source", json::value_t::string}, {"values", json::value_t::array},
+                    {"L_M_m", json::value_t::array}, {"L_M_deposit_m", json::value_t::array},
+                    {"peak_kinetic_energy_J", json::value_t::array}},
+                   {"label", "values"});
+        if (sweep.parameter.empty()) throw ConfigError(at + ": needs a sweep over a numeric parameter");
+        for (const auto& [key, list] : published.items()) {
+          if (!list.is_array()) continue;
+          if (list.size() != published.at("values").size())
+            throw ConfigError(at + "/" + key + ": has " + std::to_string(list.size()) + " entries, values has " +
+                              std::to_string(published.at("values").size()));
+          for (std::size_t k = 0; k < list.size(); ++k)
+            if (!(list[k].is_null() && key != "values") && !(list[k].is_number() && std::isfinite(list[k].get<double>())))
+              throw ConfigError(at + "/" + key + "/" + std::to_string(k) + ": must be a finite number" +
+                                (key == "values" ? "" : " or null") + " (got " + list[k].dump() + ")");
+        }
+        sweep.published = published;
       }
       if (options.contains("reference")) {
         const auto found = std::find(sweep.labels.begin(), sweep.labels.end(), options.at("reference").get<std::string>());
@@ -517,13 +543,32 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
   fs::rename(sweep.folder / "sweep.csv.partial", sweep.folder / "sweep.csv");
   json plots = json::array();
   const auto finite = [](const post::PlotSeries& s) { return std::any_of(s.y.begin(), s.y.end(), [](double v) { return std::isfinite(v); }); };
+  // The published figures, drawn as points only: a paper's values are samples, not a curve.
+  const auto published_series = [&](const char* key, const std::string& what) -> std::optional<post::PlotSeries> {
+    if (sweep.published.is_null() || !sweep.published.contains(key)) return std::nullopt;
+    post::PlotSeries series{sweep.published.at("label").get<std::string>() + ", " + what, {}, {}, true, false};
+    for (std::size_t k = 0; k < sweep.published.at("values").size(); ++k) {
+      const json& y = sweep.published.at(key)[k];
+      if (!y.is_number()) continue;
+      series.x.push_back(sweep.published.at("values")[k].get<double>());
+      series.y.push_back(y.get<double>());
+    }
+    return series;
+  };
   if (!lm.x.empty() && finite(lm)) {
     post::LinePlot plot{"L_M against " + sweep.parameter, sweep.parameter, "L_M [m]", {lm, lm_deposit}, {}, true};
+    if (auto s = published_series("L_M_m", "L_M")) plot.series.push_back(*s);
+    if (auto s = published_series("L_M_deposit_m", "L_M of the deposit")) plot.series.push_back(*s);
     post::write_line_plot_png(sweep.folder / "sweep_L_M.png", plot);
     plots.push_back((sweep.folder / "sweep_L_M.png").string());
   }
   if (!energy.x.empty() && finite(energy)) {
-    post::LinePlot plot{"Peak kinetic energy against " + sweep.parameter, sweep.parameter, "peak E_k [J]", {energy}, {}, true};
+    // Logarithmic: a bifurcation puts the peak energies of two branches orders of magnitude apart.
+    if (!sweep.published.is_null()) energy.label = "this run";
+    post::LinePlot plot{"Peak kinetic energy against " + sweep.parameter, sweep.parameter, "peak E_k [J]", {energy}, {}, false};
+    plot.log_y = std::all_of(energy.y.begin(), energy.y.end(), [](double v) { return !std::isfinite(v) || v > 0.0; });
+    if (auto s = published_series("peak_kinetic_energy_J", "peak E_k")) plot.series.push_back(*s);
+    if (!plot.log_y) plot.y_from_zero = true;
     post::write_line_plot_png(sweep.folder / "sweep_peak_kinetic_energy.png", plot);
     plots.push_back((sweep.folder / "sweep_peak_kinetic_energy.png").string());
   }

@@ -468,7 +468,11 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   write_png(surface.get(), path);
 }
 
-void write_line_plot_png(const std::filesystem::path& path, const LinePlot& plot, int width_px, int height_px) {
+namespace {
+
+/// Draws `plot`; with `log_labels` its y values are already log10 of the data, the y ticks
+/// fall on whole decades and read as powers of ten.
+void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int width_px, int height_px, bool log_labels) {
   double x_low = INFINITY, x_high = -INFINITY, y_low = INFINITY, y_high = -INFINITY;
   for (const auto& s : plot.series) {
     if (s.x.size() != s.y.size()) throw std::invalid_argument("line plot: series '" + s.label + "' has unequal x and y");
@@ -511,8 +515,22 @@ void write_line_plot_png(const std::filesystem::path& path, const LinePlot& plot
   cairo_set_source_rgb(cr, 1, 1, 1);
   cairo_paint(cr);
 
-  const std::vector<double> x_ticks = nice_ticks(x_low, x_high, 6), y_ticks = nice_ticks(y_low, y_high, 6);
-  const TickLabels x_labels = tick_labels(x_ticks), y_labels = tick_labels(y_ticks);
+  const std::vector<double> x_ticks = nice_ticks(x_low, x_high, 6);
+  std::vector<double> y_ticks;
+  TickLabels y_labels;
+  if (log_labels) {
+    const double step = std::max(1.0, std::ceil((y_high - y_low) / 6.0));
+    for (double t = std::ceil(y_low); t <= y_high + 1e-9; t += step) {
+      y_ticks.push_back(t);
+      char label[16];
+      std::snprintf(label, sizeof label, "1e%d", static_cast<int>(t));
+      y_labels.labels.push_back(label);
+    }
+  } else {
+    y_ticks = nice_ticks(y_low, y_high, 6);
+    y_labels = tick_labels(y_ticks);
+  }
+  const TickLabels x_labels = tick_labels(x_ticks);
   cairo_set_line_width(cr, 1);
   for (std::size_t k = 0; k < x_ticks.size(); ++k) {
     cairo_set_source_rgb(cr, 0.88, 0.88, 0.88);
@@ -625,6 +643,22 @@ void write_line_plot_png(const std::filesystem::path& path, const LinePlot& plot
   }
   check_status(cr, path);
   write_png(surface.get(), path);
+}
+
+}  // namespace
+
+void write_line_plot_png(const std::filesystem::path& path, const LinePlot& plot, int width_px, int height_px) {
+  if (!plot.log_y) {
+    draw_line_plot(path, plot, width_px, height_px, false);
+    return;
+  }
+  LinePlot decades = plot;
+  decades.y_from_zero = false;
+  const auto log_or_nan = [](double y) { return y > 0.0 && std::isfinite(y) ? std::log10(y) : std::nan(""); };
+  for (auto& series : decades.series)
+    for (double& y : series.y) y = log_or_nan(y);
+  for (auto& note : decades.notes) note.y = log_or_nan(note.y);
+  draw_line_plot(path, decades, width_px, height_px, true);
 }
 
 }  // namespace runout::post

@@ -62,6 +62,7 @@ struct LinePlot {
   std::vector<PlotSeries> series;
   std::vector<PlotNote> notes;
   bool y_from_zero = true;  ///< include 0 on the y axis (energies, lengths)
+  bool log_y = false;       ///< logarithmic y axis with ticks at powers of ten (non-positive y are left out)
 };
 
 /// Writes `plot` as a PNG of `width_px` x `height_px`.
