@@ -32,6 +32,12 @@ TEST(ShenzhenSite, HonoursThePublishedElevations) {
   for (double y = 0.0; y < 1600.0; y += 0.25)
     steepest = std::max(steepest, std::atan((centreline_elevation(y) - centreline_elevation(y + 0.25)) / 0.25) * 180.0 / std::numbers::pi);
   EXPECT_NEAR(steepest, 21.85, 0.05);
+  // The plain's fall is an option (a probe of the site's assumptions): it moves the plain and
+  // nothing south of the slope's foot, so the fill is the same.
+  EXPECT_NEAR(bedrock_elevation(0, 940, 0.02), 40.0 - 0.02 * (940 - 101), 1e-9);
+  EXPECT_NEAR(bedrock_elevation(0, 101, 0.02), 40.0, 1e-12);
+  for (const double y : {-300.0, -100.0, 0.0, 50.0, 70.0})
+    for (const double x : {0.0, 100.0, 300.0}) EXPECT_EQ(bedrock_elevation(x, y, 0.02), bedrock_elevation(x, y)) << x << ", " << y;
 }
 
 // The fill volume on the 5 m raster of the stage (cell-centre samples), and the analytic

@@ -13,7 +13,6 @@ constexpr double lip_height_m = 17.0;            // Delta_lip: the lip above the
 constexpr double inner_face_length_m = 40.0;     // L_i
 constexpr double outer_slope_length_m = 101.0;   // L_o: largest slope 1.5 * 27 / 101 -> 21.85 deg ("up to 22 deg")
 constexpr double plain_m = 40.0;                 // z_p at the foot of the slope (assumption)
-constexpr double plain_fall = 0.005;             // g_p: the plain falls 0.5 % to the north (assumption)
 constexpr double south_floor_end_m = -158.0;     // y_sw: tuned for a fill of 6.04e6 m^3
 constexpr double south_wall_slope = 0.6;         // k_s
 constexpr double side_wall_slope = 0.8;          // k_w
@@ -38,14 +37,14 @@ double floor_half_width(double y) {
   return gap_half_width_m + gap_widening * y;
 }
 
-double hills(double y) {
+double hills(double y, double plain_fall) {
   return plain_m - plain_fall * std::max(0.0, y - outer_slope_length_m) +
          hill_relief_m * smooth((hill_front_north_m - y) / (hill_front_north_m - hill_front_south_m));
 }
 
 }  // namespace
 
-double centreline_elevation(double y) {
+double centreline_elevation(double y, double plain_fall) {
   if (y < south_floor_end_m) return pit_floor_m + south_wall_slope * (south_floor_end_m - y);
   if (y <= -inner_face_length_m) return pit_floor_m;
   if (y <= 0.0) return pit_floor_m + lip_height_m * smooth((y + inner_face_length_m) / inner_face_length_m);
@@ -53,8 +52,8 @@ double centreline_elevation(double y) {
   return plain_m - plain_fall * (y - outer_slope_length_m);
 }
 
-double bedrock_elevation(double x, double y) {
-  return std::min(hills(y), centreline_elevation(y) + side_wall_slope * std::max(0.0, std::abs(x) - floor_half_width(y)));
+double bedrock_elevation(double x, double y, double plain_fall) {
+  return std::min(hills(y, plain_fall), centreline_elevation(y, plain_fall) + side_wall_slope * std::max(0.0, std::abs(x) - floor_half_width(y)));
 }
 
 double landfill_toe_y() {

@@ -35,6 +35,12 @@ core::OptionSet declare_options() {
       .set_default(0)
       .set_minimum(0.0)
       .set_maximum(20.0);
+  options.add("plain_fall", OptionType::number,
+              "Fall of the plain north of the slope below the lip [-] (an assumption of docs/shenzhen_site.md; a probe of how much "
+              "the plain decides the runout)")
+      .set_default(kDefaultPlainFall)
+      .set_minimum(-0.05)
+      .set_maximum(0.1);
   return options;
 }
 
@@ -84,6 +90,7 @@ class SiteStage final : public core::Stage {
     io::initialise_gdal();
     const double cell = config.at("cell_size_m").get<double>();
     const int terraces = config.at("terraces").get<int>();
+    const double plain_fall = config.at("plain_fall").get<double>();
     const double width = SiteFrame::east - SiteFrame::west, height = SiteFrame::north - SiteFrame::south;
     const double columns = width / cell, rows = height / cell;
     if (std::abs(columns - std::round(columns)) > 1e-9 * columns || std::abs(rows - std::round(rows)) > 1e-9 * rows)
@@ -103,7 +110,7 @@ class SiteStage final : public core::Stage {
       for (int c = 0; c < grid.columns; ++c) {
         // Cell centres in the local frame: each cell holds the surfaces' value at its centre.
         const double x = grid.centre_x(c) - SiteFrame::easting, y = grid.centre_y(r) - SiteFrame::northing;
-        const double b = bedrock_elevation(x, y), t = fill_thickness(x, y, terraces);
+        const double b = bedrock_elevation(x, y, plain_fall), t = fill_thickness(x, y, terraces);
         const std::size_t k = grid.index(c, r);
         bedrock[k] = static_cast<float>(b);
         thickness[k] = static_cast<float>(t);
@@ -114,7 +121,7 @@ class SiteStage final : public core::Stage {
       }
     // The steepest slope along the flow path (x = 0 north of the lip crest), at 0.5 m steps.
     for (double y = 0.0; y < SiteFrame::north; y += 0.5)
-      steepest_deg = std::max(steepest_deg, std::atan((centreline_elevation(y) - centreline_elevation(y + 0.5)) / 0.5) * 180.0 / std::numbers::pi);
+      steepest_deg = std::max(steepest_deg, std::atan((centreline_elevation(y, plain_fall) - centreline_elevation(y + 0.5, plain_fall)) / 0.5) * 180.0 / std::numbers::pi);
     const auto ring = reconstructed_deposit_outline();
     double area = 0.0;
     for (std::size_t k = 0; k < ring.size(); ++k) {
@@ -146,6 +153,7 @@ class SiteStage final : public core::Stage {
                       {"landfill_toe_y_m", landfill_toe_y()},
                       {"lip_crest_m", bedrock_elevation(0, 0)},
                       {"pit_floor_m", bedrock_elevation(0, -100)},
+                      {"plain_at_outline_toe_m", bedrock_elevation(0, 940, plain_fall)},
                       {"steepest_flow_path_slope_deg", steepest_deg},
                       {"outline", {{"vertices", ring.size()}, {"area_m2", area}, {"note", reconstruction_note}}}}}});
     context.log.info("site: fill " + std::to_string(volume / 1e6) + " million m^3 on " + std::to_string(grid.columns) + " x " +

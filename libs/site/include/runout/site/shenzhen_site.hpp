@@ -21,11 +21,14 @@ struct SiteFrame {
   static constexpr double west = -1000.0, east = 1000.0, south = -900.0, north = 1600.0;
 };
 
+/// g_p, the plain's fall to the north [-] (an assumption, docs/shenzhen_site.md section 5).
+inline constexpr double kDefaultPlainFall = 0.005;
+
 /// Elevation [m] of the ground before filling: the pit floor, its walls, the lip, the slope
-/// below it and the plain (docs/shenzhen_site.md section 5).
-double bedrock_elevation(double x, double y);
+/// below it and the plain falling `plain_fall` to the north (docs/shenzhen_site.md section 5).
+double bedrock_elevation(double x, double y, double plain_fall = kDefaultPlainFall);
 /// The centreline profile Zc(y) [m] of the valley floor (x = 0).
-double centreline_elevation(double y);
+double centreline_elevation(double y, double plain_fall = kDefaultPlainFall);
 /// The landfill's top [m] at northing y: planar at 40 % from 46 m up to a flat top at 160 m,
 /// or in `terraces` equal benches (0 = planar) (section 6).
 double landfill_top(double y, int terraces = 0);
