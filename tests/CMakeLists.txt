@@ -54,3 +54,5 @@ runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp apps/runout_fi
   apps/runout_real_dem_rest_test.cpp apps/runout_post_app_test.cpp apps/runout_pipeline_app_test.cpp
   LINK runout::io)
 add_dependencies(app_test runout)
+runout_add_test(shenzhen_bifurcation_test LABEL regression FILES regression/shenzhen_bifurcation_test.cpp LINK runout::io)
+add_dependencies(shenzhen_bifurcation_test runout)
