@@ -192,6 +192,26 @@ TEST(RunoutSimulateApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   config = good;
   config["walls"][0]["slip"] = "sticky";
   expect_error(config, {"/walls/0/slip", "sticky"});
+  // Settings no run can finish (issue 19, item 8): refused before any work, naming the key.
+  config = good;
+  config["end_time_s"] = 1e308;
+  config["snapshot_interval_s"] = 1e307;
+  expect_error(config, {"/end_time_s", "steps", "more than 1e+09"});
+  config = good;
+  config["cfl"] = 1e-300;
+  expect_error(config, {"/end_time_s", "steps", "raise cfl"});
+  config = good;
+  config["snapshot_interval_s"] = 1e-9;
+  expect_error(config, {"/snapshot_interval_s", "snapshots", "at most 1e+05"});
+  config = good;
+  config["domain_min_m"] = {-1e7, -1e7, 0};
+  expect_error(config, {"/domain_min_m", "1000 km"});
+  config = good;
+  config["domain_min_m"] = {-1e308, 0, 0};
+  expect_error(config, {"/domain_min_m", "1000 km"});
+  config = good;
+  config["domain_min_m"] = {-5e3, -5e3, 0};  // 1e6 x 1e6 wall sites a layer at dx 1 cm
+  expect_error(config, {"GB", "coarsen"});
   config = good;
   config["materials"][0]["density_floor_ratio"] = 1.5;
   expect_error(config, {"/materials/0/density_floor_ratio", "(0, 1]"});

@@ -11,6 +11,8 @@ TEST(Progress, FormatsDurationsForPeople) {
   EXPECT_EQ(runout::core::format_duration(185.0), "3 min 05 s");
   EXPECT_EQ(runout::core::format_duration(7800.0), "2 h 10 min");
   EXPECT_EQ(runout::core::format_duration(-1.0), "?");
+  EXPECT_EQ(runout::core::format_duration(86400.0 * 999.0), "23976 h 00 min");
+  EXPECT_EQ(runout::core::format_duration(1e308), "1.16e+303 days") << "not a wrapped-around negative count";
 }
 
 TEST(Log, ParsesLevelsAndRejectsOthers) {

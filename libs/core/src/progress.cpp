@@ -21,6 +21,13 @@ double ProgressReporter::elapsed_s() const {
 std::string format_duration(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   char text[32];
+  // Beyond a thousand days the figure says only that the work cannot finish (a long cannot hold
+  // every double, and 1e308 s printed as a negative count misled a user).
+  constexpr double kThousandDays = 1000.0 * 86400.0;
+  if (seconds >= kThousandDays) {
+    std::snprintf(text, sizeof text, "%.3g days", seconds / 86400.0);
+    return text;
+  }
   const long whole = std::lround(seconds);
   if (whole < 60) std::snprintf(text, sizeof text, "%ld s", whole);
   else if (whole < 3600) std::snprintf(text, sizeof text, "%ld min %02ld s", whole / 60, whole % 60);

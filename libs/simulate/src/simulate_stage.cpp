@@ -1,6 +1,7 @@
 #include "runout/simulate/simulate_stage.hpp"
 
 #include <omp.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -145,6 +146,18 @@ core::OptionSet declare_options() {
 }
 
 /// A material of the scene: its id in the particle file and its model.
+constexpr double kLargestDomainCoordinate = 1e6;  // [m] from the local origin
+constexpr double kMostSnapshots = 1e5;
+constexpr double kMostSteps = 1e9;                 // a run of more steps cannot finish on any machine runout targets
+constexpr double kBytesPerParticle = 1000.0;       // measured 944 B a particle with its lists (docs/benchmarks.md)
+
+/// A number for a message, to four significant digits.
+std::string format_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", value);
+  return text;
+}
+
 struct SceneMaterial {
   std::int32_t id = 0;
   std::string model_name;
@@ -483,18 +496,49 @@ SceneSettings scene_settings(const json& config, const std::string& where, const
   if (config.contains("domain_min_m")) {
     const sph::Box3 domain{vector_of(config.at("domain_min_m"), where + ": /domain_min_m"),
                            vector_of(config.at("domain_max_m"), where + ": /domain_max_m")};
-    for (int d = 0; d < 3; ++d)
+    for (int d = 0; d < 3; ++d) {
       if (!(domain.min[d] < domain.max[d]))
         throw ConfigError(where + ": /domain_max_m: must exceed domain_min_m in every coordinate");
+      // The frame is local (the DEM's origin is subtracted): a landslide domain spans kilometres,
+      // and beyond a thousand the wall lattice could neither be indexed nor held.
+      for (const auto* corner : {&domain.min, &domain.max})
+        if (std::abs((*corner)[d]) > kLargestDomainCoordinate)
+          throw ConfigError(where + (corner == &domain.min ? ": /domain_min_m" : ": /domain_max_m") + ": " +
+                            format_number((*corner)[d]) + " m lies more than 1000 km from the local origin");
+    }
     scene.domain = domain;
   }
   scene.end_time = config.at("end_time_s").get<double>();
   scene.snapshot_interval = config.value("snapshot_interval_s", scene.end_time / 40.0);
   if (scene.snapshot_interval > scene.end_time) throw ConfigError(where + ": /snapshot_interval_s: exceeds end_time_s");
+  if (scene.end_time / scene.snapshot_interval > kMostSnapshots)
+    throw ConfigError(where + ": /snapshot_interval_s: gives " + format_number(scene.end_time / scene.snapshot_interval) +
+                      " snapshots over end_time_s " + format_number(scene.end_time) + " s; at most " + format_number(kMostSnapshots));
   scene.relaxation_time = config.at("relaxation_time_s").get<double>();
   if (config.contains("relaxation_damping_per_s") && scene.relaxation_time == 0.0)
     throw ConfigError(where + ": /relaxation_damping_per_s: only with relaxation_time_s > 0");
   return scene;
+}
+
+/// Refuses a scene whose particles cannot fit in this machine's memory, before any is made: the
+/// soil, plus the wall lattice the plane walls' slabs (each at most a face of the domain) and, made
+/// over the whole domain, the terrain's layers take, at kBytesPerParticle each.
+void check_memory_need(std::size_t soil, std::size_t plane_walls, bool terrain_walls_near_flow, const sph::Box3& domain, double dx,
+                       int layers, const std::string& where) {
+  const double nx = (domain.max[0] - domain.min[0]) / dx + 2.0 * layers, ny = (domain.max[1] - domain.min[1]) / dx + 2.0 * layers,
+               nz = (domain.max[2] - domain.min[2]) / dx + 2.0 * layers;
+  const double largest_face = std::max({nx * ny, ny * nz, nx * nz});
+  double walls = static_cast<double>(plane_walls) * largest_face * layers;
+  if (!terrain_walls_near_flow) walls += nx * ny * layers;
+  const double particles = static_cast<double>(soil) + walls;
+  const double pages = static_cast<double>(sysconf(_SC_PHYS_PAGES)), page = static_cast<double>(sysconf(_SC_PAGE_SIZE));
+  const double memory = pages > 0 && page > 0 ? pages * page : 0.0;
+  const double need = particles * kBytesPerParticle;
+  if (memory > 0.0 && need > 0.8 * memory)
+    throw InputDataError(where + ": " + format_number(static_cast<double>(soil)) + " soil particles and up to " + format_number(walls) +
+                         " wall particles at dx " + format_number(dx) + " m need about " + format_number(need / 1e9) +
+                         " GB, more than this machine's " + format_number(memory / 1e9) +
+                         " GB allow: coarsen the fill's dx_m or shrink the domain");
 }
 
 class SimulateStage final : public core::Stage {
@@ -698,6 +742,27 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     high = std::max(high, input.position[n][2]);
   }
   mean_density /= static_cast<double>(input.size());
+  check_memory_need(input.size(), walls.size(), config.at("terrain_walls") == "near_flow" || !terrain, domain, dx, layers, where);
+  {
+    // The first time step's sound-speed limit, C_cfl h / max(c + |v|), and the steps it
+    // projects: a run that cannot finish (C_cfl 1e-300, an end time of 1e308 s) is refused
+    // before any work. The other limits only shorten the step, so the projection is a floor.
+    double fastest = 0.0;
+    for (std::size_t n = 0; n < input.size(); ++n) {
+      material::MaterialPoint point{particles.stress[n], input.density[n], input.pore_pressure[n]};
+      const Vec3& v = particles.velocity[n];
+      fastest = std::max(fastest, materials[material_index[n]].model->wave_speed(point) + std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+    }
+    const double first_dt = std::min(settings.max_dt, settings.cfl * settings.smoothing_length / fastest);
+    const double projected = (end_time + relaxation_time) / first_dt;
+    if (!(projected <= kMostSteps))
+      throw ConfigError(where + ": /end_time_s: " + format_number(end_time + relaxation_time) + " s at the first time step of " +
+                        format_number(first_dt) + " s is " + (std::isfinite(projected) ? "at least " + format_number(projected) : std::string("countless")) +
+                        " steps, more than " +
+                        format_number(kMostSteps) + " can finish: shorten end_time_s, raise cfl or check the materials' moduli");
+    log.info("simulate: first time step " + format_number(first_dt) + " s (C_cfl h / the fastest wave), at least " +
+             format_number(projected) + " steps to " + format_number(end_time) + " s");
+  }
   const std::size_t plane_wall_count =
       walls.empty() ? 0 : sph::add_plane_wall_particles(particles, walls, domain, dx, layers, mean_density);
   const bool terrain_walls_near_flow = config.at("terrain_walls") == "near_flow";
