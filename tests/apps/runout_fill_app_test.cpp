@@ -86,7 +86,9 @@ TEST(RunoutFillApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   expect_input_error(with({"--top-surface", (s.folder / "low_top.tif").string()}), {"empty"}, out);
   expect_input_error(with({"--thickness", s.thickness.string(), "--dx-m", "0"}), {"/dx_m", "must be > 0"}, out);
   expect_input_error(with({"--thickness", s.thickness.string(), "--dx-m", "-5"}), {"/dx_m", "must be > 0"}, out);
-  expect_input_error(with({"--thickness", s.thickness.string(), "--dx-m", "12"}), {"larger than the thickest part"}, out);
+  expect_input_error(with({"--thickness", s.thickness.string(), "--dx-m", "12"}), {"coarser than the fill", "thickest sample"}, out);
+  // A spacing wider than the source's whole extent samples it nowhere: not "the fill is empty".
+  expect_input_error(with({"--thickness", s.thickness.string(), "--dx-m", "1e308"}), {"dx_m", "wider than the source's plan extent"}, out);
   expect_input_error(with({"--thickness", (s.folder / "far.tif").string()}), {"far.tif", "does not overlap the terrain"}, out);
   expect_input_error(with({"--thickness", (s.folder / "mars.tif").string()}), {"mars.tif", "cannot be reprojected"}, out);
   expect_input_error(with({"--source-polygon", (s.folder / "far.geojson").string(), "--depth-m", "5"}),

@@ -33,6 +33,16 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
   const long long j0 = static_cast<long long>(std::floor(input.min_y / dx));
   const long long j1 = static_cast<long long>(std::ceil(input.max_y / dx));
   statistics = FillStatistics{};
+  // A spacing wider than the source's whole plan extent samples it nowhere (or once, by
+  // chance): say so, not that the fill is empty.
+  const double extent = std::max(input.max_x - input.min_x, input.max_y - input.min_y);
+  if (!(dx < extent)) {
+    std::ostringstream message;
+    message << "fill: dx_m = " << dx << " m is wider than the source's plan extent (" << input.max_x - input.min_x << " m x "
+            << input.max_y - input.min_y << " m); use a spacing of a fraction of the fill's thickness";
+    throw InputDataError(message.str());
+  }
+  double thickest_sample = 0.0;  // [m], the largest top - base at any sample point
 
   // Pass 1: the columns and their thickness.
   std::vector<Column> columns;
@@ -55,6 +65,7 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
             continue;
           }
           if (top > bottom) {
+            thickest_sample = std::max(thickest_sample, top - bottom);
             if (filled == 0) first_filled = {x, y};
             sum += top - bottom;
             filled_x += x;
@@ -109,8 +120,9 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
   if (columns.empty()) throw InputDataError("fill: the fill is empty (the top surface is nowhere above the base)");
   if (statistics.max_thickness_m < dx) {
     std::ostringstream message;
-    message << "fill: dx_m = " << dx << " m is larger than the thickest part of the fill (" << statistics.max_thickness_m
-            << " m); use a smaller spacing";
+    message << "fill: dx_m = " << dx << " m is coarser than the fill: sampled every " << dx / s << " m (sub_samples " << s
+            << " a column side), its thickest sample is " << thickest_sample << " m and its thickest column, the mean over a "
+            << dx << " m cross-section, " << statistics.max_thickness_m << " m; use a spacing below the fill's thickness";
     throw InputDataError(message.str());
   }
 
