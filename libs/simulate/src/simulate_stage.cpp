@@ -867,12 +867,24 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   };
 
   auto last_checkpoint = Clock::now();
+  double last_checkpoint_time = resumed_state ? resumed_state->status.time : -1.0;  // [s] of simulated time; < 0: none
   const double checkpoint_interval = config.at("checkpoint_interval_s").get<double>();
   const auto write_checkpoint = [&](const sph::Solver& solver) {
     write_atomically(checkpoint_path, [&](const fs::path& path) {
       io::write_checkpoint_hdf5(path, solver.state(), version_line(), progress_json(progress, fingerprint, threads).dump());
     });
     last_checkpoint = Clock::now();
+    last_checkpoint_time = solver.status().time;
+  };
+  // What a failure leaves to resume from, for its message: a checkpoint only once one was written.
+  const auto checkpoint_note = [&]() {
+    std::ostringstream note;
+    if (last_checkpoint_time >= 0.0 && fs::exists(checkpoint_path))
+      note << "; the last checkpoint (t = " << last_checkpoint_time << " s) is kept in " << work.string();
+    else
+      note << "; no checkpoint was written yet (one is written every checkpoint_interval_s = " << checkpoint_interval
+           << " s of wall time)";
+    return note.str();
   };
   double stepping_seconds = 0.0, first_dt = 0.0;
   std::uint64_t soil_steps = 0;
@@ -901,8 +913,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
                 << " s, first " << first_dt << " s), limited by " << limit.limit << " at particle " << q.id[i] << " at "
                 << format_point({q.position[i][0] + input.origin[0], q.position[i][1] + input.origin[1], q.position[i][2] + input.origin[2]})
                 << " (its state after the step: speed " << magnitude(q.velocity[i]) << " m/s, acceleration " << magnitude(q.acceleration[i]) << " m/s^2, density "
-                << q.density[i] << " kg/m^3, mean stress " << q.stress[i].trace() / 3.0 << " Pa); the last checkpoint is kept in "
-                << work.string();
+                << q.density[i] << " kg/m^3, mean stress " << q.stress[i].trace() / 3.0 << " Pa)" << checkpoint_note();
         throw Error(message.str());
       }
       if (!std::isfinite(status.kinetic_energy) || !(status.dt > 0)) {
@@ -911,7 +922,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
         message << "simulate: the solution diverged in the " << phase << " phase at step " << status.steps << " (t = " << status.time
                 << " s)";
         if (bad) message << ", particle " << solver.particles().id[*bad];
-        message << "; lower cfl or check the materials; the last checkpoint is kept in " << work.string();
+        message << "; lower cfl or check the materials" << checkpoint_note();
         throw Error(message.str());
       }
       char detail[160];
