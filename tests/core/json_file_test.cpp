@@ -40,3 +40,26 @@ TEST(JsonFile, ANumberBeyondDoubleAndBrokenTextNameTheFile) {
 }
 
 }  // namespace
+
+namespace {
+
+// Command-line JSON (`--set key=[[...]]`) has the same depth bound as a file, and an error that
+// quotes a user's value stays one short line however long the value.
+TEST(JsonFile, CommandLineTextIsBoundedAndQuotedShort) {
+  const int depth = 100000;
+  try {
+    runout::core::parse_json_text(std::string(depth, '[') + std::string(depth, ']'), "--set 'simulate.walls'");
+    ADD_FAILURE() << "a 100,000-deep array must be refused";
+  } catch (const runout::InputDataError& error) {
+    EXPECT_NE(std::string(error.what()).find("--set 'simulate.walls': nested deeper than 64 levels"), std::string::npos) << error.what();
+  }
+  EXPECT_FALSE(runout::core::parse_json_text("fifty", "--set 'fill.dx_m'").has_value()) << "not JSON: taken as text by the caller";
+  EXPECT_EQ(*runout::core::parse_json_text("[1, 2]", "--set 'x.y'"), nlohmann::json({1, 2}));
+  const std::string long_text(20'000'000, 'x');
+  const std::string quoted = runout::core::abbreviated(long_text);
+  EXPECT_LT(quoted.size(), 200u);
+  EXPECT_NE(quoted.find("(20000000 characters)"), std::string::npos);
+  EXPECT_EQ(runout::core::abbreviated("short"), "short");
+}
+
+}  // namespace

@@ -35,6 +35,27 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
   }
 }
 
+std::string abbreviated(const std::string& text, std::size_t most) {
+  if (text.size() <= most) return text;
+  return text.substr(0, most) + "... (" + std::to_string(text.size()) + " characters)";
+}
+
+std::optional<nlohmann::json> parse_json_text(const std::string& text, const std::string& what) {
+  const auto bound_depth = [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+    if (depth > kMaxJsonDepth) throw TooDeep{};
+    return true;
+  };
+  try {
+    nlohmann::json value = nlohmann::json::parse(text, bound_depth, false);
+    if (value.is_discarded()) return std::nullopt;
+    return value;
+  } catch (const TooDeep&) {
+    throw InputDataError(what + ": nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;
+  }
+}
+
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) {
   std::ofstream stream(path);
   stream << value.dump(2) << '\n';

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
 
 namespace runout::core {
 
@@ -124,19 +125,19 @@ nlohmann::json OptionSet::parse_text(const OptionSpec& spec, std::string_view te
     case OptionType::boolean:
       if (text == "true" || text == "1" || text == "yes" || text == "on") return true;
       if (text == "false" || text == "0" || text == "no" || text == "off") return false;
-      throw ConfigError(where + ": '" + std::string(text) + "' is not a boolean (true/false)");
+      throw ConfigError(where + ": '" + abbreviated(std::string(text)) + "' is not a boolean (true/false)");
     case OptionType::integer: {
       long long value = 0;
       const auto [end, code] = std::from_chars(text.data(), text.data() + text.size(), value);
       if (code != std::errc() || end != text.data() + text.size())
-        throw ConfigError(where + ": '" + std::string(text) + "' is not an integer");
+        throw ConfigError(where + ": '" + abbreviated(std::string(text)) + "' is not an integer");
       return value;
     }
     case OptionType::number: {
       double value = 0.0;
       const auto [end, code] = std::from_chars(text.data(), text.data() + text.size(), value);
       if (code != std::errc() || end != text.data() + text.size() || !std::isfinite(value))
-        throw ConfigError(where + ": '" + std::string(text) + "' is not a finite number");
+        throw ConfigError(where + ": '" + abbreviated(std::string(text)) + "' is not a finite number");
       return value;
     }
     case OptionType::string:
@@ -144,10 +145,10 @@ nlohmann::json OptionSet::parse_text(const OptionSpec& spec, std::string_view te
     case OptionType::array:
     case OptionType::object: {
       // Structured values come as JSON text on the command line.
-      nlohmann::json value = nlohmann::json::parse(text, nullptr, false);
-      if (value.is_discarded() || !has_type(value, spec.type))
-        throw ConfigError(where + ": '" + std::string(text) + "' is not a JSON " + json_type_name(spec.type));
-      return value;
+      const std::optional<nlohmann::json> value = parse_json_text(std::string(text), where);
+      if (!value || !has_type(*value, spec.type))
+        throw ConfigError(where + ": '" + abbreviated(std::string(text)) + "' is not a JSON " + json_type_name(spec.type));
+      return *value;
     }
   }
   return std::string(text);

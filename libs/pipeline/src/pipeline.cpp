@@ -114,10 +114,10 @@ std::tuple<std::string, std::string, json> parse_override(const std::string& tex
   const auto equals = text.find('=');
   const auto dot = text.find('.');
   if (equals == std::string::npos || dot == std::string::npos || dot > equals || dot == 0 || dot + 1 == equals)
-    throw ConfigError("--set '" + text + "': expected stage.key=value");
+    throw ConfigError("--set '" + core::abbreviated(text) + "': expected stage.key=value");
   const std::string value_text = text.substr(equals + 1);
-  json value = json::parse(value_text, nullptr, false);
-  if (value.is_discarded()) value = value_text;
+  const std::optional<json> parsed = core::parse_json_text(value_text, "--set '" + text.substr(0, equals) + "'");
+  const json value = parsed ? *parsed : json(value_text);
   return {text.substr(0, dot), text.substr(dot + 1, equals - dot - 1), value};
 }
 
@@ -342,10 +342,12 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
           if (list.size() != published.at("values").size())
             throw ConfigError(at + "/" + key + ": has " + std::to_string(list.size()) + " entries, values has " +
                               std::to_string(published.at("values").size()));
-          for (std::size_t k = 0; k < list.size(); ++k)
-            if (!(list[k].is_null() && key != "values") && !(list[k].is_number() && std::isfinite(list[k].get<double>())))
-              throw ConfigError(at + "/" + key + "/" + std::to_string(k) + ": must be a finite number" +
-                                (key == "values" ? "" : " or null") + " (got " + list[k].dump() + ")");
+          for (std::size_t entry = 0; entry < list.size(); ++entry) {
+            const json& item = list[entry];
+            if (!(item.is_null() && key != "values") && !(item.is_number() && std::isfinite(item.get<double>())))
+              throw ConfigError(at + "/" + key + "/" + std::to_string(entry) + ": must be a finite number" +
+                                (key == "values" ? "" : " or null") + " (got " + core::abbreviated(item.dump()) + ")");
+          }
         }
         sweep.published = published;
       }
