@@ -342,10 +342,10 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
           if (list.size() != published.at("values").size())
             throw ConfigError(at + "/" + key + ": has " + std::to_string(list.size()) + " entries, values has " +
                               std::to_string(published.at("values").size()));
-          for (std::size_t entry = 0; entry < list.size(); ++entry) {
-            const json& item = list[entry];
+          for (std::size_t position = 0; position < list.size(); ++position) {
+            const json& item = list[position];
             if (!(item.is_null() && key != "values") && !(item.is_number() && std::isfinite(item.get<double>())))
-              throw ConfigError(at + "/" + key + "/" + std::to_string(entry) + ": must be a finite number" +
+              throw ConfigError(at + "/" + key + "/" + std::to_string(position) + ": must be a finite number" +
                                 (key == "values" ? "" : " or null") + " (got " + core::abbreviated(item.dump()) + ")");
           }
         }
