@@ -117,6 +117,11 @@ TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--tolerance-m", "half", "-o", out.string()},
                      {"--tolerance_m", "not a finite number"}, out);
   expect_input_error({"terrain", "-o", out.string()}, {"give a dem, contours, or both"}, out);
+  // A working CRS not in metres (issue 19, item 6): degrees, and US survey feet.
+  expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--target-epsg", "4326", "-o", out.string()},
+                     {"/target_epsg", "EPSG:4326", "in degrees", "projected CRS in metres"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--target-epsg", "2229", "-o", out.string()},
+                     {"/target_epsg", "EPSG:2229", "foot"}, out);
 }
 
 TEST(RunoutApp, BadContoursGiveOneLineErrorsAndNoOutput) {

@@ -17,6 +17,7 @@
 #include "runout/io/particle_file.hpp"
 #include "runout/io/terrain_file.hpp"
 #include "runout_test_config.hpp"
+#include "runout/io/crs.hpp"
 #include "support.hpp"
 
 namespace {
@@ -393,6 +394,11 @@ TEST(RunoutSimulateApp, BadTerrainInputsGiveOneLineErrors) {
   expect_error(config, {"/weakening_speed_m_s"});
   config.erase("terrain");
   expect_error(config, {"terrain or walls"});
+  // Particles filled in one CRS on a terrain of another (issue 19, item 6).
+  auto particles = runout::io::read_particles_hdf5(folder / "particles.h5");
+  particles.crs_wkt = runout::io::crs_wkt_from_epsg(32649);
+  runout::io::write_particles_hdf5(folder / "utm49.h5", particles, "test");
+  expect_error(terrain_config(folder / "utm49.h5", terrain, out), {"utm49.h5", "UTM zone 49N", "UTM zone 33N", "fill the particles on this terrain"});
 }
 
 }  // namespace

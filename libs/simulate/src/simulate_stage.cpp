@@ -22,6 +22,7 @@
 #include "runout/core/units.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/checkpoint_file.hpp"
+#include "runout/io/crs.hpp"
 #include "runout/io/particle_file.hpp"
 #include "runout/io/terrain_file.hpp"
 #include "runout/io/vtk_writer.hpp"
@@ -636,6 +637,9 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     for (int d = 0; d < 2; ++d)
       if (std::abs(mesh.origin[d] - input.origin[d]) > 1e-6)
         throw InputDataError(in_file + ": its origin differs from " + in_terrain + "'s (fill the particles on this terrain)");
+    if (!input.crs_wkt.empty() && !mesh.crs_wkt.empty() && !io::same_crs(input.crs_wkt, mesh.crs_wkt))
+      throw InputDataError(in_file + ": its CRS '" + io::describe_crs(input.crs_wkt).name + "' is not " + in_terrain + "'s '" +
+                           io::describe_crs(mesh.crs_wkt).name + "' (fill the particles on this terrain)");
     try {
       terrain.emplace(mesh.vertices, mesh.triangles, domain);
     } catch (const std::invalid_argument& e) {

@@ -119,6 +119,17 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   if (config.contains("refine_tolerance_m") && !refine_path)
     throw ConfigError(where + ": /refine_tolerance_m: given without a refine polygon");
   if (config.contains("cell_size_m") && !dem_path) throw ConfigError(where + ": /cell_size_m: needs a dem");
+  if (config.contains("target_epsg")) {
+    // Every later stage measures in metres (dx, depths, speeds): a CRS in degrees or feet
+    // would make a 20 m spacing 20 degrees (a fill of 66 million particles weighing a kilogram).
+    const int code = config.at("target_epsg").get<int>();
+    const io::CrsInfo info = io::describe_crs(io::crs_wkt_from_epsg(code));
+    if (!info.projected || std::abs(info.linear_unit_m - 1.0) > 1e-12)
+      throw ConfigError(where + ": /target_epsg: EPSG:" + std::to_string(code) + " '" + info.name + "' is " +
+                        (info.geographic ? std::string("in degrees") : "in " + info.linear_unit_name) +
+                        "; runout works in metres: give a projected CRS in metres, such as the site's UTM zone (EPSG:326zz north, "
+                        "327zz south)");
+  }
   const double tolerance_m = config.at("tolerance_m").get<double>();
   const double refine_tolerance_m = config.value("refine_tolerance_m", tolerance_m);
   const fs::path output = config.at("output").get<std::string>();
