@@ -4,6 +4,7 @@
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -151,10 +152,25 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   }
   if (data.features.empty()) throw InputDataError(where + ": has no features with geometry");
 
+  // Projected numbers in a file read as degrees: GeoJSON without a "crs" member is WGS 84 by
+  // RFC 7946, and UTM eastings there are no longitudes. Say so, naming the file.
+  if (describe_crs(data.crs_wkt).geographic)
+    for (const auto& feature : data.features)
+      for (const auto& part : feature.parts)
+        for (const auto& p : part)
+          if (!(std::abs(p[0]) <= 360.0 && std::abs(p[1]) <= 90.0))
+            throw InputDataError(where + ": its CRS '" + describe_crs(data.crs_wkt).name + "' is in degrees, but feature " +
+                                 std::to_string(feature.feature_id) + " has the point (" + std::to_string(p[0]) + ", " +
+                                 std::to_string(p[1]) + "), which is no longitude and latitude; declare the file's CRS (GeoJSON "
+                                 "without a \"crs\" member is WGS 84), or save it as a GeoPackage with its CRS");
   if (!options.target_crs_wkt.empty() && !same_crs(data.crs_wkt, options.target_crs_wkt)) {
-    const CoordinateTransform transform(data.crs_wkt, options.target_crs_wkt);
-    for (auto& feature : data.features)
-      for (auto& part : feature.parts) transform.apply(part);
+    try {
+      const CoordinateTransform transform(data.crs_wkt, options.target_crs_wkt);
+      for (auto& feature : data.features)
+        for (auto& part : feature.parts) transform.apply(part);
+    } catch (const InputDataError& error) {
+      throw InputDataError(where + ": " + error.what());
+    }
     data.crs_wkt = options.target_crs_wkt;
   }
   return data;
