@@ -110,6 +110,17 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   EXPECT_EQ(f["deposit"]["outline_polygons"], 1);
   EXPECT_NEAR(f["peak_kinetic_energy"]["kinetic_energy_J"].get<double>(), 2.5e9, 1.0);
   EXPECT_NEAR(f["peak_speed"]["time_s"].get<double>(), 5.0, 1e-12);
+  EXPECT_TRUE(f["rest"]["at_rest"].get<bool>()) << "E_k ends at 0";
+
+  // A flow still moving at the end (46 m/s, 30% of its peak E_k) is said to be one (issue 19, item 11).
+  std::ofstream(run / "energy.csv") << "time_s,kinetic_energy_J,max_speed_m_s\n0,0,0\n5,2.5e9,12\n10,1e9,30\n20,7.5e8,46\n";
+  const auto moving = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "moving").string()});
+  ASSERT_EQ(moving.exit_code, 0) << moving.errors;
+  const auto rest = json::parse(std::ifstream(folder / "moving" / "post.json"))["figures"]["rest"];
+  EXPECT_FALSE(rest["at_rest"].get<bool>());
+  EXPECT_NEAR(rest["final_to_peak_kinetic_energy"].get<double>(), 0.3, 1e-12);
+  EXPECT_EQ(rest["final_max_speed_m_s"].get<double>(), 46.0);
+  EXPECT_NE(moving.errors.find("has not come to rest at t = 20 s"), std::string::npos) << moving.errors;
 
   // The GeoTIFF with GDAL's reader: CRS intact, volume = particle volume within 1%.
   GDALAllRegister();

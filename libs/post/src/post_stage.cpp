@@ -62,6 +62,9 @@ core::OptionSet declare_options() {
   return options;
 }
 
+/// The largest final kinetic energy, as a share of the peak, of a flow post calls at rest.
+constexpr double kRestEnergyShare = 0.01;
+
 /// The E_k(t) samples of simulate's energy.csv: time, kinetic energy, largest speed.
 std::vector<std::array<double, 3>> read_energy(const fs::path& path) {
   std::ifstream file(path);
@@ -509,6 +512,24 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
     if (!csv) throw Error("post: cannot write field_statistics.csv");
   }
   const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
+  // Whether the flow has come to rest by the end (issue 19, item 11): the deposit maps are of the
+  // last snapshot, which is a deposit only once the kinetic energy has fallen to a small part of
+  // its peak. The bound, 1% of the peak, is a convention of this project (the paper's runs end at
+  // 0.2% or less, docs/shenzhen.md); the largest speed is given beside it, since a few thrown
+  // particles can keep it high in a deposit at rest.
+  const double final_energy_share = peak_energy[1] > 0 ? energy.back()[1] / peak_energy[1] : 0.0;
+  const bool at_rest = final_energy_share <= kRestEnergyShare;
+  const json rest = {{"final_to_peak_kinetic_energy", final_energy_share},
+                     {"final_max_speed_m_s", energy.back()[2]},
+                     {"bound_final_to_peak", kRestEnergyShare},
+                     {"at_rest", at_rest}};
+  if (!at_rest) {
+    std::ostringstream warning;
+    warning << "post: the flow has not come to rest at t = " << energy.back()[0] << " s (E_k " << 100.0 * final_energy_share
+            << "% of its peak, largest speed " << energy.back()[2]
+            << " m/s): the maps show where it is then, not its deposit; run simulate longer";
+    log.warning(warning.str());
+  }
   json summary = core::summary_header("post", context);
   summary.update(
       {{"inputs", {{"simulate", run.string()}, {"start_particles", start_path.string()}, {"particles", end.size()}}},
@@ -540,6 +561,7 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
          {"peak_kinetic_energy", {{"kinetic_energy_J", peak_energy[1]}, {"time_s", peak_energy[0]}}},
          {"peak_speed", {{"speed_m_s", peak_speed[2]}, {"time_s", peak_speed[0]}}},
          {"final_kinetic_energy_J", energy.back()[1]},
+         {"rest", rest},
          {"final_field_bands", final_field_names},
          {"over_time", {{"snapshots", frames.size()}, {"max_thickness_m", thickest_ever}, {"max_cell_speed_m_s", fastest_cell}}},
          {"comparison", comparison}}}});
