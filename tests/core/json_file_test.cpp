@@ -13,7 +13,8 @@ namespace fs = std::filesystem;
 
 /// The InputDataError message read_json_file gives for `text`, or "" if it parses.
 std::string error_for(const std::string& name, const std::string& text) {
-  const fs::path file = runout::test::temp_path("json_file") / name;
+  // A folder per file: CTest runs these tests in parallel, and temp_path empties its folder.
+  const fs::path file = runout::test::temp_path("json_file_" + fs::path(name).stem().string()) / name;
   std::ofstream(file) << text;
   try {
     runout::core::read_json_file(file);
