@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -101,6 +103,12 @@ TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   runout::test::write_test_geotiff(folder / "no_crs.tif", grid, 0, slope);
   runout::test::write_test_geotiff(folder / "all_nodata.tif", grid, 32633, slope, [](double, double) { return true; });
   std::ofstream(folder / "not_a_raster.tif") << "elevation,1,2,3\n";
+  // Implausible values without a declared NoData (issue 19, item 11): a 1e30 marker, NaN holes.
+  const double x_marked = grid.centre_x(3), y_marked = grid.centre_y(4);
+  runout::test::write_test_geotiff(folder / "marker.tif", grid, 32633,
+                                   [&](double x, double y) { return x == x_marked && y == y_marked ? 1e30 : slope(x, y); });
+  runout::test::write_test_geotiff(folder / "nan_holes.tif", grid, 32633,
+                                   [&](double x, double y) { return x < x_marked ? std::nan("") : slope(x, y); });
 
   expect_input_error({"terrain", "--dem", (folder / "missing.tif").string(), "-o", out.string()},
                      {"missing.tif", "file not found"}, out);
@@ -117,6 +125,10 @@ TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--tolerance-m", "half", "-o", out.string()},
                      {"--tolerance_m", "not a finite number"}, out);
   expect_input_error({"terrain", "-o", out.string()}, {"give a dem, contours, or both"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "marker.tif").string(), "-o", out.string()},
+                     {"marker.tif", "column 3, row 4", "beyond any height on Earth", "NoData"}, out);
+  expect_input_error({"terrain", "--dem", (folder / "nan_holes.tif").string(), "-o", out.string()},
+                     {"nan_holes.tif", "cells are NaN but the raster declares no NoData"}, out);
   // A working CRS not in metres (issue 19, item 6): degrees, and US survey feet.
   expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--target-epsg", "4326", "-o", out.string()},
                      {"/target_epsg", "EPSG:4326", "in degrees", "projected CRS in metres"}, out);

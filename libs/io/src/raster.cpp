@@ -71,6 +71,11 @@ DatasetPtr warp(GDALDataset* source, const std::string& target_wkt, std::optiona
 
 }  // namespace
 
+/// |height| [m] beyond which a raster value is taken for a missing-cell marker, not a height:
+/// the Earth's relief spans -11 km to 9 km, and a thickness or a DEM of another body stays well
+/// inside 100 km.
+constexpr double kLargestPlausibleHeightM = 1e5;
+
 Raster read_elevation_raster(const fs::path& path, const std::string& role, const RasterReadOptions& options,
                              RasterProvenance* provenance) {
   initialise_gdal();
@@ -203,14 +208,29 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   const double nodata = band->GetNoDataValue(&has_nodata);
   const float nodata_float = static_cast<float>(nodata);
   const float scale_to_m = static_cast<float>(*scale);
-  for (float& value : raster.values) {
+  // Plausibility (issue 19, item 11): a NaN the raster does not declare as NoData, or a value
+  // beyond any height on Earth (1e30 for a missing cell), would silently drop or distort cells.
+  const bool nan_declared = has_nodata && std::isnan(nodata);
+  std::size_t undeclared_nan = 0;
+  for (std::size_t k = 0; k < raster.values.size(); ++k) {
+    float& value = raster.values[k];
     if (!std::isfinite(value) || (has_nodata && (value == nodata_float || static_cast<double>(value) == nodata))) {
+      if (std::isnan(value) && !nan_declared) ++undeclared_nan;
       value = std::numeric_limits<float>::quiet_NaN();
       ++report.nodata_cells;
     } else {
       value *= scale_to_m;
+      if (std::abs(value) > kLargestPlausibleHeightM) {
+        const std::size_t column = k % static_cast<std::size_t>(raster.grid.columns), row = k / static_cast<std::size_t>(raster.grid.columns);
+        throw InputDataError(where + ": cell (column " + std::to_string(column) + ", row " + std::to_string(row) + ") holds " +
+                             std::to_string(value) + " m, beyond any height on Earth; declare the raster's NoData value " +
+                             "(gdal_edit.py -a_nodata) if it marks missing cells");
+      }
     }
   }
+  if (undeclared_nan > 0)
+    throw InputDataError(where + ": " + std::to_string(undeclared_nan) + " cells are NaN but the raster declares no NoData " +
+                         "value; declare NaN as NoData (gdal_edit.py -a_nodata nan) if they mark missing cells, or fill them");
   const CrsInfo working_crs = describe_crs(raster.crs_wkt);
   report.crs_name = working_crs.name;
   report.epsg = working_crs.epsg;
