@@ -151,6 +151,9 @@ TEST(RunoutApp, BadContoursGiveOneLineErrorsAndNoOutput) {
                             "," + line(30, "[[300000,4000100],[300100,4000120]]"));
   write("mutual.geojson", line(10, "[[300000,4000000],[300100,4000000]]") + "," + line(20, "[[300000,4000050],[300100,3999990]]"));
   write("self.geojson", line(10, "[[300000,4000000],[300100,4000100],[300100,4000000],[300000,4000100]]"));
+  // A contour at 1e308 m (issue 19, item 11): a missing-value marker, not a height.
+  write("marker.geojson", line(10, "[[300000,4000000],[300100,4000000]]") + "," +
+                              R"({"type":"Feature","properties":{"ELEV":1e308},"geometry":{"type":"LineString","coordinates":[[300000,4000050],[300100,4000060]]}})");
 
   expect_input_error({"terrain", "--contours", (folder / "good.geojson").string(), "--contour-elevation-field", "height",
                       "-o", out.string()},
@@ -163,6 +166,9 @@ TEST(RunoutApp, BadContoursGiveOneLineErrorsAndNoOutput) {
   expect_input_error({"terrain", "--contours", (folder / "self.geojson").string(), "--contour-elevation-field", "ELEV",
                       "-o", out.string()},
                      {"self.geojson", "crosses itself"}, out);
+  expect_input_error({"terrain", "--contours", (folder / "marker.geojson").string(), "--contour-elevation-field", "ELEV",
+                      "-o", out.string()},
+                     {"marker.geojson", "feature 1", "beyond any height on Earth"}, out);
   // The good file works.
   const auto result = run_runout({"terrain", "--contours", (folder / "good.geojson").string(), "--contour-elevation-field",
                                   "ELEV", "-o", out.string()});

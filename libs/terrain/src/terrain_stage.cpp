@@ -100,6 +100,10 @@ class TerrainStage final : public core::Stage {
   core::OptionSet options_;
 };
 
+/// |elevation| [m] beyond which a contour or spot height is a missing-value marker, not a
+/// height (the raster reader's bound: the Earth's relief spans -11 km to 9 km).
+constexpr double kLargestPlausibleHeightM = 1e5;
+
 json TerrainStage::run(const json& raw_config, core::RunContext& context) const {
   core::Log& log = context.log;
   const auto start = std::chrono::steady_clock::now();
@@ -204,6 +208,9 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
       if (!std::isfinite(*feature.value))
         throw InputDataError("contours '" + *contours_path + "': feature " + std::to_string(feature.feature_id) +
                              " has a non-finite elevation");
+      if (std::abs(*feature.value) > kLargestPlausibleHeightM)
+        throw InputDataError("contours '" + *contours_path + "': feature " + std::to_string(feature.feature_id) + " has the elevation " +
+                             std::to_string(*feature.value) + " m, beyond any height on Earth (a missing-value marker?)");
       for (auto& part : feature.parts) {
         for (auto& point : part) point[2] = *feature.value;
         if (!tidy(part)) {
@@ -256,8 +263,9 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
       for (const auto& part : feature.parts) {
         auto point = part[0];
         if (feature.value) point[2] = *feature.value;
-        if (!std::isfinite(point[2]))
-          throw InputDataError("spot_heights '" + *path + "': feature " + std::to_string(feature.feature_id) + " has a non-finite height");
+        if (!std::isfinite(point[2]) || std::abs(point[2]) > kLargestPlausibleHeightM)
+          throw InputDataError("spot_heights '" + *path + "': feature " + std::to_string(feature.feature_id) + " has the height " +
+                               std::to_string(point[2]) + " m, not finite or beyond any height on Earth");
         spot_heights.push_back(point);
       }
     }
