@@ -103,7 +103,7 @@ TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   runout::test::write_test_geotiff(folder / "no_crs.tif", grid, 0, slope);
   runout::test::write_test_geotiff(folder / "all_nodata.tif", grid, 32633, slope, [](double, double) { return true; });
   std::ofstream(folder / "not_a_raster.tif") << "elevation,1,2,3\n";
-  // Implausible values without a declared NoData (issue 19, item 11): a 1e30 marker, NaN holes.
+  // Implausible values without a declared NoData: a 1e30 marker, NaN holes.
   const double x_marked = grid.centre_x(3), y_marked = grid.centre_y(4);
   runout::test::write_test_geotiff(folder / "marker.tif", grid, 32633,
                                    [&](double x, double y) { return x == x_marked && y == y_marked ? 1e30 : slope(x, y); });
@@ -129,7 +129,7 @@ TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
                      {"marker.tif", "column 3, row 4", "beyond any height on Earth", "NoData"}, out);
   expect_input_error({"terrain", "--dem", (folder / "nan_holes.tif").string(), "-o", out.string()},
                      {"nan_holes.tif", "cells are NaN but the raster declares no NoData"}, out);
-  // A working CRS not in metres (issue 19, item 6): degrees, and US survey feet.
+  // A working CRS not in metres: degrees, and US survey feet.
   expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--target-epsg", "4326", "-o", out.string()},
                      {"/target_epsg", "EPSG:4326", "in degrees", "projected CRS in metres"}, out);
   expect_input_error({"terrain", "--dem", (folder / "good.tif").string(), "--target-epsg", "2229", "-o", out.string()},
@@ -151,7 +151,7 @@ TEST(RunoutApp, BadContoursGiveOneLineErrorsAndNoOutput) {
                             "," + line(30, "[[300000,4000100],[300100,4000120]]"));
   write("mutual.geojson", line(10, "[[300000,4000000],[300100,4000000]]") + "," + line(20, "[[300000,4000050],[300100,3999990]]"));
   write("self.geojson", line(10, "[[300000,4000000],[300100,4000100],[300100,4000000],[300000,4000100]]"));
-  // A contour at 1e308 m (issue 19, item 11): a missing-value marker, not a height.
+  // A contour at 1e308 m: a missing-value marker, not a height.
   write("marker.geojson", line(10, "[[300000,4000000],[300100,4000000]]") + "," +
                               R"({"type":"Feature","properties":{"ELEV":1e308},"geometry":{"type":"LineString","coordinates":[[300000,4000050],[300100,4000060]]}})");
 

@@ -93,7 +93,7 @@ TEST(RunoutFillApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   expect_input_error(with({"--thickness", (s.folder / "mars.tif").string()}), {"mars.tif", "cannot be reprojected"}, out);
   expect_input_error(with({"--source-polygon", (s.folder / "far.geojson").string(), "--depth-m", "5"}),
                      {"far.geojson", "lies outside the terrain"}, out);
-  // UTM numbers in a GeoJSON without a "crs" member, which RFC 7946 makes WGS 84 (issue 19, item 6).
+  // UTM numbers in a GeoJSON without a "crs" member, which RFC 7946 makes WGS 84.
   std::ofstream(s.folder / "no_crs.geojson")
       << R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[[[600000,4000000],[600100,4000000],[600100,4000100],[600000,4000000]]]}}]})";
   expect_input_error(with({"--source-polygon", (s.folder / "no_crs.geojson").string(), "--depth-m", "5"}),

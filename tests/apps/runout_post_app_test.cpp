@@ -112,7 +112,7 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   EXPECT_NEAR(f["peak_speed"]["time_s"].get<double>(), 5.0, 1e-12);
   EXPECT_TRUE(f["rest"]["at_rest"].get<bool>()) << "E_k ends at 0";
 
-  // A flow still moving at the end (46 m/s, 30% of its peak E_k) is said to be one (issue 19, item 11).
+  // A flow still moving at the end (46 m/s, 30% of its peak E_k) is said to be one.
   std::ofstream(run / "energy.csv") << "time_s,kinetic_energy_J,max_speed_m_s\n0,0,0\n5,2.5e9,12\n10,1e9,30\n20,7.5e8,46\n";
   const auto moving = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "moving").string()});
   ASSERT_EQ(moving.exit_code, 0) << moving.errors;

@@ -193,7 +193,7 @@ TEST(RunoutSimulateApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   config = good;
   config["walls"][0]["slip"] = "sticky";
   expect_error(config, {"/walls/0/slip", "sticky"});
-  // Settings no run can finish (issue 19, item 8): refused before any work, naming the key.
+  // Settings no run can finish: refused before any work, naming the key.
   config = good;
   config["end_time_s"] = 1e308;
   config["snapshot_interval_s"] = 1e307;
@@ -394,7 +394,7 @@ TEST(RunoutSimulateApp, BadTerrainInputsGiveOneLineErrors) {
   expect_error(config, {"/weakening_speed_m_s"});
   config.erase("terrain");
   expect_error(config, {"terrain or walls"});
-  // Particles filled in one CRS on a terrain of another (issue 19, item 6).
+  // Particles filled in one CRS on a terrain of another.
   auto particles = runout::io::read_particles_hdf5(folder / "particles.h5");
   particles.crs_wkt = runout::io::crs_wkt_from_epsg(32649);
   runout::io::write_particles_hdf5(folder / "utm49.h5", particles, "test");

@@ -45,6 +45,13 @@ MaterialPoint isotropic_point(const DilatancyModel& model, double mean_stress, d
   return point;
 }
 
+/// An isotropic point expanded by `strain` from the model's reference density (epsilon_v of Eq. 12).
+MaterialPoint expanded_point(const DilatancyModel& model, double strain, double mean_stress, double pore_pressure) {
+  MaterialPoint point = isotropic_point(model, mean_stress, pore_pressure);
+  point.density = model.reference_density() / (1.0 + strain);
+  return point;
+}
+
 TEST(DilatancyModel, RegistryCreatesItWithThePapersDefaults) {
   runout::material::ModelRegistry registry;
   runout::material::register_models(registry);
@@ -296,11 +303,8 @@ TEST(DilatancyModel, RigidRotationKeepsTheInvariants) {
 // a thousand times softer than the saturated 4.93e9 Pa.
 TEST(DilatancyModel, ExpansionLetsAirInAndSoftensTheMixture) {
   const DilatancyModel model(DilatancyParameters{});
-  MaterialPoint point;
   const double strain = 0.05;
-  point.density = model.reference_density() / (1.0 + strain);
-  point.stress = -50e3 * Matrix3::Identity();
-  point.pore_pressure = -98100.0;
+  MaterialPoint point = expanded_point(model, strain, -50e3, -98100.0);
   const DilatancyDiagnostics d = model.evaluate(point, Matrix3::Zero());
   EXPECT_NEAR(d.volumetric_strain, strain, 1e-14);
   EXPECT_NEAR(d.air_fraction, strain / (1.0 + strain), 1e-14);
@@ -320,11 +324,8 @@ TEST(DilatancyModel, AirEntersAtZeroPorePressureUnderTheUndrainedAlternative) {
   DilatancyParameters undrained;
   undrained.air_entry = runout::material::AirEntry::at_zero_pore_pressure;
   const DilatancyModel paper(DilatancyParameters{}), alternative(undrained);
-  MaterialPoint point;
   const double strain = 0.05;
-  point.density = paper.reference_density() / (1.0 + strain);
-  point.stress = -200e3 * Matrix3::Identity();
-  point.pore_pressure = -98100.0;
+  MaterialPoint point = expanded_point(paper, strain, -200e3, -98100.0);
   const DilatancyDiagnostics d = alternative.evaluate(point, Matrix3::Zero());
   EXPECT_EQ(d.air_fraction, 0.0);
   EXPECT_NEAR(d.water_fraction, 1.0 - 0.57 / 1.05, 1e-14);

@@ -1,4 +1,4 @@
-// Issue 18, item 5: the seed's bifurcation on the Shenzhen-like site (docs/shenzhen.md, "The
+// The seed's bifurcation on the Shenzhen-like site (docs/shenzhen.md, "The
 // m0 sweep past m_crit"). The reference is the paper's contrast (Liang et al. 2017, Figs. 8-9):
 // a fill looser than m_crit = 0.64 runs out, a denser one stops near its source, with L_M
 // falling from about 810 m to 114 m (7x) and the peak kinetic energy tenfold. In our model the
@@ -8,8 +8,8 @@
 // and the fluid and grain stiffness a hundredth of Table 1's, which keeps the threshold where it
 // is at this spacing (docs/shenzhen.md, "Sensitivity of m0*") and lets CI afford it.
 //
-// Fails if: the dense case's main deposit reaches beyond a quarter of the loose case's (issue
-// 18's definition of arrest), or its peak kinetic energy is not a tenth of the loose case's or
+// Fails if: the dense case's main deposit reaches beyond a quarter of the loose case's (the
+// definition of arrest in docs/shenzhen.md), or its peak kinetic energy is not a tenth of the loose case's or
 // less (the paper's contrast), or the loose case stops (its main deposit short of 400 m, where
 // every loose case of the sweeps reaches 650 m or more).
 
@@ -58,7 +58,7 @@ TEST(ShenzhenBifurcation, TheDenseFillArrestsAndTheLooseOneRunsOut) {
             << loose_energy << " J; m0 = 0.65 L_M " << dense_runout << " m, peak E_k " << dense_energy << " J (L_M ratio "
             << loose_runout / dense_runout << ", E_k ratio " << loose_energy / dense_energy << "; paper 0.63 -> 0.64: 7.1 and 10)\n";
   EXPECT_GT(loose_runout, 400.0) << "the loose fill must run out";
-  EXPECT_LT(dense_runout, 0.25 * loose_runout) << "the dense fill must arrest (issue 18's definition)";
+  EXPECT_LT(dense_runout, 0.25 * loose_runout) << "the dense fill must arrest (docs/shenzhen.md's definition of m0*)";
   EXPECT_LT(dense_energy, 0.1 * loose_energy) << "the paper's tenfold drop of the peak kinetic energy";
 }
 

@@ -125,7 +125,7 @@ TEST(SphLinearField, DensityStopsAtEachMaterialsOwnFloor) {
     EXPECT_NEAR(low / expected, 1.0, 1e-5);
     EXPECT_NEAR(high / expected, 1.0, 1e-5);
   }
-  EXPECT_EQ(solver.particles_at_density_floor(), 0u);
+  EXPECT_EQ(solver.particles_at_density_floor(), (std::vector<std::size_t>{0, 0}));
   // (1 + a t)^-3 = 0.6 at t = 0.37 s: by 0.45 s both blocks sit on their floors.
   while (!solver.reached(0.45)) solver.step_towards(0.45);
   for (std::uint16_t m = 0; m < 2; ++m) {
@@ -133,7 +133,7 @@ TEST(SphLinearField, DensityStopsAtEachMaterialsOwnFloor) {
     EXPECT_DOUBLE_EQ(low, solver.density_floor(m));
     EXPECT_DOUBLE_EQ(high, solver.density_floor(m));
   }
-  EXPECT_EQ(solver.particles_at_density_floor(), 2u * kSide * kSide * kSide);
+  EXPECT_EQ(solver.particles_at_density_floor(), (std::vector<std::size_t>{kSide * kSide * kSide, kSide * kSide * kSide}));
   EXPECT_GT(solver.status().density_limited, 0u);
 
   runout::sph::SolverSettings wrong = settings;

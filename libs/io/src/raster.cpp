@@ -208,7 +208,7 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   const double nodata = band->GetNoDataValue(&has_nodata);
   const float nodata_float = static_cast<float>(nodata);
   const float scale_to_m = static_cast<float>(*scale);
-  // Plausibility (issue 19, item 11): a NaN the raster does not declare as NoData, or a value
+  // Plausibility: a NaN the raster does not declare as NoData, or a value
   // beyond any height on Earth (1e30 for a missing cell), would silently drop or distort cells.
   const bool nan_declared = has_nodata && std::isnan(nodata);
   std::size_t undeclared_nan = 0;

@@ -154,12 +154,13 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
 
   // Projected numbers in a file read as degrees: GeoJSON without a "crs" member is WGS 84 by
   // RFC 7946, and UTM eastings there are no longitudes. Say so, naming the file.
-  if (describe_crs(data.crs_wkt).geographic)
+  const CrsInfo file_crs = describe_crs(data.crs_wkt);
+  if (file_crs.geographic)
     for (const auto& feature : data.features)
       for (const auto& part : feature.parts)
         for (const auto& p : part)
           if (!(std::abs(p[0]) <= 360.0 && std::abs(p[1]) <= 90.0))
-            throw InputDataError(where + ": its CRS '" + describe_crs(data.crs_wkt).name + "' is in degrees, but feature " +
+            throw InputDataError(where + ": its CRS '" + file_crs.name + "' is in degrees, but feature " +
                                  std::to_string(feature.feature_id) + " has the point (" + std::to_string(p[0]) + ", " +
                                  std::to_string(p[1]) + "), which is no longitude and latitude; declare the file's CRS (GeoJSON "
                                  "without a \"crs\" member is WGS 84), or save it as a GeoPackage with its CRS");

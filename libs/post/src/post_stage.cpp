@@ -512,7 +512,7 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
     if (!csv) throw Error("post: cannot write field_statistics.csv");
   }
   const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
-  // Whether the flow has come to rest by the end (issue 19, item 11): the deposit maps are of the
+  // Whether the flow has come to rest by the end: the deposit maps are of the
   // last snapshot, which is a deposit only once the kinetic energy has fallen to a small part of
   // its peak. The bound, 1% of the peak, is a convention of this project (the paper's runs end at
   // 0.2% or less, docs/shenzhen.md); the largest speed is given beside it, since a few thrown

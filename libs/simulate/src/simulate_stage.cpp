@@ -1067,12 +1067,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   const auto share = [&](double seconds) { return timed > 0 ? seconds / timed : 0.0; };
   // Who ends on the density floor, by material: a share of a few percent marks a run whose
   // thinning rims the floor shaped (docs/sph.md, "Density bounds").
-  std::vector<std::size_t> at_floor(materials.size(), 0);
-  {
-    const auto& p = solver.particles();
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (p.kind[i] == sph::ParticleKind::soil && p.density[i] <= solver.density_floor(p.material[i])) ++at_floor[p.material[i]];
-  }
+  const std::vector<std::size_t> at_floor = solver.particles_at_density_floor();
   std::size_t at_floor_total = 0;
   json material_list = json::array();
   for (std::size_t k = 0; k < materials.size(); ++k) {

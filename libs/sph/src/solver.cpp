@@ -92,11 +92,11 @@ Solver::Solver(Particles particles, std::vector<const material::ConstitutiveMode
     throw std::invalid_argument("sph solver: the artificial stress needs the particle spacing");
 }
 
-std::size_t Solver::particles_at_density_floor() const {
+std::vector<std::size_t> Solver::particles_at_density_floor() const {
   const auto& p = particles_;
-  std::size_t count = 0;
+  std::vector<std::size_t> count(density_floor_.size(), 0);
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (p.kind[i] == ParticleKind::soil && p.density[i] <= density_floor_[p.material[i]]) ++count;
+    if (p.kind[i] == ParticleKind::soil && p.density[i] <= density_floor_[p.material[i]]) ++count[p.material[i]];
   return count;
 }
 

@@ -200,8 +200,8 @@ class Solver {
   const SolverStatus& status() const { return status_; }
   /// The lowest density a soil particle of material index `material` may reach [kg/m^3].
   double density_floor(std::size_t material) const { return density_floor_.at(material); }
-  /// Soil particles whose density is now held at their material's floor.
-  std::size_t particles_at_density_floor() const;
+  /// Soil particles whose density is now held at their material's floor, per material index.
+  std::vector<std::size_t> particles_at_density_floor() const;
   SolverSettings& settings() { return settings_; }
   /// The next step's dt from the current state [s].
   double stable_dt() const;
