@@ -1,4 +1,5 @@
 add_library(runout_core
+  src/files.cpp
   src/json_file.cpp
   src/log.cpp
   src/options.cpp

@@ -9,6 +9,8 @@
 #include <ogrsf_frmts.h>
 
 #include <fstream>
+#include <set>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "support.hpp"
@@ -189,6 +191,91 @@ TEST(RunoutPipelineApp, AKilledRunResumesWhereItStopped) {
   const auto simulated = json::parse(std::ifstream(folder / "run" / "simulate" / "simulate.json"));
   EXPECT_TRUE(simulated["figures"].contains("time_s"));
   EXPECT_TRUE(simulated["resumed_from_s"].is_number()) << "simulate continued from its checkpoint";
+}
+
+/// Every file under `folder` whose name holds `fragment`.
+std::vector<std::string> files_named(const fs::path& folder, const std::string& fragment) {
+  std::vector<std::string> found;
+  for (const auto& entry : fs::recursive_directory_iterator(folder))
+    if (entry.path().filename().string().find(fragment) != std::string::npos) found.push_back(entry.path().string());
+  return found;
+}
+
+/// The number of lines of `text` that start with `prefix`.
+std::size_t lines_starting(const std::string& text, const std::string& prefix) {
+  std::size_t count = 0;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) count += line.rfind(prefix, 0) == 0 ? 1 : 0;
+  return count;
+}
+
+// A full disk, as a file-size limit (every write beyond it fails with EFBIG): whichever file
+// of whichever stage meets it, the run ends with exit 1 and one line naming the file and the
+// system's reason, no crash, no staged file left; the next run goes on from what was finished
+// and, once there is room, gives exactly the figures of a run that never failed.
+TEST(RunoutPipelineApp, WriteFailuresAreOneLineErrorsAndLeaveNoPartialFiles) {
+  const auto folder = runout::test::temp_path("pipeline_app_full_disk");
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"].erase(5);  // no sweep
+  pipeline["stages"][3]["options"]["checkpoint_interval_s"] = 1e-6;  // a checkpoint at every step, to meet the limit there too
+  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  std::set<std::string> failed_files;
+  for (const std::uintmax_t limit : {2000u, 8000u, 30000u, 60000u, 90000u, 150000u}) {
+    const auto run = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()}, limit);
+    ASSERT_NE(run.exit_code, -1) << "a signal ended the run at a limit of " << limit << " bytes: " << run.errors;
+    ASSERT_NE(run.exit_code, 2) << run.errors;
+    if (run.exit_code == 1) {
+      EXPECT_EQ(lines_starting(run.errors, "runout pipeline: failed:"), 1u) << run.errors;
+      const auto at = run.errors.find("runout pipeline: failed:");
+      const std::string line = run.errors.substr(at, run.errors.find('\n', at) - at);
+      EXPECT_NE(line.find("cannot write it (File too large)"), std::string::npos) << line;
+      failed_files.insert(line.substr(0, line.find("': cannot write")));
+    }
+    EXPECT_TRUE(files_named(folder / "run", ".partial").empty()) << "at " << limit << " bytes: " << files_named(folder / "run", ".partial")[0];
+  }
+  std::string met;
+  for (const auto& name : failed_files) met += "\n" + name;
+  EXPECT_GE(failed_files.size(), 4u) << "the limits should meet files of several stages; they met:" << met;
+  const auto finished = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()});
+  ASSERT_EQ(finished.exit_code, 0) << finished.errors;
+  pipeline["output"] = (folder / "clean").string();
+  const auto clean = runout::test::run_runout({"--threads", "1", "pipeline", "run", write_pipeline(folder / "clean.json", pipeline).string()});
+  ASSERT_EQ(clean.exit_code, 0) << clean.errors;
+  const auto figures = [](const fs::path& post) {
+    json found = json::parse(std::ifstream(post / "post.json"))["figures"];
+    found["comparison"]["surveyed_outline"].erase("path");  // the one figure that names the run's folder
+    return found;
+  };
+  EXPECT_EQ(figures(folder / "run" / "post"), figures(folder / "clean" / "post"));
+}
+
+// Reuse is keyed on the outputs' content too: a stage rerun by hand into its folder, or a
+// file edited there, is run again by the pipeline, with every stage that reads it.
+TEST(RunoutPipelineApp, AStageRewrittenOutsideThePipelineIsRunAgain) {
+  const auto folder = runout::test::temp_path("pipeline_app_rewritten");
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"].erase(5);  // no sweep
+  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  ASSERT_EQ(runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()}).exit_code, 0);
+  const fs::path run = folder / "run";
+  const auto by_hand = runout::test::run_runout(
+      {"terrain", "--dem", (run / "site" / "bedrock.tif").string(), "--tolerance-m", "6", "-o", (run / "terrain").string()});
+  ASSERT_EQ(by_hand.exit_code, 0) << by_hand.errors;
+  const auto again = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()});
+  ASSERT_EQ(again.exit_code, 0) << again.errors;
+  const auto after = statuses(run);
+  EXPECT_EQ(after.at("site"), "reused");
+  for (const char* name : {"terrain", "fill", "simulate", "post"}) EXPECT_EQ(after.at(name), "ran") << name;
+  EXPECT_EQ(json::parse(std::ifstream(run / "terrain" / "terrain.json"))["parameters"]["tolerance_m"], 2.0) << "the pipeline's terrain again";
+  std::ifstream log_file(run / "pipeline.log");
+  const std::string log((std::istreambuf_iterator<char>(log_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("terrain: not reused: its outputs were rewritten outside this pipeline"), std::string::npos) << log;
+
+  std::ofstream(run / "post" / "metrics.csv", std::ios::app) << "edited,1,-\n";
+  ASSERT_EQ(runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()}).exit_code, 0);
+  const auto edited = statuses(run);
+  for (const char* name : {"site", "terrain", "fill", "simulate"}) EXPECT_EQ(edited.at(name), "reused") << name;
+  EXPECT_EQ(edited.at("post"), "ran");
 }
 
 TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {

@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
 
 #include <fstream>
 #include <string>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 #include "runout/core/json_file.hpp"
 #include "support.hpp"
 
@@ -61,6 +64,35 @@ TEST(JsonFile, CommandLineTextIsBoundedAndQuotedShort) {
   EXPECT_LT(quoted.size(), 200u);
   EXPECT_NE(quoted.find("(20000000 characters)"), std::string::npos);
   EXPECT_EQ(runout::core::abbreviated("short"), "short");
+}
+
+}  // namespace
+
+namespace {
+
+// A write that meets a full disk -- here a file-size limit of 4 kB, which fails the write
+// with EFBIG as ENOSPC would -- is an error naming the file and the reason, and leaves nothing.
+TEST(WriteFile, AFailedWriteNamesTheFileAndTheReasonAndLeavesNothing) {
+  const auto folder = runout::test::temp_path("write_file_limit");
+  const std::filesystem::path path = folder / "big.bin";
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const auto previous_handler = signal(SIGXFSZ, SIG_IGN);
+  rlimit small = saved;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string message;
+  try {
+    runout::core::write_file(path, std::string(10000, 'x'), "test table");
+  } catch (const runout::Error& error) {
+    message = error.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &saved);
+  signal(SIGXFSZ, previous_handler);
+  EXPECT_EQ(message, "test table '" + path.string() + "': cannot write it (File too large)");
+  EXPECT_FALSE(std::filesystem::exists(path));
+  runout::core::write_file(path, std::string(10000, 'x'));
+  EXPECT_EQ(std::filesystem::file_size(path), 10000u);
 }
 
 }  // namespace

@@ -111,3 +111,43 @@ TEST(OutputFolder, AFileInTheWayIsAnInputError) {
 }
 
 }  // namespace
+
+namespace {
+
+// The digest of a publication names every file with its content: it is the same while the
+// folder is untouched, and gone when a file is edited or removed or a publication is left
+// half done.
+TEST(OutputFolder, ThePublishedDigestFollowsTheContent) {
+  const fs::path folder = runout::test::temp_path("output_folder_digest") / "out";
+  {
+    OutputFolder output(folder);
+    write(output.stage("data.bin"), std::string(100000, 'x') + "tail");
+    write(output.stage("stage.json"), "{}");
+    output.commit();
+  }
+  std::string why;
+  const auto first = OutputFolder::published_digest(folder, &why);
+  ASSERT_TRUE(first) << why;
+  EXPECT_EQ(OutputFolder::published_digest(folder), first) << "reading changes nothing";
+  // One byte changed in the middle, the length kept.
+  {
+    std::fstream file(folder / "data.bin", std::ios::in | std::ios::out | std::ios::binary);
+    file.seekp(50000);
+    file.put('y');
+  }
+  EXPECT_FALSE(OutputFolder::published_digest(folder, &why));
+  EXPECT_EQ(why, "data.bin changed after it was written");
+  {
+    OutputFolder output(folder);  // a rerun writing the same bytes: the same digest again
+    write(output.stage("data.bin"), std::string(100000, 'x') + "tail");
+    write(output.stage("stage.json"), "{}");
+    output.commit();
+  }
+  EXPECT_EQ(OutputFolder::published_digest(folder), first);
+  fs::remove(folder / "stage.json");
+  EXPECT_FALSE(OutputFolder::published_digest(folder, &why));
+  EXPECT_EQ(why, "stage.json is missing");
+  EXPECT_FALSE(OutputFolder::published_digest(folder / "nowhere", &why));
+}
+
+}  // namespace

@@ -4,6 +4,7 @@
 #include <gdal_priv.h>
 #include <ogr_spatialref.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -173,7 +174,7 @@ bool kill_when_exists(const std::vector<std::string>& arguments, const std::file
   return false;
 }
 
-CommandResult run_runout(const std::vector<std::string>& arguments) {
+CommandResult run_runout(const std::vector<std::string>& arguments, std::optional<std::uintmax_t> file_size_limit_bytes) {
   static std::atomic<int> counter{0};
   const fs::path scratch = fs::path(RUNOUT_TEST_TEMP_DIR) / ("command-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
   fs::create_directories(scratch.parent_path());
@@ -184,7 +185,20 @@ CommandResult run_runout(const std::vector<std::string>& arguments) {
     command += " " + quoted + "'";
   }
   command += " > '" + scratch.string() + ".out' 2> '" + scratch.string() + ".err' < /dev/null";
-  const int status = std::system(command.c_str());
+  int status = 0;
+  if (!file_size_limit_bytes) {
+    status = std::system(command.c_str());
+  } else {
+    const pid_t child = fork();
+    if (child == 0) {
+      const rlimit limit{static_cast<rlim_t>(*file_size_limit_bytes), static_cast<rlim_t>(*file_size_limit_bytes)};
+      setrlimit(RLIMIT_FSIZE, &limit);
+      signal(SIGXFSZ, SIG_IGN);  // a write beyond the limit then fails with EFBIG instead of killing
+      execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    waitpid(child, &status, 0);
+  }
   CommandResult result;
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   const auto slurp = [](const fs::path& path) {

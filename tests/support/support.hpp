@@ -7,6 +7,7 @@
 #include <chrono>
 #include <filesystem>
 #include <functional>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -57,8 +58,10 @@ struct CommandResult {
   std::string errors;  ///< stderr
 };
 
-/// Runs the built `runout` binary with `arguments` (shell-quoted here).
-CommandResult run_runout(const std::vector<std::string>& arguments);
+/// Runs the built `runout` binary with `arguments` (shell-quoted here); exit_code is -1 if
+/// a signal ended it. With `file_size_limit_bytes`, no file it writes may grow beyond that
+/// (RLIMIT_FSIZE, with SIGXFSZ ignored): its writes then fail as on a full disk, with EFBIG.
+CommandResult run_runout(const std::vector<std::string>& arguments, std::optional<std::uintmax_t> file_size_limit_bytes = std::nullopt);
 
 /// Starts `runout` with `arguments`, kills it with SIGKILL once `marker` exists (plus a
 /// pause, so the kill lands at an arbitrary point of the stepping), and returns whether it

@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 
 namespace runout::core {
 
@@ -57,10 +58,7 @@ std::optional<nlohmann::json> parse_json_text(const std::string& text, const std
 }
 
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) {
-  std::ofstream stream(path);
-  stream << value.dump(2) << '\n';
-  stream.close();
-  if (!stream) throw Error("'" + path.string() + "': cannot write");
+  write_file(path, value.dump(2) + "\n", "JSON file");
 }
 
 }  // namespace runout::core

@@ -38,9 +38,7 @@ std::size_t get(hid_t file, const char* name, hid_t type, std::vector<T>& values
 void write_checkpoint_hdf5(const fs::path& path, const sph::SolverState& state, const std::string& created_by,
                            const std::string& metadata) {
   const std::string where = "checkpoint '" + path.string() + "'";
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  Handle file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-  if (!file.valid()) throw Error(where + ": cannot create");
+  Handle file(create_file(path, where), H5Fclose);
   write_header(file.get(), "runout-checkpoint", kCheckpointFormatVersion, created_by, where);
   write_string_attribute(file.get(), "metadata", metadata, where);
   const auto& s = state.status;
@@ -66,7 +64,7 @@ void write_checkpoint_hdf5(const fs::path& path, const sph::SolverState& state, 
   put(file.get(), "id", H5T_NATIVE_UINT32, p.id, 1, where);
   put(file.get(), "positions_at_build", H5T_NATIVE_DOUBLE, state.positions_at_build, 3, where);
   put(file.get(), "basal_push", H5T_NATIVE_DOUBLE, state.basal_push, 1, where);
-  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where + ": cannot flush");
+  finish_file(file, path, "checkpoint");
 }
 
 sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadata) {

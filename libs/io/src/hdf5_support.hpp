@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 
 namespace runout::io::hdf5 {
 
@@ -23,21 +24,77 @@ class Handle {
   Handle& operator=(const Handle&) = delete;
   hid_t get() const { return id_; }
   bool valid() const { return id_ >= 0; }
+  /// Closes now and returns the closer's status (negative on failure).
+  herr_t close() {
+    const herr_t status = id_ >= 0 ? closer_(id_) : 0;
+    id_ = -1;
+    return status;
+  }
 
  private:
   hid_t id_;
   herr_t (*closer_)(hid_t);
 };
 
+/// The system's reason behind the HDF5 error now on the stack (its file driver quotes
+/// strerror, "error message = 'File too large'"), or its innermost description.
+inline std::string error_cause() {
+  std::string cause;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD,
+           [](unsigned, const H5E_error2_t* error, void* data) -> herr_t {
+             auto& text = *static_cast<std::string*>(data);
+             if (text.empty() && error->desc != nullptr) text = error->desc;
+             return 0;
+           },
+           &cause);
+  const std::string marker = "error message = '";
+  const auto at = cause.find(marker);
+  if (at != std::string::npos) {
+    const auto start = at + marker.size();
+    return cause.substr(start, cause.find('\'', start) - start);
+  }
+  return cause.size() > 120 ? cause.substr(0, 120) + "..." : cause;
+}
+
 inline void check(herr_t status, const std::string& what) {
-  if (status < 0) throw Error(what);
+  if (status < 0) {
+    const std::string cause = error_cause();
+    throw Error(what + (cause.empty() ? "" : " (" + cause + ")"));
+  }
+}
+
+/// Creates an HDF5 file for writing, in memory (the core driver without a backing store):
+/// finish_file() writes its bytes out with the project's checked write. HDF5's own sec2
+/// driver leaves a file whose flush failed (a full disk) open in its tables, and its exit
+/// handler then crashes on it; in memory nothing can fail but the final write.
+inline hid_t create_file(const std::filesystem::path& path, const std::string& where) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  constexpr std::size_t kGrowthBytes = 16u << 20;  // the image grows by this much at a time
+  check(access.valid() ? H5Pset_fapl_core(access.get(), kGrowthBytes, false) : -1, where + ": cannot set up the in-memory file");
+  const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get());
+  check(file < 0 ? -1 : 0, where + ": cannot create it");
+  return file;
+}
+
+/// Closes a file made by create_file() and writes its image to `path`; `what` names the kind
+/// of file in messages ("checkpoint").
+inline void finish_file(Handle& file, const std::filesystem::path& path, const std::string& what) {
+  const std::string where = what + " '" + path.string() + "'";
+  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where + ": cannot finish it");
+  const ssize_t size = H5Fget_file_image(file.get(), nullptr, 0);
+  check(size < 0 ? -1 : 0, where + ": cannot finish it");
+  std::string image(static_cast<std::size_t>(size), '\0');
+  check(H5Fget_file_image(file.get(), image.data(), image.size()) < 0 ? -1 : 0, where + ": cannot finish it");
+  check(file.close(), where + ": cannot finish it");
+  core::write_file(path, image, what);
 }
 
 inline void write_dataset(hid_t file, const char* name, hid_t type, const std::vector<hsize_t>& dims, const void* data,
                    const std::string& where) {
   Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   Handle dataset(H5Dcreate2(file, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
-  if (!dataset.valid()) throw Error(where + ": cannot create dataset " + name);
+  check(dataset.valid() ? 0 : -1, where + ": cannot create dataset " + name);
   if (dims[0] > 0) check(H5Dwrite(dataset.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), where + ": cannot write " + name);
 }
 

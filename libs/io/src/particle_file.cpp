@@ -1,12 +1,11 @@
 #include "runout/io/particle_file.hpp"
 
+#include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 
-#include <cmath>
-
 #include "hdf5_support.hpp"
+#include "runout/core/files.hpp"
 
 namespace runout::io {
 
@@ -15,9 +14,7 @@ using namespace hdf5;
 
 void write_particles_hdf5(const fs::path& path, const ParticleSet& particles, const std::string& created_by) {
   const std::string where = "particle file '" + path.string() + "'";
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  Handle file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-  if (!file.valid()) throw Error(where + ": cannot create");
+  Handle file(create_file(path, where), H5Fclose);
   write_header(file.get(), "runout-particles", kParticleFormatVersion, created_by, where);
   write_numeric_attribute(file.get(), "origin", H5T_NATIVE_DOUBLE, 3, particles.origin.data(), where);
   write_string_attribute(file.get(), "crs_wkt", particles.crs_wkt, where);
@@ -31,7 +28,7 @@ void write_particles_hdf5(const fs::path& path, const ParticleSet& particles, co
   write_dataset(file.get(), "material", H5T_NATIVE_INT32, {count}, particles.material.data(), where);
   write_dataset(file.get(), "stress", H5T_NATIVE_DOUBLE, {count, 6}, particles.stress.data(), where);
   write_dataset(file.get(), "pore_pressure", H5T_NATIVE_DOUBLE, {count}, particles.pore_pressure.data(), where);
-  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where + ": cannot flush");
+  finish_file(file, path, "particle file");
 }
 
 namespace {
@@ -80,8 +77,7 @@ ParticleSet read_particles_hdf5(const fs::path& path) {
 }
 
 void write_particles_xdmf(const fs::path& path, const std::vector<XdmfParticleStep>& steps) {
-  std::ofstream file(path);
-  if (!file) throw Error("xdmf '" + path.string() + "': cannot create");
+  std::ostringstream file;
   file << "<?xml version=\"1.0\"?>\n<Xdmf Version=\"3.0\">\n <Domain>\n"
        << "  <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   char time[32];
@@ -111,7 +107,7 @@ void write_particles_xdmf(const fs::path& path, const std::vector<XdmfParticleSt
     file << "   </Grid>\n";
   }
   file << "  </Grid>\n </Domain>\n</Xdmf>\n";
-  if (!file.flush()) throw Error("xdmf '" + path.string() + "': cannot write");
+  core::write_file(path, file.str(), "xdmf");
 }
 
 }  // namespace runout::io

@@ -8,10 +8,12 @@
 #include <ogr_spatialref.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <memory>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 #include "runout/core/units.hpp"
 #include "runout/io/crs.hpp"
 
@@ -26,6 +28,22 @@ void initialise_gdal() {
     return true;
   }();
   (void)done;
+}
+
+MemoryFile::MemoryFile(const std::string& extension) {
+  static std::atomic<unsigned> counter{0};
+  name_ = "/vsimem/runout-" + std::to_string(counter++) + extension;
+}
+
+MemoryFile::~MemoryFile() { VSIUnlink(name_.c_str()); }
+
+void MemoryFile::publish(const fs::path& path, const std::string& what) {
+  vsi_l_offset length = 0;
+  // TRUE: the buffer becomes ours to free, and the memory file is gone.
+  GByte* bytes = VSIGetMemFileBuffer(name_.c_str(), &length, TRUE);
+  if (bytes == nullptr) throw Error(what + " '" + path.string() + "': GDAL wrote nothing");
+  const std::unique_ptr<GByte, decltype(&VSIFree)> owned(bytes, &VSIFree);
+  core::write_file(path, std::string_view(reinterpret_cast<const char*>(bytes), static_cast<std::size_t>(length)), what);
 }
 
 namespace {
@@ -245,7 +263,8 @@ void write_geotiff(const fs::path& path, const GridGeometry& grid, const std::st
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
   if (driver == nullptr) throw Error("geotiff: GDAL has no GTiff driver");
   const char* const creation_options[] = {"COMPRESS=DEFLATE", "TILED=YES", nullptr};
-  DatasetPtr dataset(driver->Create(path.c_str(), grid.columns, grid.rows, static_cast<int>(bands.size()),
+  MemoryFile memory(".tif");
+  DatasetPtr dataset(driver->Create(memory.name().c_str(), grid.columns, grid.rows, static_cast<int>(bands.size()),
                                     GDT_Float32, const_cast<char**>(creation_options)));
   if (!dataset) throw Error("geotiff '" + path.string() + "': cannot create" + last_gdal_message());
   double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
@@ -267,6 +286,7 @@ void write_geotiff(const fs::path& path, const GridGeometry& grid, const std::st
   }
   dataset.reset();
   if (CPLGetLastErrorType() == CE_Failure) throw Error("geotiff '" + path.string() + "': write failed" + last_gdal_message());
+  memory.publish(path, "geotiff");
 }
 
 }  // namespace runout::io

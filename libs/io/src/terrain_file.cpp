@@ -13,9 +13,7 @@ using namespace hdf5;
 
 void write_terrain_hdf5(const fs::path& path, const TriangleMesh& mesh, const std::string& created_by) {
   const std::string where = "terrain file '" + path.string() + "'";
-  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  Handle file(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-  if (!file.valid()) throw Error(where + ": cannot create");
+  Handle file(create_file(path, where), H5Fclose);
   write_header(file.get(), "runout-terrain", kTerrainFormatVersion, created_by, where);
   write_numeric_attribute(file.get(), "origin", H5T_NATIVE_DOUBLE, 3, mesh.origin.data(), where);
   write_string_attribute(file.get(), "crs_wkt", mesh.crs_wkt, where);
@@ -24,7 +22,7 @@ void write_terrain_hdf5(const fs::path& path, const TriangleMesh& mesh, const st
   std::vector<std::uint8_t> sources = mesh.vertex_source;
   sources.resize(mesh.vertices.size(), static_cast<std::uint8_t>(VertexSource::dem_cell));
   write_dataset(file.get(), "vertex_source", H5T_NATIVE_UINT8, {sources.size()}, sources.data(), where);
-  check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), where + ": cannot flush");
+  finish_file(file, path, "terrain file");
 }
 
 TriangleMesh read_terrain_hdf5(const fs::path& path) {

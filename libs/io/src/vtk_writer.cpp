@@ -24,9 +24,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
+#include <sstream>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 
 namespace runout::io {
 
@@ -44,12 +45,16 @@ void write_xml(const std::filesystem::path& path, vtkDataObject* data, const std
   for (int k = 0; k < 3; ++k) origin->SetValue(k, world_origin[k]);
   data->GetFieldData()->AddArray(origin);
   vtkNew<TWriter> writer;
-  writer->SetFileName(path.c_str());
+  // VTK writes into memory and the bytes go out through the project's checked write: VTK's
+  // own file path crashes on a full disk (vtkXMLUnstructuredDataWriter frees its position
+  // arrays twice after a failed write) and prints a dozen lines where one is wanted.
+  writer->WriteToOutputStringOn();
   writer->SetInputData(data);
   writer->SetDataModeToBinary();
   if (fast_compression) writer->SetCompressorTypeToLZ4();
   else writer->SetCompressorTypeToZLib();
-  if (writer->Write() != 1) throw Error("VTK file '" + path.string() + "': VTK could not write it");
+  if (writer->Write() != 1) throw Error("VTK file '" + path.string() + "': VTK could not encode it");
+  core::write_file(path, writer->GetOutputString(), "VTK file");
 }
 
 void write_poly_data(const std::filesystem::path& path, vtkPolyData* poly, const std::array<double, 3>& world_origin,
@@ -324,8 +329,7 @@ ImageField read_image_field_vti(const std::filesystem::path& path, const std::st
 }
 
 void write_pvd(const std::filesystem::path& path, const std::vector<CollectionEntry>& entries) {
-  std::ofstream file(path);
-  if (!file) throw Error("pvd '" + path.string() + "': cannot create");
+  std::ostringstream file;
   file << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n";
   char time[32];
   for (const auto& entry : entries) {
@@ -333,7 +337,7 @@ void write_pvd(const std::filesystem::path& path, const std::vector<CollectionEn
     file << "    <DataSet timestep=\"" << time << "\" part=\"0\" file=\"" << entry.file << "\"/>\n";
   }
   file << "  </Collection>\n</VTKFile>\n";
-  if (!file.flush()) throw Error("pvd '" + path.string() + "': cannot write");
+  core::write_file(path, file.str(), "pvd");
 }
 
 }  // namespace runout::io

@@ -16,7 +16,9 @@
 #include <variant>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 #include "runout/core/json_file.hpp"
+#include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/vector.hpp"
 #include "runout/post/compare.hpp"
@@ -150,21 +152,6 @@ json substitute(const json& value, const std::map<std::string, std::string>& fol
     return out;
   }
   return value;
-}
-
-/// FNV-1a, 64 bits: a stable fingerprint of text (std::hash is not promised to be stable).
-std::uint64_t fingerprint(const std::string& text, std::uint64_t hash = 14695981039346656037ull) {
-  for (const unsigned char c : text) {
-    hash ^= c;
-    hash *= 1099511628211ull;
-  }
-  return hash;
-}
-
-std::string hex(std::uint64_t value) {
-  char buffer[17];
-  std::snprintf(buffer, sizeof buffer, "%016llx", static_cast<unsigned long long>(value));
-  return buffer;
 }
 
 /// One stage as it will run: its type, folder and complete options.
@@ -421,7 +408,7 @@ std::string stage_key(const PlannedStage& stage, const std::map<std::string, std
     const auto time = fs::last_write_time(input, code).time_since_epoch().count();
     text += input + ":" + std::to_string(size) + ":" + std::to_string(time) + "\n";
   }
-  return hex(fingerprint(text));
+  return core::hex(core::fingerprint(text));
 }
 
 class RunLog {
@@ -440,38 +427,56 @@ class RunLog {
   core::Log& log_;
 };
 
-/// Runs one planned stage unless its last successful run had the same key; returns its record.
+/// Runs one planned stage unless its last successful run had the same key and its folder still
+/// holds what that run wrote; returns its record. `keys` gains the stage's key joined with the
+/// digest of its outputs, so a stage reading them reruns whenever they change.
 json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, core::Log& log, int threads, bool force, RunLog& run_log,
                std::map<std::string, std::string>& keys, const std::string& label) {
   const std::string key = stage_key(stage, keys);
   const fs::path key_file = stage.folder / ".pipeline-key";
   const fs::path summary_file = stage.folder / (stage.type + ".json");
-  std::string previous;
-  if (fs::exists(key_file)) std::getline(std::ifstream(key_file), previous);
+  // The key file holds the key and the digest of the outputs the pipeline saw published.
+  std::string previous, previous_digest;
+  if (fs::exists(key_file)) {
+    std::ifstream in(key_file);
+    std::getline(in, previous);
+    std::getline(in, previous_digest);
+  }
   json record = {{"name", stage.name}, {"stage", stage.type}, {"folder", stage.folder.string()}, {"key", key}};
-  if (previous == key && fs::exists(summary_file) && !force) {
+  std::string why_not;
+  std::optional<std::string> digest;
+  if (previous == key && !force) {
+    digest = core::OutputFolder::published_digest(stage.folder, &why_not);
+    if (digest && *digest != previous_digest) {
+      why_not = "its outputs were rewritten outside this pipeline";
+      digest.reset();
+    }
+    if (!digest && fs::exists(summary_file)) run_log.line("pipeline: " + label + ": not reused: " + why_not);
+  }
+  if (digest) {
     run_log.line("pipeline: " + label + ": unchanged since its last run, reused");
     record["status"] = "reused";
     record["seconds"] = 0.0;
   } else {
     // A folder left by other options, or by a run outside the pipeline, is stale: remove it.
     // A folder without a summary under the same key is a killed run: keep it, to resume.
-    if (fs::exists(stage.folder) && (force || (!previous.empty() ? previous != key : fs::exists(summary_file)))) fs::remove_all(stage.folder);
+    if (fs::exists(stage.folder) && (force || (!previous.empty() && previous != key) || fs::exists(summary_file)))
+      fs::remove_all(stage.folder);
     run_log.line("pipeline: " + label + ": running " + stage.type);
     const auto start = Clock::now();
     core::RunContext context{log, threads, "pipeline stage " + label};
     registry.get(stage.type).run(stage.options, context);
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    {
-      const fs::path partial = key_file.string() + ".partial";
-      std::ofstream(partial) << key << "\n";
-      fs::rename(partial, key_file);
-    }
+    digest = core::OutputFolder::published_digest(stage.folder, &why_not);
+    if (!digest) throw Error("pipeline: " + label + ": its outputs in '" + stage.folder.string() + "' are not whole: " + why_not);
+    const fs::path partial = key_file.string() + ".partial";
+    core::write_file(partial, key + "\n" + *digest + "\n", "pipeline key");
+    fs::rename(partial, key_file);
     run_log.line("pipeline: " + label + ": done in " + std::to_string(seconds) + " s");
     record["status"] = "ran";
     record["seconds"] = seconds;
   }
-  keys[stage.name] = key;
+  keys[stage.name] = core::hex(core::fingerprint(key + "\n" + *digest));
   if (fs::exists(summary_file)) {
     const json summary = core::read_json_file(summary_file);
     record["figures"] = summary.value("figures", json::object());
@@ -507,7 +512,7 @@ const std::vector<std::array<const char*, 3>>& sweep_columns() {
 json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records) {
   json rows = json::array();
   fs::create_directories(sweep.folder);
-  std::ofstream csv(sweep.folder / "sweep.csv.partial");
+  std::ostringstream csv;
   csv.precision(10);
   csv << "case,value,wall_seconds";
   for (const auto& column : sweep_columns()) csv << "," << column[0] << "_" << column[2];
@@ -541,7 +546,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     }
     rows.push_back(row);
   }
-  csv.close();
+  core::write_file(sweep.folder / "sweep.csv.partial", csv.str(), "sweep table");
   fs::rename(sweep.folder / "sweep.csv.partial", sweep.folder / "sweep.csv");
   json plots = json::array();
   const auto finite = [](const post::PlotSeries& s) { return std::any_of(s.y.begin(), s.y.end(), [](double v) { return std::isfinite(v); }); };
@@ -698,7 +703,7 @@ void write_report(const Plan& plan, const json& records, const std::vector<json>
     for (const auto& plot : sweep.at("plots")) md << "\n![" << fs::path(plot.get<std::string>()).filename().string() << "](" << relative_to(plot.get<std::string>(), plan.run_folder) << ")\n";
   }
   const fs::path partial = plan.run_folder / "report.md.partial";
-  std::ofstream(partial) << md.str();
+  core::write_file(partial, md.str(), "pipeline report");
   fs::rename(partial, plan.run_folder / "report.md");
 }
 

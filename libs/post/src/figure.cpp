@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 
 namespace runout::post {
 
@@ -73,8 +74,15 @@ void check_status(cairo_t* cr, const std::filesystem::path& path) {
 
 void write_png(cairo_surface_t* surface, const std::filesystem::path& path) {
   cairo_surface_flush(surface);
-  if (const cairo_status_t status = cairo_surface_write_to_png(surface, path.c_str()); status != CAIRO_STATUS_SUCCESS)
-    throw Error("cannot write '" + path.string() + "': " + cairo_status_to_string(status));
+  // Encoded in memory, then one checked write (cairo's file path reports only "write error").
+  std::string bytes;
+  const auto append = [](void* closure, const unsigned char* data, unsigned int length) {
+    static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+    return CAIRO_STATUS_SUCCESS;
+  };
+  if (const cairo_status_t status = cairo_surface_write_to_png_stream(surface, append, &bytes); status != CAIRO_STATUS_SUCCESS)
+    throw Error("figure '" + path.string() + "': cannot encode it: " + cairo_status_to_string(status));
+  core::write_file(path, bytes, "figure");
 }
 
 enum class Align { left, centre, right };

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "runout/core/error.hpp"
+#include "runout/io/raster.hpp"
 
 namespace runout::post {
 
@@ -32,7 +33,11 @@ std::size_t write_outline(const std::filesystem::path& path, const char* driver_
     throw Error("post: cannot fill the outline mask");
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
   if (driver == nullptr) throw Error(std::string("post: GDAL has no ") + driver_name + " driver");
-  DatasetPtr out(driver->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr));
+  // A file format is written in memory and published with one checked write; the Memory
+  // driver (the union alone is wanted) writes nothing.
+  const bool to_file = std::string(driver_name) != "Memory";
+  io::MemoryFile staged_in_memory(std::string(".") + driver_name);
+  DatasetPtr out(driver->Create(to_file ? staged_in_memory.name().c_str() : "", 0, 0, 0, GDT_Unknown, nullptr));
   if (!out) throw Error("post: cannot create '" + path.string() + "'");
   OGRSpatialReference srs;
   srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
@@ -58,7 +63,10 @@ std::size_t write_outline(const std::filesystem::path& path, const char* driver_
     CPLFree(text);
     OGRGeometryFactory::destroyGeometry(merged);
   }
-  return static_cast<std::size_t>(layer->GetFeatureCount());
+  const auto count = static_cast<std::size_t>(layer->GetFeatureCount());
+  out.reset();
+  if (to_file) staged_in_memory.publish(path, "outline");
+  return count;
 }
 
 }  // namespace runout::post

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 #include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
@@ -470,7 +471,7 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
                               {simulated.value("parameters", json::object()).value("end_time_s", energy.back()[0]), relative(run / "final_particles.h5"), end.size()}});
   }
   {
-    std::ofstream csv(folder.stage("metrics.csv"));
+    std::ostringstream csv;
     csv.precision(10);
     csv << "name,value,unit\n"
         << "L_M," << metrics.largest_displacement << ",m\n"
@@ -487,12 +488,12 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
           << "critical_success_index," << comparison["critical_success_index"].get<double>() << ",-\n"
           << "hausdorff_distance," << comparison["hausdorff_distance_m"].get<double>() << ",m\n"
           << "mean_distance," << comparison["mean_distance_m"].get<double>() << ",m\n";
-    if (!csv) throw Error("post: cannot write metrics.csv");
+    core::write_file(folder.stage("metrics.csv"), csv.str(), "post: table");
   }
   if (!frames.empty()) {
     // How each particle field is distributed at each snapshot (e.g. whether the median tan psi
     // of a dense fill turns negative as it spreads), without opening the snapshots.
-    std::ofstream csv(folder.stage("field_statistics.csv"));
+    std::ostringstream csv;
     csv.precision(10);
     csv << "time_s,field,particles,mean,min,p10,p50,p90,max\n";
     const auto write_row = [&](double time, const std::string& name, std::vector<double> values) {
@@ -509,7 +510,7 @@ json PostStage::run(const json& raw_config, core::RunContext& context) const {
       // The snapshot's other fields (the reader leaves out speed, density, id and material).
       for (const auto& [name, values] : frame.scalars) write_row(frame.time_s, name, values);
     }
-    if (!csv) throw Error("post: cannot write field_statistics.csv");
+    core::write_file(folder.stage("field_statistics.csv"), csv.str(), "post: table");
   }
   const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
   // Whether the flow has come to rest by the end: the deposit maps are of the

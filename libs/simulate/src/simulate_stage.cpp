@@ -17,6 +17,7 @@
 #include <system_error>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 #include "runout/core/json_file.hpp"
 #include "runout/core/progress.hpp"
 #include "runout/core/units.hpp"
@@ -377,12 +378,18 @@ json progress_json(const Progress& progress, const std::string& fingerprint, int
           {"energy", progress.energy}, {"fingerprint", fingerprint}, {"threads", threads}};
 }
 
-/// Writes `path` through a temporary name so that it is either complete or absent.
+/// Writes `path` through a temporary name so that it is either complete or absent: a failed
+/// write (a full disk) leaves the earlier `path`, the last good checkpoint, as it was.
 template <typename TWrite>
 void write_atomically(const fs::path& path, TWrite&& write) {
   const fs::path partial = path.string() + ".partial";
-  write(partial);
   std::error_code code;
+  try {
+    write(partial);
+  } catch (...) {
+    fs::remove(partial, code);
+    throw;
+  }
   fs::rename(partial, path, code);
   if (code) throw Error("'" + path.string() + "': cannot finalise (" + code.message() + ")");
 }
@@ -873,13 +880,6 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   auto last_checkpoint = Clock::now();
   double last_checkpoint_time = resumed_state ? resumed_state->status.time : -1.0;  // [s] of simulated time; < 0: none
   const double checkpoint_interval = config.at("checkpoint_interval_s").get<double>();
-  const auto write_checkpoint = [&](const sph::Solver& solver) {
-    write_atomically(checkpoint_path, [&](const fs::path& path) {
-      io::write_checkpoint_hdf5(path, solver.state(), version_line(), progress_json(progress, fingerprint, threads).dump());
-    });
-    last_checkpoint = Clock::now();
-    last_checkpoint_time = solver.status().time;
-  };
   // What a failure leaves to resume from, for its message: a checkpoint only once one was written.
   const auto checkpoint_note = [&]() {
     std::ostringstream note;
@@ -889,6 +889,23 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
       note << "; no checkpoint was written yet (one is written every checkpoint_interval_s = " << checkpoint_interval
            << " s of wall time)";
     return note.str();
+  };
+  // A failed write during the run (a full disk) says what is left to resume from.
+  const auto with_checkpoint_note = [&](auto&& write) {
+    try {
+      write();
+    } catch (const Error& error) {
+      throw Error(std::string("simulate: ") + error.what() + checkpoint_note());
+    }
+  };
+  const auto write_checkpoint = [&](const sph::Solver& solver) {
+    with_checkpoint_note([&] {
+      write_atomically(checkpoint_path, [&](const fs::path& path) {
+        io::write_checkpoint_hdf5(path, solver.state(), version_line(), progress_json(progress, fingerprint, threads).dump());
+      });
+    });
+    last_checkpoint = Clock::now();
+    last_checkpoint_time = solver.status().time;
   };
   double stepping_seconds = 0.0, first_dt = 0.0;
   std::uint64_t soil_steps = 0;
@@ -983,9 +1000,11 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     if (const auto bad = first_non_finite(solver.particles()))
       throw Error("simulate: particle " + std::to_string(solver.particles().id[*bad]) + " has a non-finite state at t = " +
                   std::to_string(solver.status().time) + " s");
-    write_atomically(work / snapshot_name(k), [&](const fs::path& path) {
-      io::write_solver_particles_vtu(path, solver.particles(), input.origin, solver.status().time, start_position, false,
-                                     derived_fields(solver.particles(), models));
+    with_checkpoint_note([&] {
+      write_atomically(work / snapshot_name(k), [&](const fs::path& path) {
+        io::write_solver_particles_vtu(path, solver.particles(), input.origin, solver.status().time, start_position, false,
+                                       derived_fields(solver.particles(), models));
+      });
     });
   };
   while (progress.next_snapshot < snapshot_times.size()) {
@@ -1023,17 +1042,16 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
   json peak_energy = {{"kinetic_energy_J", 0.0}, {"time_s", 0.0}}, peak_speed = {{"speed_m_s", 0.0}, {"time_s", 0.0}};
   {
-    std::ofstream csv(folder.stage("energy.csv"));
-    csv << "time_s,kinetic_energy_J,max_speed_m_s\n";
+    std::string csv = "time_s,kinetic_energy_J,max_speed_m_s\n";
     char row[96];
     for (const auto& sample : progress.energy) {
       const double t = sample[0], e = sample[1], v = sample[2];
       std::snprintf(row, sizeof row, "%.9g,%.9g,%.9g\n", t, e, v);
-      csv << row;
+      csv += row;
       if (e > peak_energy["kinetic_energy_J"].get<double>()) peak_energy = {{"kinetic_energy_J", e}, {"time_s", t}};
       if (v > peak_speed["speed_m_s"].get<double>()) peak_speed = {{"speed_m_s", v}, {"time_s", t}};
     }
-    if (!csv) throw Error("simulate: cannot write energy.csv");
+    core::write_file(folder.stage("energy.csv"), csv, "simulate: energy table");
   }
   io::write_solver_particles_vtu(folder.stage("walls.vtu"), solver.particles(), input.origin, status.time, {}, true);
   const ParticleSet final_particles = final_particle_set(solver.particles(), input);

@@ -49,7 +49,8 @@ core::OptionSet declare_options() {
 void write_outline(const fs::path& path, const char* driver_name, const std::vector<std::array<double, 2>>& ring, double area) {
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
   if (driver == nullptr) throw Error(std::string("site: GDAL has no ") + driver_name + " driver");
-  std::unique_ptr<GDALDataset, void (*)(GDALDataset*)> out(driver->Create(path.c_str(), 0, 0, 0, GDT_Unknown, nullptr),
+  io::MemoryFile memory(std::string(".") + driver_name);
+  std::unique_ptr<GDALDataset, void (*)(GDALDataset*)> out(driver->Create(memory.name().c_str(), 0, 0, 0, GDT_Unknown, nullptr),
                                                            [](GDALDataset* d) { GDALClose(d); });
   if (!out) throw Error("site: cannot create '" + path.string() + "'");
   OGRSpatialReference srs;
@@ -72,6 +73,8 @@ void write_outline(const fs::path& path, const char* driver_name, const std::vec
   polygon.addRing(&linear);
   feature.SetGeometry(&polygon);
   if (layer->CreateFeature(&feature) != OGRERR_NONE) throw Error("site: cannot write the outline to '" + path.string() + "'");
+  out.reset();
+  memory.publish(path, "site: outline");
 }
 
 class SiteStage final : public core::Stage {

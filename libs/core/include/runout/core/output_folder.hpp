@@ -10,9 +10,11 @@
 /// one's files to be read as its own. Files the manifest does not name (a user's) are never
 /// touched. The last file staged -- the stage's summary -- is removed first and published
 /// last: a folder whose summary is there is complete, and one killed while publishing is put
-/// right by the next run into it.
+/// right by the next run into it. The manifest records a digest of each file's content, taken
+/// before it is published, so a reader can tell the files are the ones this stage wrote.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +41,12 @@ class OutputFolder {
   /// does not, then renames every staged file to its final name, the last staged one last.
   /// \throws Error if a staged file is missing or a file cannot be removed or renamed.
   void commit();
+
+  /// The digest of what the last publication in `folder` wrote: one value for every file the
+  /// manifest names and its content, so a stage rerun by hand or a file edited since gives
+  /// another value. Nothing if a file is missing, its content no longer matches the digest
+  /// recorded at publication, or the publication did not finish; `why_not` then says which.
+  static std::optional<std::string> published_digest(const std::filesystem::path& folder, std::string* why_not = nullptr);
 
   /// Names of the files staged so far, in staging order.
   const std::vector<std::string>& file_names() const { return file_names_; }

@@ -72,6 +72,26 @@ struct RasterProvenance {
 /// project reports errors itself, one line each). Safe to call more than once.
 void initialise_gdal();
 
+/// A GDAL file in memory (`/vsimem/`), unique in this process: GDAL writes there, where a
+/// full disk cannot fail it half-way (GDALClose reports nothing), and publish() then writes
+/// the bytes out with one checked write. Freed when it goes out of scope.
+class MemoryFile {
+ public:
+  /// \param[in] extension the driver's file ending (".tif", ".gpkg").
+  explicit MemoryFile(const std::string& extension);
+  ~MemoryFile();
+  MemoryFile(const MemoryFile&) = delete;
+  MemoryFile& operator=(const MemoryFile&) = delete;
+  /// The name to give GDAL.
+  const std::string& name() const { return name_; }
+  /// Writes the bytes of the (closed) file to `path` and frees them.
+  /// \throws Error "WHAT 'PATH': cannot write it (REASON)"; nothing is left at `path`.
+  void publish(const std::filesystem::path& path, const std::string& what);
+
+ private:
+  std::string name_;
+};
+
 /// Reads band `options.band` of any raster GDAL opens, as elevations in metres in a
 /// projected metric CRS: a geographic (degree) raster is warped (bilinear) to the UTM zone of
 /// its centre or to `target_epsg`; a rotated one is warped north-up.
