@@ -11,10 +11,11 @@
 // Table 1 (hydrostatic pore pressure), so the constitutive share of the paper's model shows.
 //
 // With --gradient plain the kernel gradient is left uncorrected (the solver's default corrects
-// it, docs/sph.md), for the cost of the correction.
+// it, docs/sph.md), for the cost of the correction; --last-good-state-interval sets how often the
+// solver copies its state to undo a step that leaves a NaN (0: never), for the cost of the copies.
 //
 //   runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10] [--model drucker_prager|liang2017_dilatancy]
-//                    [--gradient corrected|plain]
+//                    [--gradient corrected|plain] [--last-good-state-interval 10]
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -39,7 +40,8 @@
 
 namespace {
 
-int child(int n, int steps, const std::string& report, const std::string& model, const std::string& gradient) {
+int child(int n, int steps, const std::string& report, const std::string& model, const std::string& gradient,
+          const std::string& last_good_interval) {
   constexpr double kDx = 0.01;
   const runout::material::DruckerPrager drucker_prager(runout::material::bulk_from_young(5e6, 0.3),
                                                        runout::material::shear_from_young(5e6, 0.3), 2000.0,
@@ -69,6 +71,7 @@ int child(int n, int steps, const std::string& report, const std::string& model,
   settings.smoothing_length = 1.2 * kDx;
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.velocity_gradient_correction = gradient == "corrected";
+  settings.last_good_state_interval = static_cast<unsigned>(std::stoi(last_good_interval));
   const std::size_t soil_count = static_cast<std::size_t>(n) * n * 2 * n;
   runout::sph::Solver solver(std::move(particles), {&soil}, {{{0, 0, 0}, {0, 0, 1}, false}}, settings);
   solver.step();  // start-up: first lists and rates
@@ -94,6 +97,7 @@ int child(int n, int steps, const std::string& report, const std::string& model,
                                  {"peak_rss_bytes", static_cast<double>(usage.ru_maxrss) * 1024.0},
                                  {"model", model},
                                  {"gradient", gradient},
+                                 {"last_good_state_interval", last_good_interval},
                                  {"threads", std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default"}};
   std::ofstream(report) << result.dump() << "\n";
   return 0;
@@ -109,18 +113,22 @@ std::vector<int> parse_list(const std::string& text) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 7 && std::string(argv[1]) == "--child") return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4], argv[5], argv[6]);
+  if (argc == 8 && std::string(argv[1]) == "--child")
+    return child(std::stoi(argv[2]), std::stoi(argv[3]), argv[4], argv[5], argv[6], argv[7]);
   std::vector<int> sizes = {17, 37, 79}, steps = {200, 50, 10};
   std::string model = runout::material::DruckerPrager::kMethodName;
   std::string gradient = "corrected";  // the solver's default
+  std::string last_good_interval = "10";  // the solver's default
   for (int i = 1; i < argc; ++i)
     if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
       std::cout << "runout_bench_sph [--sizes 17,37,79] [--steps 200,50,10] [--model drucker_prager|liang2017_dilatancy]\n"
-                   "                 [--gradient corrected|plain]\n"
+                   "                 [--gradient corrected|plain] [--last-good-state-interval 10]\n"
                    "  --sizes     column edge a in particles (a x a x 2a soil particles), one run each\n"
                    "  --steps     timed steps per size\n"
                    "  --model     the soil's constitutive model\n"
-                   "  --gradient  the kernel gradient: Bonet-Lok corrected (the solver's default) or plain\n";
+                   "  --gradient  the kernel gradient: Bonet-Lok corrected (the solver's default) or plain\n"
+                   "  --last-good-state-interval  steps between the copies of the state a NaN is undone to\n"
+                   "              (0: none; the solver's default 10)\n";
       return 0;
     }
   if (argc % 2 == 0) {
@@ -133,6 +141,7 @@ int main(int argc, char** argv) {
     else if (flag == "--steps") steps = parse_list(argv[i + 1]);
     else if (flag == "--model") model = argv[i + 1];
     else if (flag == "--gradient") gradient = argv[i + 1];
+    else if (flag == "--last-good-state-interval") last_good_interval = argv[i + 1];
     else {
       std::cerr << "runout_bench_sph: unknown flag " << flag << "\n";
       return 2;
@@ -144,6 +153,11 @@ int main(int argc, char** argv) {
   }
   if (gradient != "corrected" && gradient != "plain") {
     std::cerr << "runout_bench_sph: --gradient must be corrected or plain\n";
+    return 2;
+  }
+  if (last_good_interval.empty() || last_good_interval.size() > 6 ||
+      last_good_interval.find_first_not_of("0123456789") != std::string::npos) {
+    std::cerr << "runout_bench_sph: --last-good-state-interval must be a whole number of steps\n";
     return 2;
   }
   if (steps.size() != sizes.size()) {
@@ -158,7 +172,7 @@ int main(int argc, char** argv) {
   double first_cost = 0.0;
   for (std::size_t k = 0; k < sizes.size(); ++k) {
     const std::string report = (work / ("run_" + std::to_string(sizes[k]) + ".json")).string();
-    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report, model, gradient},
+    const auto run = runout::bench::run_process({self, "--child", std::to_string(sizes[k]), std::to_string(steps[k]), report, model, gradient, last_good_interval},
                                                 work / ("run_" + std::to_string(sizes[k]) + ".log"));
     if (run.exit_code != 0) {
       std::cerr << "runout_bench_sph: size " << sizes[k] << " failed\n";

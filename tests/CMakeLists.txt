@@ -37,6 +37,7 @@ runout_add_test(fill_regression_test LABEL regression
   LINK runout::fill runout::terrain runout::sph)
 runout_add_test(material_unit_test LABEL unit FILES material/models_test.cpp material/dilatancy_model_test.cpp LINK runout::material)
 runout_add_test(sph_unit_test LABEL unit FILES sph/kernels_test.cpp sph/cell_list_test.cpp sph/linear_field_test.cpp
+  sph/non_finite_test.cpp
   LINK runout::sph runout::material)
 runout_add_test(sph_regression_test LABEL regression
   FILES regression/sph_hydrostatic_test.cpp regression/sph_dam_break_test.cpp regression/sph_elastic_column_test.cpp

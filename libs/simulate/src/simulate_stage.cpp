@@ -151,7 +151,7 @@ core::OptionSet declare_options() {
 constexpr double kLargestDomainCoordinate = 1e6;  // [m] from the local origin
 constexpr double kMostSnapshots = 1e5;
 constexpr double kMostSteps = 1e9;                 // a run of more steps cannot finish on any machine runout targets
-constexpr double kBytesPerParticle = 1000.0;       // measured 944 B a particle with its lists (docs/benchmarks.md)
+constexpr double kBytesPerParticle = 1300.0;       // measured 1235 B a particle with its lists and the last good copy (docs/benchmarks.md)
 
 /// A number for a message, to four significant digits.
 std::string format_number(double value) {
@@ -914,7 +914,18 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
     const auto began = Clock::now();
     while (!solver.reached(target)) {
       const double remaining = target - solver.status().time;
-      solver.step_towards(target);
+      try {
+        solver.step_towards(target);
+      } catch (const sph::NonFiniteState& failure) {
+        // The solver is back at the last good step: keep it as the checkpoint, for a look at
+        // the state that failed and to resume from once the cause is found.
+        if (failure.rolled_back && solver.status().steps > 0) write_checkpoint(solver);
+        std::ostringstream message;
+        message << "simulate: the step from t = " << failure.step_start_s << " s in the " << phase << " phase left a non-finite "
+                << failure.field << " in particle " << failure.particle_id << "; the run stopped there (lower cfl or check the materials)"
+                << checkpoint_note();
+        throw Error(message.str());
+      }
       ++soil_steps;
       const auto& status = solver.status();
       if (first_dt == 0.0) first_dt = status.dt;

@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <optional>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "runout/sph/kernels.hpp"
 
@@ -493,10 +497,62 @@ void Solver::accelerations() {
 }
 
 SolverState Solver::state() const {
-  std::vector<double> basal_push = smoothed_push_;
-  basal_push.resize(particles_.size(), 0.0);  // empty before the first step or without terrain
-  return {particles_, status_, positions_at_build_, std::move(basal_push), started_};
+  SolverState copy;
+  copy_state(copy);
+  return copy;
 }
+
+void Solver::copy_state(SolverState& out) const {
+  out.particles = particles_;
+  out.status = status_;
+  out.positions_at_build = positions_at_build_;
+  out.basal_push = smoothed_push_;
+  out.basal_push.resize(particles_.size(), 0.0);  // empty before the first step or without terrain
+  out.started = started_;
+}
+
+NonFiniteState::NonFiniteState(std::uint32_t particle_id_, std::string field_, double step_start_s_, bool rolled_back_)
+    : std::runtime_error("sph solver: the step from t = " + std::to_string(step_start_s_) + " s left a non-finite " + field_ +
+                         " in particle " + std::to_string(particle_id_)),
+      particle_id(particle_id_),
+      field(std::move(field_)),
+      step_start_s(step_start_s_),
+      rolled_back(rolled_back_) {}
+
+namespace {
+
+/// Where a step left a non-finite value: the field that a step computes first among those
+/// holding one (drift, continuity, the constitutive update, then the kick, so the field
+/// named is the origin, not the neighbours' velocities it spread to), and the first soil
+/// particle (by index) holding it there.
+std::optional<std::pair<std::size_t, const char*>> first_non_finite_soil(const Particles& p) {
+  const auto count = static_cast<std::ptrdiff_t>(p.size());
+  const auto finite3 = [](const Vec3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); };
+  const auto first_where = [&](auto&& finite) {
+    std::ptrdiff_t first = count;
+#pragma omp parallel for schedule(static) reduction(min : first)
+    for (std::ptrdiff_t i = 0; i < count; ++i)
+      if (p.kind[i] == ParticleKind::soil && i < first && !finite(static_cast<std::size_t>(i))) first = i;
+    return first;
+  };
+  // One pass over every field first: it is all a healthy step costs.
+  if (first_where([&](std::size_t i) {
+        return finite3(p.position[i]) && std::isfinite(p.density[i]) && std::isfinite(p.pore_pressure[i]) && p.stress[i].allFinite() &&
+               finite3(p.velocity[i]);
+      }) == count)
+    return std::nullopt;
+  const std::pair<const char*, std::function<bool(std::size_t)>> fields[] = {
+      {"position", [&](std::size_t i) { return finite3(p.position[i]); }},
+      {"density", [&](std::size_t i) { return std::isfinite(p.density[i]); }},
+      {"stress", [&](std::size_t i) { return p.stress[i].allFinite(); }},
+      {"pore_pressure", [&](std::size_t i) { return std::isfinite(p.pore_pressure[i]); }},
+      {"velocity", [&](std::size_t i) { return finite3(p.velocity[i]); }}};
+  for (const auto& [name, finite] : fields)
+    if (const std::ptrdiff_t first = first_where(finite); first < count) return std::make_pair(static_cast<std::size_t>(first), name);
+  return std::nullopt;
+}
+
+}  // namespace
 
 void Solver::restore(SolverState state) {
   if (state.positions_at_build.size() != state.particles.size() || state.basal_push.size() != state.particles.size())
@@ -713,6 +769,28 @@ void with_kernel(KernelType kernel, TFunction&& function) {
 }  // namespace
 
 double Solver::step() {
+  const unsigned interval = settings_.last_good_state_interval;
+  if (interval > 0 && status_.steps % interval == 0) copy_state(last_good_);
+  const double step_start = status_.time;
+  const double dt = advance_one_step();
+  if (const auto bad = first_non_finite_soil(particles_)) {
+    const auto id = particles_.id[bad->first];
+    if (interval > 0) {
+      if (last_good_.started) {
+        restore(std::move(last_good_));
+      } else {
+        // The first step failed: back to the initial particles, started again from scratch.
+        particles_ = std::move(last_good_.particles);
+        status_ = last_good_.status;
+        started_ = false;
+      }
+    }
+    throw NonFiniteState(id, bad->second, step_start, interval > 0);
+  }
+  return dt;
+}
+
+double Solver::advance_one_step() {
   using Clock = std::chrono::steady_clock;
   auto& timings = status_.timings;
   auto mark = Clock::now();
@@ -819,9 +897,14 @@ double Solver::step_towards(double time) {
   const double remaining = time - status_.time;
   const double previous = settings_.max_dt;
   if (stable_dt() > remaining) settings_.max_dt = remaining;
-  const double dt = step();
-  settings_.max_dt = previous;
-  return dt;
+  try {
+    const double dt = step();
+    settings_.max_dt = previous;
+    return dt;
+  } catch (...) {
+    settings_.max_dt = previous;
+    throw;
+  }
 }
 
 void Solver::advance_to(double time) {

@@ -29,6 +29,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <vector>
 
 #include "runout/material/constitutive_model.hpp"
@@ -127,6 +128,12 @@ struct SolverSettings {
   /// dense soil that dilates, or a dry granular mass, may need a floor nearer 1 than a loose
   /// saturated one (docs/sph.md, "Density bounds").
   std::vector<double> material_density_floor_ratio;
+  /// Keep a copy of the state every this many steps (0: none), so that a step leaving a
+  /// non-finite value in a soil particle is reported (NonFiniteState) with the solver put back
+  /// at the last copy, a good state at most this many steps earlier, for a checkpoint. A copy
+  /// costs about 5% of a step and ~290 bytes per particle (docs/benchmarks.md); every 10th
+  /// step, 0.5%.
+  unsigned last_good_state_interval = 10;
 };
 
 /// Wall-clock seconds spent in each phase of the steps so far.
@@ -178,6 +185,18 @@ struct SolverState {
   bool started = false;
 };
 
+/// Thrown by Solver::step when the step left a NaN or an infinity in a soil particle's
+/// position, velocity, density, pore pressure or stress. With
+/// SolverSettings::last_good_state_interval the solver is back at its last good copy.
+class NonFiniteState : public std::runtime_error {
+ public:
+  NonFiniteState(std::uint32_t particle_id, std::string field, double step_start_s, bool rolled_back);
+  std::uint32_t particle_id;  ///< Particles::id of the first particle found
+  std::string field;          ///< "position", "velocity", "density", "pore_pressure" or "stress"
+  double step_start_s;        ///< [s] the time the failed step started from
+  bool rolled_back;           ///< whether the solver is back at its last good copy (status().time)
+};
+
 class Solver {
  public:
   /// \param[in] models one per material index used by the soil particles (not owned).
@@ -187,6 +206,7 @@ class Solver {
          SolverSettings settings);
 
   /// Advances one adaptive step; returns dt [s].
+  /// \throws NonFiniteState if the step left a non-finite value in a soil particle.
   double step();
   /// Steps until `time` (the last step shortened to land on it).
   void advance_to(double time);
@@ -239,11 +259,15 @@ class Solver {
 
   /// A copy of the state for a checkpoint.
   SolverState state() const;
+  /// The same copy into `out`, reusing its arrays' memory.
+  void copy_state(SolverState& out) const;
   /// Continues from a checkpointed state (same models, walls and settings as the run that
   /// wrote it). \throws std::invalid_argument if the arrays do not fit together.
   void restore(SolverState state);
 
  private:
+  /// The step itself, without the check for non-finite values.
+  double advance_one_step();
   template <typename TKernel> void rates_of_deformation();
   template <typename TKernel> void extrapolate_walls();
   template <typename TKernel> void accelerations();
@@ -273,6 +297,7 @@ class Solver {
   std::vector<std::uint8_t> wall_flags_;
   const std::vector<std::uint8_t>& wall_flags();
   TimeStepLimit last_limit_;
+  SolverState last_good_;  ///< the last good copy (SolverSettings::last_good_state_interval)
   void find_active_walls();
   std::vector<Vec3> positions_at_build_;
   std::vector<double> sound_speed_;
