@@ -52,7 +52,7 @@ runout_add_test(terrain_contact_test LABEL regression FILES regression/terrain_c
 runout_add_test(terrain_restart_test LABEL regression FILES regression/terrain_restart_test.cpp
   LINK runout::sph runout::material runout::io)
 runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp apps/runout_fill_app_test.cpp apps/runout_simulate_app_test.cpp
-  apps/runout_real_dem_rest_test.cpp apps/runout_post_app_test.cpp apps/runout_pipeline_app_test.cpp
+  apps/runout_real_dem_rest_test.cpp apps/runout_post_app_test.cpp apps/runout_pipeline_app_test.cpp apps/runout_kill_test.cpp
   LINK runout::io)
 add_dependencies(app_test runout)
 runout_add_test(shenzhen_bifurcation_test LABEL regression FILES regression/shenzhen_bifurcation_test.cpp LINK runout::io)
