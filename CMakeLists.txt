@@ -14,6 +14,15 @@ if(RUNOUT_NATIVE_ARCH)
   add_compile_options(-march=native)
 endif()
 
+# AddressSanitizer and UndefinedBehaviorSanitizer for every target (tests/sanitize.sh builds
+# with it in CI): out-of-bounds access, use after free, leaks, signed overflow, misaligned or
+# null access. Any finding ends the process (no recovery), so a test that meets one fails.
+option(RUNOUT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(RUNOUT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)

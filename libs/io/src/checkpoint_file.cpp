@@ -1,5 +1,6 @@
 #include "runout/io/checkpoint_file.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <type_traits>
 
@@ -48,6 +49,8 @@ void write_checkpoint_hdf5(const fs::path& path, const sph::SolverState& state, 
                                          s.terrain_wall_particles, s.peak_terrain_wall_particles};
   write_numeric_attribute(file.get(), "status_reals", H5T_NATIVE_DOUBLE, 6, reals, where);
   write_numeric_attribute(file.get(), "status_counts", H5T_NATIVE_ULLONG, 10, counts, where);
+  write_numeric_attribute(file.get(), "terrain_correction_depths", H5T_NATIVE_ULLONG, s.terrain_correction_depths.size(),
+                          s.terrain_correction_depths.data(), where);
   const auto& p = state.particles;
   put(file.get(), "position", H5T_NATIVE_DOUBLE, p.position, 3, where);
   put(file.get(), "velocity", H5T_NATIVE_DOUBLE, p.velocity, 3, where);
@@ -90,6 +93,12 @@ sph::SolverState read_checkpoint_hdf5(const fs::path& path, std::string* metadat
   state.status.density_limited = counts[7];
   state.status.terrain_wall_particles = counts[8];
   state.status.peak_terrain_wall_particles = counts[9];
+  // Counted since 2026-12-16: a checkpoint from before holds none, and the counts start there.
+  if (H5Aexists(file.get(), "terrain_correction_depths") > 0) {
+    const auto depths = read_numeric_attribute<unsigned long long>(file.get(), "terrain_correction_depths", H5T_NATIVE_ULLONG,
+                                                                    state.status.terrain_correction_depths.size(), where);
+    std::copy(depths.begin(), depths.end(), state.status.terrain_correction_depths.begin());
+  }
   auto& p = state.particles;
   const std::size_t n = get(file.get(), "position", H5T_NATIVE_DOUBLE, p.position, 3, where);
   const bool lengths_agree =

@@ -66,6 +66,9 @@ bool flatten(const OGRGeometry& geometry, VectorFeature& feature) {
 
 }  // namespace
 
+/// The largest magnitude a coordinate may have, in any CRS's units.
+constexpr double kLargestCoordinate = 1e8;
+
 VectorData read_vector(const fs::path& path, const std::string& role, const VectorReadOptions& options) {
   initialise_gdal();
   const std::string where = role + " '" + path.string() + "'";
@@ -142,11 +145,22 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
     if (!flatten(*geometry, flat))
       throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has unsupported geometry " +
                            geometry->getGeometryName());
+    // A coordinate of 1e999 parses as infinity, and no CRS on Earth holds one beyond 1e8 (UTM
+    // northings stay below 1e7 m): such a point would hang or break the triangulation.
+    for (const auto& part : flat.parts)
+      for (const auto& point : part)
+        for (int k = 0; k < 3; ++k)
+          if (!(std::abs(point[k]) <= kLargestCoordinate))
+            throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has the coordinate " +
+                                 std::to_string(point[k]) + ", not a finite number within 1e8 of the CRS's origin");
     if (field_index >= 0) {
       if (!feature->IsFieldSetAndNotNull(field_index))
         throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has no value in field '" +
                              options.value_field + "'");
       flat.value = feature->GetFieldAsDouble(field_index);
+      if (!std::isfinite(*flat.value))
+        throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has the value " + std::to_string(*flat.value) +
+                             " in field '" + options.value_field + "', not a finite number");
     }
     data.features.push_back(std::move(flat));
   }

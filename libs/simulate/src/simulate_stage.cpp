@@ -474,6 +474,22 @@ std::optional<std::size_t> first_non_finite(const sph::Particles& p) {
   return std::nullopt;
 }
 
+/// The guard's corrections by depth below the terrain [dx]: each bin's bounds, count and share
+/// of all soil particle-steps.
+json terrain_depth_histogram(const sph::SolverStatus& status, double soil_particle_steps) {
+  json bins = json::array();
+  for (std::size_t bin = 0; bin < status.terrain_correction_depths.size(); ++bin) {
+    const double low = bin == 0 ? 0.0 : sph::kTerrainDepthBounds[bin - 1];
+    const json high = bin < sph::kTerrainDepthBounds.size() ? json(sph::kTerrainDepthBounds[bin]) : json(nullptr);
+    const auto count = status.terrain_correction_depths[bin];
+    bins.push_back({{"depth_from_dx", low},
+                    {"depth_to_dx", high},
+                    {"particle_steps", count},
+                    {"share_of_particle_steps", soil_particle_steps > 0 ? static_cast<double>(count) / soil_particle_steps : 0.0}});
+  }
+  return bins;
+}
+
 /// What the configuration alone fixes, checked as a whole before any input is read (the
 /// pipeline runs this check for every simulate stage before any stage starts).
 struct SceneSettings {
@@ -1140,6 +1156,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
         {"mean_neighbours", status.mean_neighbours},
         {"wall_corrections", status.wall_corrections},
         {"terrain_corrections", status.terrain_corrections},
+        {"terrain_correction_depths", terrain_depth_histogram(status, soil_particle_steps)},
         {"density_limited_particle_steps", status.density_limited},
         {"density_floor",
          {{"particles_at_end", at_floor_total},

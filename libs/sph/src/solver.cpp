@@ -626,7 +626,9 @@ void Solver::enforce_terrain() {
   auto& p = particles_;
   const auto count = static_cast<std::ptrdiff_t>(p.size());
   std::uint64_t corrections = 0, violations = 0, outside = 0;
-#pragma omp parallel for schedule(dynamic, kChunk) reduction(+ : corrections, violations, outside)
+  const double depth_unit = settings_.particle_spacing > 0.0 ? settings_.particle_spacing : settings_.smoothing_length;  // [m]
+  std::uint64_t depth_counts[5] = {0, 0, 0, 0, 0};
+#pragma omp parallel for schedule(dynamic, kChunk) reduction(+ : corrections, violations, outside, depth_counts[:5])
   for (std::ptrdiff_t i = 0; i < count; ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
     Vec3& x = p.position[i];
@@ -638,6 +640,12 @@ void Solver::enforce_terrain() {
     double gap = x[2] - surface.height;
     if (gap >= 0.0) continue;
     ++corrections;
+    {
+      const double depth = -gap * surface.normal[2] / depth_unit;  // below the triangle's plane [dx]
+      std::size_t bin = 0;
+      while (bin < kTerrainDepthBounds.size() && depth >= kTerrainDepthBounds[bin]) ++bin;
+      ++depth_counts[bin];
+    }
     // Back along the triangle's normal onto its plane (the shortest way out); where that lands
     // over another triangle still below it (a valley), repeat; finally straight up.
     for (int attempt = 0; attempt < 3 && gap < 0.0; ++attempt) {
@@ -658,6 +666,7 @@ void Solver::enforce_terrain() {
     if (terrain_->sample(x[0], x[1], check) && x[2] < check.height) ++violations;
   }
   status_.terrain_corrections += corrections;
+  for (std::size_t bin = 0; bin < 5; ++bin) status_.terrain_correction_depths[bin] += depth_counts[bin];
   status_.terrain_violations += violations;
   status_.off_terrain += outside;
 }

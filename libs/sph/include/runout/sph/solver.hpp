@@ -27,6 +27,7 @@
 /// part mirrored). On top, a hard guard moves any soil particle that ends a drift behind a
 /// wall plane back onto it and removes its inward normal velocity; such corrections are counted.
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -149,6 +150,9 @@ struct SolverTimings {
   double contact = 0.0;
 };
 
+/// Upper bounds of SolverStatus::terrain_correction_depths' bins but the last [dx].
+inline constexpr std::array<double, 4> kTerrainDepthBounds = {1e-3, 1e-2, 0.1, 0.5};
+
 /// Figures of the current state.
 struct SolverStatus {
   double time = 0.0;
@@ -157,6 +161,11 @@ struct SolverStatus {
   std::uint64_t neighbour_rebuilds = 0;
   std::uint64_t wall_corrections = 0;   ///< particles put back in front of a wall (want 0)
   std::uint64_t terrain_corrections = 0;  ///< particles the guard put back onto the terrain
+  /// The guard's corrections by how deep below the terrain's plane the particle was, in units
+  /// of the particle spacing dx (SolverSettings::particle_spacing, or h where it is 0), with
+  /// the bounds kTerrainDepthBounds: [0, 1e-3), [1e-3, 1e-2), [1e-2, 0.1), [0.1, 0.5), >= 0.5.
+  /// The first bin is round-off; the others are particles the wall layers let through.
+  std::array<std::uint64_t, 5> terrain_correction_depths{};
   std::uint64_t terrain_violations = 0;   ///< particles left below the terrain after the guard (must be 0)
   std::uint64_t off_terrain = 0;          ///< particle-steps spent beyond the terrain's kept triangles
   std::uint64_t departed = 0;             ///< soil particles that left the domain (frozen there)
