@@ -180,7 +180,9 @@ HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
             << " particle-steps below the surface (deepest " << deepest << " m), " << non_finite << " non-finite, guard corrections "
             << solver.status().terrain_corrections << ", largest energy rise " << largest_rise / energy_scale
             << " of m g H_blob, particle-steps off the terrain " << solver.status().off_terrain << ", departed "
-            << solver.status().departed << "\n";
+            << solver.status().departed << "; guard depths [dx] <0.001 / <0.01 / <0.1 / <0.5 / more:";
+  for (const auto count : solver.status().terrain_correction_depths) std::cout << " " << count;
+  std::cout << "\n";
   return {particle_steps, below, non_finite, largest_rise, energy_scale, solver.status()};
 }
 
@@ -194,6 +196,11 @@ TEST_P(TerrainHardCase, NoLeakNoNaNMassKept) {
   EXPECT_EQ(run.below, 0u);
   EXPECT_EQ(run.non_finite, 0u);
   EXPECT_EQ(run.status.terrain_violations, 0u);
+  // The guard's corrections deeper than round-off (1e-3 dx): particles the wall layers let
+  // through. Under 1% of the particle-steps, the bound set before the depths were measured.
+  const auto& depths = run.status.terrain_correction_depths;
+  const double deep = static_cast<double>(depths[1] + depths[2] + depths[3] + depths[4]);
+  EXPECT_LT(deep / run.particle_steps, 0.01) << "deep guard corrections";
 }
 
 TEST_P(TerrainHardCaseEnergy, EnergyNeverRises) {
