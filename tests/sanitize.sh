@@ -10,7 +10,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build-sanitize
 jobs=$(nproc)
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+# -g1: line tables only, enough for the reports' stack traces and quicker to build than -g; GCC 12 warns
+# of maybe-uninitialised std::regex internals under ASan (false positives), so that one is off.
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized" \
   -DRUNOUT_SANITIZE=ON -DRUNOUT_BUILD_BENCHMARKS=OFF > "$build.configure.log"
 targets=(runout core_test io_test material_unit_test sph_unit_test fill_unit_test terrain_unit_test post_unit_test site_unit_test fuzz_test)
 cmake --build "$build" --parallel "$jobs" --target "${targets[@]}"
