@@ -333,6 +333,25 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   p = small_pipeline(folder);
   p["stages"][3]["options"]["materials"][0]["$patch"]["parameters"]["friction_angle_deg"] = 95.0;
   expect("bad_material", p, {"/stages/3/options", "friction_angle_deg"});
+  // So are the options of fill, terrain and site that need or exclude each other: a run stops
+  // before the site is made, not after the terrain is built.
+  p = small_pipeline(folder);
+  p["stages"][2]["options"]["depth_m"] = 10.0;
+  expect("two_fill_ways", p, {"fill", "give exactly one of top_surface, thickness, depth_m, failure_surface (got 2)"});
+  p = small_pipeline(folder);
+  p["stages"][2]["options"]["water_table"] = "elevation";
+  expect("water_table_without_elevation", p, {"/stages/2/options/water_table_elevation_m", "water_table = elevation"});
+  p = small_pipeline(folder);
+  p["stages"][1]["options"]["refine_tolerance_m"] = 0.1;
+  expect("refine_tolerance_alone", p, {"/stages/1/options/refine_tolerance_m", "without a refine polygon"});
+  p = small_pipeline(folder);
+  p["stages"][1]["options"]["target_epsg"] = 4326;
+  expect("terrain_in_degrees", p, {"/stages/1/options/target_epsg", "in degrees"});
+  p = small_pipeline(folder);
+  p["stages"][0]["options"]["cell_size_m"] = 7;
+  expect("site_cell", p, {"/stages/0/options/cell_size_m", "does not divide"});
+  const auto validated = runout::test::run_runout({"pipeline", "validate", (folder / "two_fill_ways.json").string()});
+  EXPECT_EQ(validated.exit_code, 2) << "pipeline validate must report it too: " << validated.errors;
 }
 
 }  // namespace

@@ -109,27 +109,11 @@ RasterHeightField read_surface(const std::string& path, const std::string& role,
   return RasterHeightField(std::move(raster));
 }
 
-class FillStage final : public core::Stage {
- public:
-  FillStage() : options_(declare_options()) {}
-  std::string name() const override { return "fill"; }
-  std::string description() const override {
-    return "Source volume -> SPH particles with a geostatic initial state (particles.h5, particles.vtp, fill.json)";
-  }
-  const core::OptionSet& options() const override { return options_; }
-  json run(const json& raw_config, core::RunContext& context) const override;
-
- private:
-  core::OptionSet options_;
-};
-
-json FillStage::run(const json& raw_config, core::RunContext& context) const {
-  core::Log& log = context.log;
-  const auto start = std::chrono::steady_clock::now();
-  const json config = options_.validate(raw_config, context.config_source);
-  const std::string where = context.config_source + ": fill";
-
-  // ---- 1. The configuration as a whole. --------------------------------------------------
+/// The checks across options that need no input file: exactly one way of giving the source,
+/// and what each way and each water table needs. `pipeline validate` runs them for every
+/// stage before the first one starts, so a misconfigured fill fails before any work.
+/// \param[in] config the options with their defaults. \throws ConfigError naming the key.
+void check_option_combinations(const json& config, const std::string& where) {
   const auto top_path = core::optional_text(config, "top_surface");
   const auto base_path = core::optional_text(config, "base_surface");
   const auto thickness_path = core::optional_text(config, "thickness");
@@ -151,6 +135,41 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   const auto zones_path = core::optional_text(config, "zones");
   if (!zones_path && (config.contains("zone_m0_field") || config.contains("zone_friction_angle_field")))
     throw ConfigError(where + ": /zone_m0_field, /zone_friction_angle_field: only with zones");
+}
+
+class FillStage final : public core::Stage {
+ public:
+  FillStage() : options_(declare_options()) {}
+  std::string name() const override { return "fill"; }
+  std::string description() const override {
+    return "Source volume -> SPH particles with a geostatic initial state (particles.h5, particles.vtp, fill.json)";
+  }
+  const core::OptionSet& options() const override { return options_; }
+  void check_configuration(const json& config, const std::string& source) const override {
+    check_option_combinations(options_.validate(config, source), source + ": fill");
+  }
+  json run(const json& raw_config, core::RunContext& context) const override;
+
+ private:
+  core::OptionSet options_;
+};
+
+json FillStage::run(const json& raw_config, core::RunContext& context) const {
+  core::Log& log = context.log;
+  const auto start = std::chrono::steady_clock::now();
+  const json config = options_.validate(raw_config, context.config_source);
+  const std::string where = context.config_source + ": fill";
+
+  // ---- 1. The configuration as a whole (also what `pipeline validate` checks). -----------
+  check_option_combinations(config, where);
+  const auto top_path = core::optional_text(config, "top_surface");
+  const auto base_path = core::optional_text(config, "base_surface");
+  const auto thickness_path = core::optional_text(config, "thickness");
+  const auto polygon_path = core::optional_text(config, "source_polygon");
+  const auto failure_path = core::optional_text(config, "failure_surface");
+  const auto zones_path = core::optional_text(config, "zones");
+  const bool has_depth = config.contains("depth_m");
+  const std::string water_mode = config.at("water_table").get<std::string>();
   const fs::path output = config.at("output").get<std::string>();
   const double dx = config.at("dx_m").get<double>();
 

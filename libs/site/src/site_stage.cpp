@@ -77,6 +77,17 @@ void write_outline(const fs::path& path, const char* driver_name, const std::vec
   memory.publish(path, "site: outline");
 }
 
+/// The checks across options: a cell that divides the site and a bench count that makes
+/// benches. `pipeline validate` runs them before any stage starts.
+/// \throws ConfigError naming the key.
+void check_option_combinations(const json& config, const std::string& source) {
+  const double cell = config.at("cell_size_m").get<double>();
+  const double columns = (SiteFrame::east - SiteFrame::west) / cell, rows = (SiteFrame::north - SiteFrame::south) / cell;
+  if (std::abs(columns - std::round(columns)) > 1e-9 * columns || std::abs(rows - std::round(rows)) > 1e-9 * rows)
+    throw ConfigError(source + ": /cell_size_m: " + std::to_string(cell) + " does not divide the site's 2000 m x 2500 m");
+  if (config.at("terraces").get<int>() == 1) throw ConfigError(source + ": /terraces: 1 bench is a planar face; give 0 or 2 and more");
+}
+
 class SiteStage final : public core::Stage {
  public:
   SiteStage() : options_(declare_options()) {}
@@ -87,6 +98,9 @@ class SiteStage final : public core::Stage {
   }
   const core::OptionSet& options() const override { return options_; }
 
+  void check_configuration(const json& config, const std::string& source) const override {
+    check_option_combinations(options_.validate(config, source), source);
+  }
   json run(const json& raw_config, core::RunContext& context) const override {
     const auto start_clock = std::chrono::steady_clock::now();
     const json config = options_.validate(raw_config, context.config_source);
@@ -94,11 +108,9 @@ class SiteStage final : public core::Stage {
     const double cell = config.at("cell_size_m").get<double>();
     const int terraces = config.at("terraces").get<int>();
     const double plain_fall = config.at("plain_fall").get<double>();
+    check_option_combinations(config, context.config_source);
     const double width = SiteFrame::east - SiteFrame::west, height = SiteFrame::north - SiteFrame::south;
     const double columns = width / cell, rows = height / cell;
-    if (std::abs(columns - std::round(columns)) > 1e-9 * columns || std::abs(rows - std::round(rows)) > 1e-9 * rows)
-      throw ConfigError(context.config_source + ": /cell_size_m: " + std::to_string(cell) + " does not divide the site's 2000 m x 2500 m");
-    if (terraces == 1) throw ConfigError(context.config_source + ": /terraces: 1 bench is a planar face; give 0 or 2 and more");
 
     io::GridGeometry grid;
     grid.columns = static_cast<int>(std::round(columns));

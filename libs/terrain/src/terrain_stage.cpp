@@ -86,31 +86,11 @@ struct Bounds {
   bool empty() const { return !(min_x <= max_x); }
 };
 
-class TerrainStage final : public core::Stage {
- public:
-  TerrainStage() : options_(declare_options()) {}
-  std::string name() const override { return "terrain"; }
-  std::string description() const override {
-    return "DEM and/or contour lines -> error-bounded triangulated terrain (HDF5, VTP, GeoTIFF check, terrain.json)";
-  }
-  const core::OptionSet& options() const override { return options_; }
-  json run(const json& raw_config, core::RunContext& context) const override;
-
- private:
-  core::OptionSet options_;
-};
-
-/// |elevation| [m] beyond which a contour or spot height is a missing-value marker, not a
-/// height (the raster reader's bound: the Earth's relief spans -11 km to 9 km).
-constexpr double kLargestPlausibleHeightM = 1e5;
-
-json TerrainStage::run(const json& raw_config, core::RunContext& context) const {
-  core::Log& log = context.log;
-  const auto start = std::chrono::steady_clock::now();
-  const json config = options_.validate(raw_config, context.config_source);
-  const std::string where = context.config_source + ": terrain";
-
-  // ---- 1. Validate the configuration as a whole. -----------------------------------------
+/// The checks across options that need no input file: a DEM or contours, what contours and
+/// refinement need, and a working CRS in metres. `pipeline validate` runs them for every
+/// stage before the first one starts.
+/// \param[in] config the options with their defaults. \throws ConfigError naming the key.
+void check_option_combinations(const json& config, const std::string& where) {
   const auto dem_path = core::optional_text(config, "dem");
   const auto contours_path = core::optional_text(config, "contours");
   const auto refine_path = core::optional_text(config, "refine");
@@ -134,6 +114,40 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
                         "; runout works in metres: give a projected CRS in metres, such as the site's UTM zone (EPSG:326zz north, "
                         "327zz south)");
   }
+}
+
+class TerrainStage final : public core::Stage {
+ public:
+  TerrainStage() : options_(declare_options()) {}
+  std::string name() const override { return "terrain"; }
+  std::string description() const override {
+    return "DEM and/or contour lines -> error-bounded triangulated terrain (HDF5, VTP, GeoTIFF check, terrain.json)";
+  }
+  const core::OptionSet& options() const override { return options_; }
+  void check_configuration(const json& config, const std::string& source) const override {
+    check_option_combinations(options_.validate(config, source), source + ": terrain");
+  }
+  json run(const json& raw_config, core::RunContext& context) const override;
+
+ private:
+  core::OptionSet options_;
+};
+
+/// |elevation| [m] beyond which a contour or spot height is a missing-value marker, not a
+/// height (the raster reader's bound: the Earth's relief spans -11 km to 9 km).
+constexpr double kLargestPlausibleHeightM = 1e5;
+
+json TerrainStage::run(const json& raw_config, core::RunContext& context) const {
+  core::Log& log = context.log;
+  const auto start = std::chrono::steady_clock::now();
+  const json config = options_.validate(raw_config, context.config_source);
+  const std::string where = context.config_source + ": terrain";
+
+  // ---- 1. The configuration as a whole (also what `pipeline validate` checks). -----------
+  check_option_combinations(config, where);
+  const auto dem_path = core::optional_text(config, "dem");
+  const auto contours_path = core::optional_text(config, "contours");
+  const auto refine_path = core::optional_text(config, "refine");
   const double tolerance_m = config.at("tolerance_m").get<double>();
   const double refine_tolerance_m = config.value("refine_tolerance_m", tolerance_m);
   const fs::path output = config.at("output").get<std::string>();
