@@ -151,7 +151,7 @@ void OutputFolder::commit() {
   committed_ = true;
 }
 
-std::optional<std::string> OutputFolder::published_digest(const fs::path& folder, std::string* why_not) {
+std::optional<std::string> OutputFolder::published_digest(const fs::path& folder, std::string* why_not, Verify verify) {
   const auto say = [&](const std::string& reason) -> std::optional<std::string> {
     if (why_not != nullptr) *why_not = reason;
     return std::nullopt;
@@ -164,6 +164,7 @@ std::optional<std::string> OutputFolder::published_digest(const fs::path& folder
     if (entry.digest.empty()) return say("its publication did not finish");
     const fs::path path = folder / entry.name;
     if (!fs::is_regular_file(path, code)) return say(entry.name + " is missing");
+    if (verify == Verify::manifest) continue;
     try {
       if (hex(file_digest(path)) != entry.digest) return say(entry.name + " changed after it was written");
     } catch (const Error&) {

@@ -109,11 +109,20 @@ RasterHeightField read_surface(const std::string& path, const std::string& role,
   return RasterHeightField(std::move(raster));
 }
 
-/// The checks across options that need no input file: exactly one way of giving the source,
-/// and what each way and each water table needs. `pipeline validate` runs them for every
-/// stage before the first one starts, so a misconfigured fill fails before any work.
+/// How the source is given, as the options say: the files of each way, whether a depth is
+/// given, the water table's kind.
+struct SourceOptions {
+  std::optional<std::string> top_path, base_path, thickness_path, polygon_path, failure_path, zones_path;
+  bool has_depth = false;
+  std::string water_mode;
+};
+
+/// The source options, after the checks across options that need no input file: exactly one
+/// way of giving the source, and what each way and each water table needs. `pipeline validate`
+/// runs them for every stage before the first one starts, so a misconfigured fill fails
+/// before any work.
 /// \param[in] config the options with their defaults. \throws ConfigError naming the key.
-void check_option_combinations(const json& config, const std::string& where) {
+SourceOptions source_options(const json& config, const std::string& where) {
   const auto top_path = core::optional_text(config, "top_surface");
   const auto base_path = core::optional_text(config, "base_surface");
   const auto thickness_path = core::optional_text(config, "thickness");
@@ -135,6 +144,7 @@ void check_option_combinations(const json& config, const std::string& where) {
   const auto zones_path = core::optional_text(config, "zones");
   if (!zones_path && (config.contains("zone_m0_field") || config.contains("zone_friction_angle_field")))
     throw ConfigError(where + ": /zone_m0_field, /zone_friction_angle_field: only with zones");
+  return {top_path, base_path, thickness_path, polygon_path, failure_path, zones_path, has_depth, water_mode};
 }
 
 class FillStage final : public core::Stage {
@@ -146,7 +156,7 @@ class FillStage final : public core::Stage {
   }
   const core::OptionSet& options() const override { return options_; }
   void check_configuration(const json& config, const std::string& source) const override {
-    check_option_combinations(options_.validate(config, source), source + ": fill");
+    source_options(options_.validate(config, source), source + ": fill");
   }
   json run(const json& raw_config, core::RunContext& context) const override;
 
@@ -161,15 +171,8 @@ json FillStage::run(const json& raw_config, core::RunContext& context) const {
   const std::string where = context.config_source + ": fill";
 
   // ---- 1. The configuration as a whole (also what `pipeline validate` checks). -----------
-  check_option_combinations(config, where);
-  const auto top_path = core::optional_text(config, "top_surface");
-  const auto base_path = core::optional_text(config, "base_surface");
-  const auto thickness_path = core::optional_text(config, "thickness");
-  const auto polygon_path = core::optional_text(config, "source_polygon");
-  const auto failure_path = core::optional_text(config, "failure_surface");
-  const auto zones_path = core::optional_text(config, "zones");
-  const bool has_depth = config.contains("depth_m");
-  const std::string water_mode = config.at("water_table").get<std::string>();
+  const auto [top_path, base_path, thickness_path, polygon_path, failure_path, zones_path, has_depth, water_mode] =
+      source_options(config, where);
   const fs::path output = config.at("output").get<std::string>();
   const double dx = config.at("dx_m").get<double>();
 

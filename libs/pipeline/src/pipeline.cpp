@@ -467,7 +467,8 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
     core::RunContext context{log, threads, "pipeline stage " + label};
     registry.get(stage.type).run(stage.options, context);
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    digest = core::OutputFolder::published_digest(stage.folder, &why_not);
+    // The stage hashed its files as it published them: the manifest is enough here.
+    digest = core::OutputFolder::published_digest(stage.folder, &why_not, core::OutputFolder::Verify::manifest);
     if (!digest) throw Error("pipeline: " + label + ": its outputs in '" + stage.folder.string() + "' are not whole: " + why_not);
     const fs::path partial = key_file.string() + ".partial";
     core::write_file(partial, key + "\n" + *digest + "\n", "pipeline key");

@@ -463,17 +463,6 @@ std::vector<io::PointScalars> derived_fields(const sph::Particles& p, const std:
   return fields;
 }
 
-/// First soil particle with a non-finite field, or nothing.
-std::optional<std::size_t> first_non_finite(const sph::Particles& p) {
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.kind[i] != sph::ParticleKind::soil) continue;
-    bool finite = std::isfinite(p.density[i]) && std::isfinite(p.pore_pressure[i]) && p.stress[i].allFinite();
-    for (int d = 0; d < 3; ++d) finite = finite && std::isfinite(p.position[i][d]) && std::isfinite(p.velocity[i][d]);
-    if (!finite) return i;
-  }
-  return std::nullopt;
-}
-
 /// The guard's corrections by depth below the terrain [dx]: each bin's bounds, count and share
 /// of all soil particle-steps.
 json terrain_depth_histogram(const sph::SolverStatus& status, double soil_particle_steps) {
@@ -964,13 +953,12 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
                 << q.density[i] << " kg/m^3, mean stress " << q.stress[i].trace() / 3.0 << " Pa)" << checkpoint_note();
         throw Error(message.str());
       }
+      // A NaN or infinity in the soil the solver reports itself (NonFiniteState, above); what
+      // is left to catch here is a step that did not advance or an energy that overflowed.
       if (!std::isfinite(status.kinetic_energy) || !(status.dt > 0)) {
-        const auto bad = first_non_finite(solver.particles());
         std::ostringstream message;
         message << "simulate: the solution diverged in the " << phase << " phase at step " << status.steps << " (t = " << status.time
-                << " s)";
-        if (bad) message << ", particle " << solver.particles().id[*bad];
-        message << "; lower cfl or check the materials" << checkpoint_note();
+                << " s, dt " << status.dt << " s); lower cfl or check the materials" << checkpoint_note();
         throw Error(message.str());
       }
       char detail[160];
@@ -1024,9 +1012,7 @@ json SimulateStage::run(const json& raw_config, core::RunContext& context) const
   solver.set_domain(domain);
   if (resumed_state) solver.restore(std::move(*resumed_state));
   const auto write_snapshot = [&](std::size_t k) {
-    if (const auto bad = first_non_finite(solver.particles()))
-      throw Error("simulate: particle " + std::to_string(solver.particles().id[*bad]) + " has a non-finite state at t = " +
-                  std::to_string(solver.status().time) + " s");
+    // No state with a NaN gets here: the solver stops at the step that makes one.
     with_checkpoint_note([&] {
       write_atomically(work / snapshot_name(k), [&](const fs::path& path) {
         io::write_solver_particles_vtu(path, solver.particles(), input.origin, solver.status().time, start_position, false,

@@ -42,11 +42,16 @@ class OutputFolder {
   /// \throws Error if a staged file is missing or a file cannot be removed or renamed.
   void commit();
 
+  /// What published_digest() reads: every file again (`content`), or only the manifest, for
+  /// a folder just published, whose digests were taken from the files as they were written.
+  enum class Verify { content, manifest };
   /// The digest of what the last publication in `folder` wrote: one value for every file the
   /// manifest names and its content, so a stage rerun by hand or a file edited since gives
   /// another value. Nothing if a file is missing, its content no longer matches the digest
-  /// recorded at publication, or the publication did not finish; `why_not` then says which.
-  static std::optional<std::string> published_digest(const std::filesystem::path& folder, std::string* why_not = nullptr);
+  /// recorded at publication (with Verify::content), or the publication did not finish;
+  /// `why_not` then says which.
+  static std::optional<std::string> published_digest(const std::filesystem::path& folder, std::string* why_not = nullptr,
+                                                     Verify verify = Verify::content);
 
   /// Names of the files staged so far, in staging order.
   const std::vector<std::string>& file_names() const { return file_names_; }
