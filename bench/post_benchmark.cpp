@@ -15,7 +15,7 @@
 #include "runout/io/raster.hpp"
 #include "runout/post/deposit.hpp"
 #include "runout/post/figure.hpp"
-#include "runout/post/outline.hpp"
+#include "runout/io/polygons.hpp"
 
 int main(int argc, char** argv) {
   std::size_t count = 1000000;
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   const auto t1 = Clock::now();
   const auto metrics = runout::post::runout_metrics(start, end, mass);
   const auto t2 = Clock::now();
-  const std::size_t polygons = runout::post::write_outline("", "Memory", grid, "EPSG:32633", thickness, 0.5);
+  const std::size_t polygons = runout::io::write_threshold_outline("", "Memory", grid, "EPSG:32633", thickness, 0.5);
   const auto t3 = Clock::now();
   // The PNG map over the same raster, on a plane terrain of two triangles (its hillshade grid
   // is the map's: about 900 cells wide).

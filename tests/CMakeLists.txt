@@ -62,3 +62,8 @@ runout_add_test(fuzz_test LABEL fuzz FILES fuzz/fuzz_test.cpp
 # The battery of bad, extreme and interrupted runs through the binary (tests/battery.sh).
 add_test(NAME battery COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/battery.sh $<TARGET_FILE:runout> ${CMAKE_CURRENT_BINARY_DIR}/battery-work)
 set_tests_properties(battery PROPERTIES LABELS app ENVIRONMENT OMP_NUM_THREADS=1)
+
+# The layering of docs/architecture.md: third-party headers only in the library that adapts them.
+add_test(NAME architecture_include_rules COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P
+         ${CMAKE_CURRENT_SOURCE_DIR}/architecture/include_rules.cmake)
+set_tests_properties(architecture_include_rules PROPERTIES LABELS unit)

@@ -2,9 +2,6 @@
 // runs the stage, and turns exceptions into exit codes: 0 success, 1 runtime failure,
 // 2 usage or input error. Only this file catches.
 
-#include <CGAL/version.h>
-#include <gdal_version.h>
-
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <iostream>
@@ -55,6 +52,7 @@ struct StageCommand {
   std::vector<std::string> set_overrides;
   std::map<std::string, std::string> flag_values;  ///< option key -> text
   bool print_schema = false;
+  bool dry_run = false;
 };
 
 nlohmann::json info_json(const runout::core::StageRegistry& registry) {
@@ -63,7 +61,7 @@ nlohmann::json info_json(const runout::core::StageRegistry& registry) {
     stages.push_back({{"name", stage->name()}, {"description", stage->description()}, {"options", stage->options().json_schema()}});
   return {{"runout", runout::version_line()},
           {"features",
-           {{"gdal", GDAL_RELEASE_NAME}, {"cgal", CGAL_VERSION_STR}, {"vtk", RUNOUT_VTK_VERSION},
+           {{"gdal", runout::io::gdal_release_name()}, {"cgal", runout::terrain::cgal_version()}, {"vtk", RUNOUT_VTK_VERSION},
             {"hdf5", RUNOUT_HDF5_VERSION}, {"openmp", false}, {"mpi", false}, {"gpu", false}}},
           {"stages", stages}};
 }
@@ -137,6 +135,9 @@ int main(int argc, char** argv) {
     command.app->add_option("-c,--config", command.config_file, "JSON file with this stage's options");
     command.app->add_option("--set", command.set_overrides, "Override an option: key=value (repeatable)");
     command.app->add_flag("--schema", command.print_schema, "Print the JSON Schema of the options and exit");
+    command.app->add_flag("--dry-run", command.dry_run,
+                          "Check the whole configuration (every option and the options that need or exclude each other) and exit; "
+                          "reads no input file, writes nothing");
     for (const auto& spec : stage->options().specs()) {
       std::string names = "--" + flag_name(spec.name);
       if (spec.name == "output") names = "-o," + names;
@@ -217,6 +218,11 @@ int main(int argc, char** argv) {
     const nlohmann::json config = build_config(*chosen, source);
     runout::core::RunContext context{log, threads, source};
     log.debug(runout::version_line());
+    if (chosen->dry_run) {
+      chosen->stage->plan(config, source);
+      std::cout << chosen->stage->name() << ": the configuration from " << source << " is valid\n";
+      return kExitSuccess;
+    }
     chosen->stage->run(config, context);
     return kExitSuccess;
   });

@@ -3,6 +3,7 @@
 add_library(runout_io
   src/checkpoint_file.cpp
   src/crs.cpp
+  src/polygons.cpp
   src/raster.cpp
   src/vector.cpp
   src/particle_file.cpp

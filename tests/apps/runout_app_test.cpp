@@ -68,6 +68,26 @@ TEST(RunoutApp, UnknownSubcommandAndOptionAreUsageErrors) {
   EXPECT_EQ(run_runout({}).exit_code, 2);
 }
 
+// --dry-run plans a stage: every option and every check across options, with no input read
+// and nothing written; a misconfigured stage is the same one-line error as a run gives.
+TEST(RunoutApp, DryRunChecksTheWholeConfigurationAndWritesNothing) {
+  const auto folder = runout::test::temp_path("app_dry_run");
+  const auto out = folder / "out";
+  const auto missing = (folder / "missing.tif").string();  // never read: a plan reads no input
+  const auto valid = run_runout({"terrain", "--dry-run", "--dem", missing, "-o", out.string()});
+  ASSERT_EQ(valid.exit_code, 0) << valid.errors;
+  EXPECT_NE(valid.output.find("terrain: the configuration from command line is valid"), std::string::npos) << valid.output;
+  EXPECT_FALSE(fs::exists(out));
+  expect_input_error({"terrain", "--dry-run", "--dem", missing, "--refine-tolerance-m", "1", "-o", out.string()},
+                     {"/refine_tolerance_m", "given without a refine polygon"}, out);
+  expect_input_error({"fill", "--dry-run", "--terrain", missing, "--depth-m", "5", "-o", out.string()},
+                     {"/source_polygon", "required with depth_m"}, out);
+  expect_input_error({"site", "--dry-run", "--cell-size-m", "7", "-o", out.string()}, {"/cell_size_m", "does not divide"}, out);
+  expect_input_error({"simulate", "--dry-run", "--particles", missing, "--end-time-s", "1", "--set",
+                      R"(materials=[{"id":0,"model":"linear_elastic","parameters":{}}])", "-o", out.string()},
+                     {"/materials/0"}, out);
+}
+
 TEST(RunoutApp, TerrainRunsOnTheBundledDemAndWritesEverything) {
   const auto folder = runout::test::temp_path("app_frasse");
   const auto dem = runout::test::data_path("frasse-kotropi-landslides/Frasse_Landslide_data.tif");

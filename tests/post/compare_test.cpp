@@ -10,6 +10,7 @@
 
 #include <cmath>
 
+#include "runout/io/polygons.hpp"
 #include "runout/post/compare.hpp"
 
 namespace {
@@ -54,7 +55,7 @@ TEST(OutlineComparison, IdenticalOutlinesAreAPerfectMatchAndNoStudyAreaLeavesD2p
 TEST(OutlineComparison, RingsWithAHoleFollowTheEvenOddRule) {
   const std::vector<std::vector<std::array<double, 3>>> rings = {
       {{0, 0, 0}, {10, 0, 0}, {10, 10, 0}, {0, 10, 0}}, {{4, 4, 0}, {6, 4, 0}, {6, 6, 0}, {4, 6, 0}}};
-  const auto c = runout::post::compare_outlines(runout::post::rings_to_wkt(rings), square(0, 0, 10), 0.0, 1.0);
+  const auto c = runout::post::compare_outlines(runout::io::polygon_wkt_of_rings(rings), square(0, 0, 10), 0.0, 1.0);
   EXPECT_NEAR(c.simulated_area, 96.0, 1e-9);
   EXPECT_NEAR(c.recall, 0.96, 1e-12);
 }

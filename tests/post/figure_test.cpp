@@ -79,12 +79,12 @@ TEST(TerrainElevation, SamplesTheTinExactlyOnAPlane) {
 }
 
 TEST(RingsOfWkt, ReadsPolygonsWithHoles) {
-  const auto rings = runout::post::rings_of_wkt("MULTIPOLYGON(((0 0,10 0,10 10,0 10,0 0),(2 2,3 2,3 3,2 2)),((20 0,30 0,30 5,20 0)))");
+  const auto rings = runout::io::rings_of_polygon_wkt("MULTIPOLYGON(((0 0,10 0,10 10,0 10,0 0),(2 2,3 2,3 3,2 2)),((20 0,30 0,30 5,20 0)))");
   ASSERT_EQ(rings.size(), 3u);
   EXPECT_EQ(rings[0].size(), 5u);
   EXPECT_EQ(rings[1][1], (std::array<double, 2>{3, 2}));
-  EXPECT_TRUE(runout::post::rings_of_wkt("").empty());
-  EXPECT_THROW(runout::post::rings_of_wkt("POLYGON((0 0"), std::invalid_argument);
+  EXPECT_TRUE(runout::io::rings_of_polygon_wkt("").empty());
+  EXPECT_THROW(runout::io::rings_of_polygon_wkt("POLYGON((0 0"), std::invalid_argument);
 }
 
 struct Png {
@@ -125,7 +125,7 @@ TEST(DepositMap, ShowsTheDepositInTheColoursOfItsLegend) {
   for (int r = 20; r < 30; ++r)
     for (int c = 20; c < 30; ++c) map.thickness[map.thickness_grid.index(c, r)] = 1.0 + 8.0 * (c - 20) / 9.0;
   map.threshold_m = 0.5;
-  map.simulated_outline = runout::post::rings_of_wkt("POLYGON((500080 2499920,500120 2499920,500120 2499880,500080 2499880,500080 2499920))");
+  map.simulated_outline = runout::io::rings_of_polygon_wkt("POLYGON((500080 2499920,500120 2499920,500120 2499880,500080 2499880,500080 2499920))");
   const int width = 1200;
   runout::post::write_deposit_map_png(folder / "map.png", map, width);
   const Png png = read_png(folder / "map.png");

@@ -8,10 +8,16 @@
 
 namespace runout::core {
 
+namespace {
+
+/// Fields every `<stage>.json` starts with: stage, runout version, created_utc, config_source.
 nlohmann::json summary_header(const std::string& stage, const RunContext& context) {
   return {{"stage", stage}, {"runout", version_line()}, {"created_utc", utc_timestamp()}, {"config_source", context.config_source}};
 }
 
+/// Ends a stage's run: adds the list of files (including `<stage>.json` itself) and the total
+/// time since `start` to `summary`, writes it as `<stage>.json` into `folder`, closes the log
+/// file and makes every staged file visible at once.
 void finish_stage(OutputFolder& folder, nlohmann::json& summary, Log& log, const std::string& stage,
                   std::chrono::steady_clock::time_point start) {
   const std::string summary_name = stage + ".json";
@@ -23,6 +29,19 @@ void finish_stage(OutputFolder& folder, nlohmann::json& summary, Log& log, const
   write_json_file(folder.stage(summary_name), summary);
   log.detach_file();
   folder.commit();
+}
+
+}  // namespace
+
+nlohmann::json Stage::run(const nlohmann::json& config, RunContext& context) const {
+  const auto start = std::chrono::steady_clock::now();
+  const std::unique_ptr<StagePlan> plan = this->plan(config, context.config_source);
+  OutputFolder folder(plan->output_folder());
+  nlohmann::json summary = summary_header(name(), context);
+  summary.update(plan->execute(context, folder));
+  finish_stage(folder, summary, context.log, name(), start);
+  plan->after_publish();
+  return summary;
 }
 
 void StageRegistry::add(std::unique_ptr<Stage> stage) {

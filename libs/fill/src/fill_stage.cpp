@@ -1,7 +1,6 @@
 #include "runout/fill/fill_stage.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -118,9 +117,7 @@ struct SourceOptions {
 };
 
 /// The source options, after the checks across options that need no input file: exactly one
-/// way of giving the source, and what each way and each water table needs. `pipeline validate`
-/// runs them for every stage before the first one starts, so a misconfigured fill fails
-/// before any work.
+/// way of giving the source, and what each way and each water table needs.
 /// \param[in] config the options with their defaults. \throws ConfigError naming the key.
 SourceOptions source_options(const json& config, const std::string& where) {
   const auto top_path = core::optional_text(config, "top_surface");
@@ -147,274 +144,308 @@ SourceOptions source_options(const json& config, const std::string& where) {
   return {top_path, base_path, thickness_path, polygon_path, failure_path, zones_path, has_depth, water_mode};
 }
 
-class FillStage final : public core::Stage {
- public:
-  FillStage() : options_(declare_options()) {}
-  std::string name() const override { return "fill"; }
-  std::string description() const override {
-    return "Source volume -> SPH particles with a geostatic initial state (particles.h5, particles.vtp, fill.json)";
-  }
-  const core::OptionSet& options() const override { return options_; }
-  void check_configuration(const json& config, const std::string& source) const override {
-    source_options(options_.validate(config, source), source + ": fill");
-  }
-  json run(const json& raw_config, core::RunContext& context) const override;
-
- private:
-  core::OptionSet options_;
-};
-
-json FillStage::run(const json& raw_config, core::RunContext& context) const {
-  core::Log& log = context.log;
-  const auto start = std::chrono::steady_clock::now();
-  const json config = options_.validate(raw_config, context.config_source);
-  const std::string where = context.config_source + ": fill";
-
-  // ---- 1. The configuration as a whole (also what `pipeline validate` checks). -----------
-  const auto [top_path, base_path, thickness_path, polygon_path, failure_path, zones_path, has_depth, water_mode] =
-      source_options(config, where);
-  const fs::path output = config.at("output").get<std::string>();
-  const double dx = config.at("dx_m").get<double>();
-
-  // ---- 2. Read and check every input. ------------------------------------------------------
-  json inputs = json::object();
-  const std::string terrain_path = config.at("terrain").get<std::string>();
-  const TriangleMesh terrain = io::read_terrain_hdf5(terrain_path);
-  const TinHeightField ground(terrain);
-  const Box terrain_box{ground.min_x(), ground.min_y(), ground.max_x(), ground.max_y()};
-  inputs["terrain"] = {{"path", terrain_path}, {"triangles", terrain.triangles.size()}, {"crs", io::describe_crs(terrain.crs_wkt).name}};
-
+/// The source as read: the surfaces that bound it (FillInput points into them, so this stays
+/// where it is made), the way it was given and the volume to check the particles against.
+struct SourceGeometry {
+  SourceGeometry() = default;
+  SourceGeometry(const SourceGeometry&) = delete;
+  SourceGeometry& operator=(const SourceGeometry&) = delete;
+  std::optional<TinHeightField> ground;
   std::optional<terrain::PolygonSet> polygon;
-  Box extent = terrain_box;
-  if (polygon_path) {
-    std::vector<terrain::Ring> rings = terrain::read_polygon_rings(*polygon_path, "source_polygon", terrain.crs_wkt);
-    Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
-    for (auto& ring : rings) {
-      for (auto& p : ring) {
-        p = {p[0] - terrain.origin[0], p[1] - terrain.origin[1]};
-        box.min_x = std::min(box.min_x, p[0]);
-        box.min_y = std::min(box.min_y, p[1]);
-        box.max_x = std::max(box.max_x, p[0]);
-        box.max_y = std::max(box.max_y, p[1]);
-      }
-    }
-    polygon.emplace(std::move(rings));
-    extent.intersect(box);
-    if (extent.empty()) throw InputDataError("source_polygon '" + *polygon_path + "': lies outside the terrain");
-    inputs["source_polygon"] = {{"path", *polygon_path}, {"rings", polygon->rings().size()}, {"area_m2", polygon->area()}};
-  }
-
   std::optional<RasterHeightField> top_raster, base_raster, thickness_raster, failure_raster, water_raster;
   std::optional<OffsetHeightField> offset_base;
   std::optional<ThickenedHeightField> thickened_top;
+  std::vector<terrain::PolygonSet> zones;
+  std::vector<std::string> material_sources;  ///< where each of the fill's materials comes from
+  Box extent;
   FillInput fill;
   std::string way;
   std::optional<double> reference_volume;
   std::string reference_method;
-  if (top_path) {
-    way = "top and base surfaces";
-    top_raster.emplace(read_surface(*top_path, "top_surface", terrain, terrain_box, inputs));
-    if (base_path) base_raster.emplace(read_surface(*base_path, "base_surface", terrain, terrain_box, inputs));
-    fill.top = &*top_raster;
-    fill.base = base_raster ? static_cast<const HeightField*>(&*base_raster) : &ground;
-    extent.intersect(box_of(top_raster->raster().grid));
-  } else if (thickness_path) {
-    way = "thickness raster";
-    thickness_raster.emplace(read_surface(*thickness_path, "thickness", terrain, terrain_box, inputs));
+};
+
+/// The fill's options, parsed and checked as a whole.
+class FillPlan final : public core::StagePlan {
+ public:
+  FillPlan(const json& config, const std::string& source);
+  fs::path output_folder() const override { return config_.at("output").get<std::string>(); }
+  json execute(core::RunContext& context, core::OutputFolder& folder) override;
+
+ private:
+  void read_source_polygon(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
+  /// The top and base of the source by the way the options give them, and the water table's
+  /// raster.
+  void read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
+  /// The fill's materials: the options' one, and one per zone with the zone's m0 and angle.
+  void read_zones(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
+  void set_lattice_and_water(SourceGeometry& source, const TriangleMesh& terrain) const;
+  json summary(const SourceGeometry& source, const FillStatistics& stats, const ParticleSet& particles, const json& inputs,
+               double difference_percent) const;
+
+  json config_;
+  SourceOptions options_;
+  double dx_;
+  FillMaterial base_material_;
+};
+
+FillPlan::FillPlan(const json& config, const std::string& source)
+    : config_(config), options_(source_options(config, source + ": fill")), dx_(config.at("dx_m").get<double>()) {
+  base_material_.initial_solid_fraction = config.at("m0").get<double>();
+  base_material_.solid_density = config.at("solid_density_kg_m3").get<double>();
+  base_material_.water_density = config.at("water_density_kg_m3").get<double>();
+  base_material_.friction_angle_rad = units::deg_to_rad(config.at("friction_angle_deg").get<double>());
+  if (config.contains("k0")) base_material_.k0 = config.at("k0").get<double>();
+  base_material_.k0_on_effective_stress = config.at("k0_on") == "effective";
+}
+
+void FillPlan::read_source_polygon(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
+  if (!options_.polygon_path) return;
+  const std::string& path = *options_.polygon_path;
+  std::vector<terrain::Ring> rings = terrain::read_polygon_rings(path, "source_polygon", terrain.crs_wkt);
+  Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
+  for (auto& ring : rings) {
+    for (auto& p : ring) {
+      p = {p[0] - terrain.origin[0], p[1] - terrain.origin[1]};
+      box.min_x = std::min(box.min_x, p[0]);
+      box.min_y = std::min(box.min_y, p[1]);
+      box.max_x = std::max(box.max_x, p[0]);
+      box.max_y = std::max(box.max_y, p[1]);
+    }
+  }
+  source.polygon.emplace(std::move(rings));
+  source.extent.intersect(box);
+  if (source.extent.empty()) throw InputDataError("source_polygon '" + path + "': lies outside the terrain");
+  inputs["source_polygon"] = {{"path", path}, {"rings", source.polygon->rings().size()}, {"area_m2", source.polygon->area()}};
+}
+
+void FillPlan::read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
+  const TinHeightField& ground = *source.ground;
+  const Box terrain_box{ground.min_x(), ground.min_y(), ground.max_x(), ground.max_y()};
+  FillInput& fill = source.fill;
+  if (options_.top_path) {
+    source.way = "top and base surfaces";
+    source.top_raster.emplace(read_surface(*options_.top_path, "top_surface", terrain, terrain_box, inputs));
+    if (options_.base_path) source.base_raster.emplace(read_surface(*options_.base_path, "base_surface", terrain, terrain_box, inputs));
+    fill.top = &*source.top_raster;
+    fill.base = source.base_raster ? static_cast<const HeightField*>(&*source.base_raster) : &ground;
+    source.extent.intersect(box_of(source.top_raster->raster().grid));
+  } else if (options_.thickness_path) {
+    source.way = "thickness raster";
+    source.thickness_raster.emplace(read_surface(*options_.thickness_path, "thickness", terrain, terrain_box, inputs));
     std::size_t negative = 0;
-    for (const float value : thickness_raster->raster().values) negative += value < 0.0f;
+    for (const float value : source.thickness_raster->raster().values) negative += value < 0.0f;
     if (negative > 0)
-      throw InputDataError("thickness '" + *thickness_path + "': " + std::to_string(negative) + " cells hold a negative thickness");
-    thickened_top.emplace(ground, *thickness_raster);
+      throw InputDataError("thickness '" + *options_.thickness_path + "': " + std::to_string(negative) +
+                           " cells hold a negative thickness");
+    source.thickened_top.emplace(ground, *source.thickness_raster);
     fill.base = &ground;
-    fill.top = &*thickened_top;
-    const RasterHeightField* thickness = &*thickness_raster;
+    fill.top = &*source.thickened_top;
+    const RasterHeightField* thickness = &*source.thickness_raster;
     fill.claims_fill = [thickness](double x, double y) { return thickness->height(x, y) > 0.0; };
-    extent.intersect(box_of(thickness_raster->raster().grid));
-    if (!polygon) {
-      reference_volume = thickness_raster->positive_volume();
-      reference_method = "exact integral of the thickness raster as a piecewise-linear surface";
+    source.extent.intersect(box_of(source.thickness_raster->raster().grid));
+    if (!source.polygon) {
+      source.reference_volume = source.thickness_raster->positive_volume();
+      source.reference_method = "exact integral of the thickness raster as a piecewise-linear surface";
     }
-  } else if (has_depth) {
-    way = "source polygon with constant depth";
-    offset_base.emplace(ground, -config.at("depth_m").get<double>());
-    fill.base = &*offset_base;
+  } else if (options_.has_depth) {
+    source.way = "source polygon with constant depth";
+    source.offset_base.emplace(ground, -config_.at("depth_m").get<double>());
+    fill.base = &*source.offset_base;
     fill.top = &ground;
-    reference_volume = config.at("depth_m").get<double>() * polygon->area();
-    reference_method = "depth_m times the polygon's area";
+    source.reference_volume = config_.at("depth_m").get<double>() * source.polygon->area();
+    source.reference_method = "depth_m times the polygon's area";
   } else {
-    way = "source polygon over a failure surface";
-    failure_raster.emplace(read_surface(*failure_path, "failure_surface", terrain, terrain_box, inputs));
-    fill.base = &*failure_raster;
+    source.way = "source polygon over a failure surface";
+    source.failure_raster.emplace(read_surface(*options_.failure_path, "failure_surface", terrain, terrain_box, inputs));
+    fill.base = &*source.failure_raster;
     fill.top = &ground;
   }
-  if (polygon) {
-    const terrain::PolygonSet* shape = &*polygon;
+  if (source.polygon) {
+    const terrain::PolygonSet* shape = &*source.polygon;
     fill.inside = [shape](double x, double y) { return shape->contains(x, y); };
-    if (has_depth || failure_path) fill.claims_fill = [](double, double) { return true; };
+    if (options_.has_depth || options_.failure_path) fill.claims_fill = [](double, double) { return true; };
   }
-  if (water_mode == "raster") {
-    water_raster.emplace(read_surface(config.at("water_table_raster").get<std::string>(), "water_table_raster", terrain,
-                                      terrain_box, inputs));
-    fill.water_surface = &*water_raster;
+  if (options_.water_mode == "raster") {
+    source.water_raster.emplace(read_surface(config_.at("water_table_raster").get<std::string>(), "water_table_raster", terrain,
+                                             terrain_box, inputs));
+    fill.water_surface = &*source.water_raster;
   }
-  if (extent.empty()) throw InputDataError("fill: the source does not overlap the terrain");
+  if (source.extent.empty()) throw InputDataError("fill: the source does not overlap the terrain");
+}
 
-  fill.min_x = extent.min_x;
-  fill.min_y = extent.min_y;
-  fill.max_x = extent.max_x;
-  fill.max_y = extent.max_y;
-  fill.spacing = dx;
-  fill.lattice = config.at("lattice") == "staggered" ? Lattice::staggered : Lattice::cubic;
-  fill.sub_samples = config.at("sub_samples").get<int>();
-  fill.gravity = config.at("gravity_m_s2").get<double>();
-  FillMaterial base_material;
-  base_material.initial_solid_fraction = config.at("m0").get<double>();
-  base_material.solid_density = config.at("solid_density_kg_m3").get<double>();
-  base_material.water_density = config.at("water_density_kg_m3").get<double>();
-  base_material.friction_angle_rad = units::deg_to_rad(config.at("friction_angle_deg").get<double>());
-  if (config.contains("k0")) base_material.k0 = config.at("k0").get<double>();
-  base_material.k0_on_effective_stress = config.at("k0_on") == "effective";
-  fill.materials = {base_material};
-  std::vector<std::string> material_sources = {"default (outside every zone)"};
-  std::vector<terrain::PolygonSet> zones;
-  if (zones_path) {
-    // Zone k (file order) is material k + 1, with its own m0 and friction angle if the fields say.
-    const auto read_field = [&](const char* key) {
-      io::VectorReadOptions read_options;
-      read_options.target_crs_wkt = terrain.crs_wkt;
-      read_options.value_field = config.value(key, std::string());
-      return io::read_vector(*zones_path, "zones", read_options);
-    };
-    const io::VectorData by_m0 = read_field("zone_m0_field");
-    const io::VectorData by_friction = read_field("zone_friction_angle_field");
-    const std::string where_zones = "zones '" + *zones_path + "'";
-    for (std::size_t k = 0; k < by_m0.features.size(); ++k) {
-      const auto& feature = by_m0.features[k];
-      const std::string which = where_zones + ": feature " + std::to_string(feature.feature_id);
-      if (feature.kind != io::GeometryKind::polygon) throw InputDataError(which + " is not a polygon");
-      std::vector<terrain::Ring> rings;
-      for (const auto& part : feature.parts) {
-        terrain::Ring ring;
-        for (const auto& p : part) ring.push_back({p[0] - terrain.origin[0], p[1] - terrain.origin[1]});
-        rings.push_back(std::move(ring));
-      }
-      zones.emplace_back(std::move(rings));
-      FillMaterial material = base_material;
-      material.material_id = static_cast<std::int32_t>(k + 1);
-      if (feature.value) {
-        if (!(*feature.value > 0.0 && *feature.value < 1.0))
-          throw InputDataError(which + ": m0 = " + std::to_string(*feature.value) + " is outside (0, 1)");
-        material.initial_solid_fraction = *feature.value;
-      }
-      if (const auto& angle = by_friction.features[k].value) {
-        if (!(*angle >= 0.0 && *angle <= 89.0))
-          throw InputDataError(which + ": friction angle " + std::to_string(*angle) + " deg is outside [0, 89]");
-        material.friction_angle_rad = units::deg_to_rad(*angle);
-      }
-      fill.materials.push_back(material);
-      material_sources.push_back("zone feature " + std::to_string(feature.feature_id));
+void FillPlan::read_zones(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
+  FillInput& fill = source.fill;
+  fill.materials = {base_material_};
+  source.material_sources = {"default (outside every zone)"};
+  if (!options_.zones_path) return;
+  const std::string& path = *options_.zones_path;
+  // Zone k (file order) is material k + 1, with its own m0 and friction angle if the fields say.
+  const auto read_field = [&](const char* key) {
+    io::VectorReadOptions read_options;
+    read_options.target_crs_wkt = terrain.crs_wkt;
+    read_options.value_field = config_.value(key, std::string());
+    return io::read_vector(path, "zones", read_options);
+  };
+  const io::VectorData by_m0 = read_field("zone_m0_field");
+  const io::VectorData by_friction = read_field("zone_friction_angle_field");
+  for (std::size_t k = 0; k < by_m0.features.size(); ++k) {
+    const auto& feature = by_m0.features[k];
+    const std::string which = "zones '" + path + "': feature " + std::to_string(feature.feature_id);
+    if (feature.kind != io::GeometryKind::polygon) throw InputDataError(which + " is not a polygon");
+    std::vector<terrain::Ring> rings;
+    for (const auto& part : feature.parts) {
+      terrain::Ring ring;
+      for (const auto& p : part) ring.push_back({p[0] - terrain.origin[0], p[1] - terrain.origin[1]});
+      rings.push_back(std::move(ring));
     }
-    const std::vector<terrain::PolygonSet>* zone_shapes = &zones;
-    fill.zone_at = [zone_shapes](double x, double y) -> std::size_t {
-      for (std::size_t k = 0; k < zone_shapes->size(); ++k)
-        if ((*zone_shapes)[k].contains(x, y)) return k + 1;
-      return 0;
-    };
-    inputs["zones"] = {{"path", *zones_path}, {"zones", zones.size()}};
+    source.zones.emplace_back(std::move(rings));
+    FillMaterial material = base_material_;
+    material.material_id = static_cast<std::int32_t>(k + 1);
+    if (feature.value) {
+      if (!(*feature.value > 0.0 && *feature.value < 1.0))
+        throw InputDataError(which + ": m0 = " + std::to_string(*feature.value) + " is outside (0, 1)");
+      material.initial_solid_fraction = *feature.value;
+    }
+    if (const auto& angle = by_friction.features[k].value) {
+      if (!(*angle >= 0.0 && *angle <= 89.0))
+        throw InputDataError(which + ": friction angle " + std::to_string(*angle) + " deg is outside [0, 89]");
+      material.friction_angle_rad = units::deg_to_rad(*angle);
+    }
+    fill.materials.push_back(material);
+    source.material_sources.push_back("zone feature " + std::to_string(feature.feature_id));
   }
-  fill.water_table = water_mode == "fill_surface" ? WaterTable::fill_surface
-                     : water_mode == "elevation"  ? WaterTable::elevation
-                     : water_mode == "raster"     ? WaterTable::raster
-                                                  : WaterTable::dry;
+  const std::vector<terrain::PolygonSet>* zone_shapes = &source.zones;
+  fill.zone_at = [zone_shapes](double x, double y) -> std::size_t {
+    for (std::size_t k = 0; k < zone_shapes->size(); ++k)
+      if ((*zone_shapes)[k].contains(x, y)) return k + 1;
+    return 0;
+  };
+  inputs["zones"] = {{"path", path}, {"zones", source.zones.size()}};
+}
+
+void FillPlan::set_lattice_and_water(SourceGeometry& source, const TriangleMesh& terrain) const {
+  FillInput& fill = source.fill;
+  fill.min_x = source.extent.min_x;
+  fill.min_y = source.extent.min_y;
+  fill.max_x = source.extent.max_x;
+  fill.max_y = source.extent.max_y;
+  fill.spacing = dx_;
+  fill.lattice = config_.at("lattice") == "staggered" ? Lattice::staggered : Lattice::cubic;
+  fill.sub_samples = config_.at("sub_samples").get<int>();
+  fill.gravity = config_.at("gravity_m_s2").get<double>();
+  const std::string& water = options_.water_mode;
+  fill.water_table = water == "fill_surface" ? WaterTable::fill_surface
+                     : water == "elevation"  ? WaterTable::elevation
+                     : water == "raster"     ? WaterTable::raster
+                                             : WaterTable::dry;
   if (fill.water_table == WaterTable::elevation)
-    fill.water_elevation = config.at("water_table_elevation_m").get<double>() - terrain.origin[2];
+    fill.water_elevation = config_.at("water_table_elevation_m").get<double>() - terrain.origin[2];
+}
 
-  // ---- 3. Work. --------------------------------------------------------------------------
-  log.debug("fill: " + way + ", dx = " + std::to_string(dx) + " m");
-  FillStatistics stats;
-  ParticleSet particles = build_fill(fill, stats, log);
-  particles.origin = terrain.origin;
-  particles.crs_wkt = terrain.crs_wkt;
-  if (!reference_volume) {
-    // Independent of the particles' 4 x 4 per-column sampling: 16 x 16 per dx^2, capped at
-    // 5e7 samples over the lattice extent.
-    const double area = (extent.max_x - extent.min_x) * (extent.max_y - extent.min_y);
-    const double step = std::max(dx / 16.0, std::sqrt(area / 5e7));
-    double sum = 0.0;
-    for (double y = extent.min_y - dx + 0.5 * step; y < extent.max_y + dx; y += step)
-      for (double x = extent.min_x - dx + 0.5 * step; x < extent.max_x + dx; x += step) {
-        if (fill.inside && !fill.inside(x, y)) continue;
-        const double bottom = fill.base->height(x, y), top = fill.top->height(x, y);
-        if (!std::isnan(bottom) && !std::isnan(top)) sum += std::max(top - bottom, 0.0);
-      }
-    reference_volume = sum * step * step;
-    std::ostringstream method;
-    method << "midpoint quadrature of max(top - base, 0) on a " << step << " m grid";
-    reference_method = method.str();
-  }
-  const double difference_percent = 100.0 * (stats.volume_m3 - *reference_volume) / *reference_volume;
-  if (std::abs(difference_percent) > 1.0)
-    log.warning("fill: particle volume differs from the reference by " + std::to_string(difference_percent) +
-                "% (thin fill or coarse dx: the bound holds from 5 dx of thickness)");
+/// The volume between the source's top and base by midpoint quadrature, independent of the
+/// particles' 4 x 4 per-column sampling: 16 x 16 per dx^2, capped at 5e7 samples over the
+/// lattice extent. Returns the volume [m^3] and says how in `method`.
+double quadrature_volume(const FillInput& fill, const Box& extent, double dx, std::string& method) {
+  const double area = (extent.max_x - extent.min_x) * (extent.max_y - extent.min_y);
+  const double step = std::max(dx / 16.0, std::sqrt(area / 5e7));
+  double sum = 0.0;
+  for (double y = extent.min_y - dx + 0.5 * step; y < extent.max_y + dx; y += step)
+    for (double x = extent.min_x - dx + 0.5 * step; x < extent.max_x + dx; x += step) {
+      if (fill.inside && !fill.inside(x, y)) continue;
+      const double bottom = fill.base->height(x, y), top = fill.top->height(x, y);
+      if (!std::isnan(bottom) && !std::isnan(top)) sum += std::max(top - bottom, 0.0);
+    }
+  std::ostringstream text;
+  text << "midpoint quadrature of max(top - base, 0) on a " << step << " m grid";
+  method = text.str();
+  return sum * step * step;
+}
 
+json FillPlan::summary(const SourceGeometry& source, const FillStatistics& stats, const ParticleSet& particles, const json& inputs,
+                       double difference_percent) const {
   double min_z = INFINITY, max_z = -INFINITY;
   double min_x = INFINITY, max_x = -INFINITY, min_y = INFINITY, max_y = -INFINITY;
   for (const auto& p : particles.position) {
-    min_x = std::min(min_x, p[0] + terrain.origin[0]);
-    max_x = std::max(max_x, p[0] + terrain.origin[0]);
-    min_y = std::min(min_y, p[1] + terrain.origin[1]);
-    max_y = std::max(max_y, p[1] + terrain.origin[1]);
+    min_x = std::min(min_x, p[0] + particles.origin[0]);
+    max_x = std::max(max_x, p[0] + particles.origin[0]);
+    min_y = std::min(min_y, p[1] + particles.origin[1]);
+    max_y = std::max(max_y, p[1] + particles.origin[1]);
     min_z = std::min(min_z, p[2]);
     max_z = std::max(max_z, p[2]);
   }
-
-  // ---- 4. Outputs, staged then renamed. ----------------------------------------------------
-  core::OutputFolder folder(output);
-  log.attach_file(folder.stage("fill.log").string());
-  io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
-  if (config.at("write_vtk").get<bool>()) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
   json materials = json::array();
-  for (std::size_t k = 0; k < fill.materials.size(); ++k) {
-    const FillMaterial& material = fill.materials[k];
+  for (std::size_t k = 0; k < source.fill.materials.size(); ++k) {
+    const FillMaterial& material = source.fill.materials[k];
     materials.push_back({{"id", material.material_id},
-                         {"source", material_sources[k]},
+                         {"source", source.material_sources[k]},
                          {"m0", material.initial_solid_fraction},
                          {"mixture_density_kg_m3", material.mixture_density()},
                          {"k0", material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad)},
                          {"particles", stats.particles_per_material[k]},
                          {"volume_m3", stats.volume_per_material_m3[k]}});
   }
-  json summary = core::summary_header("fill", context);
-  summary.update({
-      {"inputs", inputs},
-      {"parameters", config},
-      {"way", way},
-      {"materials", materials},
-      {"initial_state", {{"k0_on", config.at("k0_on")}, {"water_table", water_mode}}},
-      {"figures",
-       {{"particles", stats.particles},
-        {"columns", stats.columns},
-        {"max_layers", stats.max_layers},
-        {"max_thickness_m", stats.max_thickness_m},
-        {"volume_particles_m3", stats.volume_m3},
-        {"volume_reference_m3", *reference_volume},
-        {"volume_reference_method", reference_method},
-        {"volume_difference_percent", difference_percent},
-        {"mass_kg", stats.mass_kg},
-        {"particle_volume_m3", {{"min", stats.min_particle_volume_m3}, {"max", stats.max_particle_volume_m3}, {"lattice", dx * dx * dx}}},
-        {"bounds_m", {{"min_x", min_x}, {"max_x", max_x}, {"min_y", min_y}, {"max_y", max_y}, {"min_z", min_z}, {"max_z", max_z}}}}},
-      {"seconds", {{"build", stats.seconds}}}});
+  return {{"inputs", inputs},
+          {"parameters", config_},
+          {"way", source.way},
+          {"materials", materials},
+          {"initial_state", {{"k0_on", config_.at("k0_on")}, {"water_table", options_.water_mode}}},
+          {"figures",
+           {{"particles", stats.particles},
+            {"columns", stats.columns},
+            {"max_layers", stats.max_layers},
+            {"max_thickness_m", stats.max_thickness_m},
+            {"volume_particles_m3", stats.volume_m3},
+            {"volume_reference_m3", *source.reference_volume},
+            {"volume_reference_method", source.reference_method},
+            {"volume_difference_percent", difference_percent},
+            {"mass_kg", stats.mass_kg},
+            {"particle_volume_m3", {{"min", stats.min_particle_volume_m3}, {"max", stats.max_particle_volume_m3}, {"lattice", dx_ * dx_ * dx_}}},
+            {"bounds_m", {{"min_x", min_x}, {"max_x", max_x}, {"min_y", min_y}, {"max_y", max_y}, {"min_z", min_z}, {"max_z", max_z}}}}},
+          {"seconds", {{"build", stats.seconds}}}};
+}
+
+json FillPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
+  core::Log& log = context.log;
+  json inputs = json::object();
+  const std::string terrain_path = config_.at("terrain").get<std::string>();
+  const TriangleMesh terrain = io::read_terrain_hdf5(terrain_path);
+  inputs["terrain"] = {{"path", terrain_path}, {"triangles", terrain.triangles.size()}, {"crs", io::describe_crs(terrain.crs_wkt).name}};
+  SourceGeometry source;
+  source.ground.emplace(terrain);
+  source.extent = {source.ground->min_x(), source.ground->min_y(), source.ground->max_x(), source.ground->max_y()};
+  read_source_polygon(source, terrain, inputs);
+  read_surfaces(source, terrain, inputs);
+  read_zones(source, terrain, inputs);
+  set_lattice_and_water(source, terrain);
+
+  log.debug("fill: " + source.way + ", dx = " + std::to_string(dx_) + " m");
+  FillStatistics stats;
+  ParticleSet particles = build_fill(source.fill, stats, log);
+  particles.origin = terrain.origin;
+  particles.crs_wkt = terrain.crs_wkt;
+  if (!source.reference_volume) source.reference_volume = quadrature_volume(source.fill, source.extent, dx_, source.reference_method);
+  const double reference_volume = *source.reference_volume;
+  const double difference_percent = 100.0 * (stats.volume_m3 - reference_volume) / reference_volume;
+  if (std::abs(difference_percent) > 1.0)
+    log.warning("fill: particle volume differs from the reference by " + std::to_string(difference_percent) +
+                "% (thin fill or coarse dx: the bound holds from 5 dx of thickness)");
+
+  log.attach_file(folder.stage("fill.log").string());
+  io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
+  if (config_.at("write_vtk").get<bool>()) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
   std::ostringstream done;
-  done << "fill: " << way << ", dx " << dx << " m: " << stats.particles << " particles, volume " << stats.volume_m3 << " m^3 (reference " << *reference_volume
-       << ", " << difference_percent << "%), mass " << stats.mass_kg << " kg";
+  done << "fill: " << source.way << ", dx " << dx_ << " m: " << stats.particles << " particles, volume " << stats.volume_m3
+       << " m^3 (reference " << reference_volume << ", " << difference_percent << "%), mass " << stats.mass_kg << " kg";
   log.info(done.str());
-  core::finish_stage(folder, summary, log, "fill", start);
-  return summary;
+  return summary(source, stats, particles, inputs, difference_percent);
 }
 
 }  // namespace
 
-void register_stages(core::StageRegistry& registry) { registry.add(std::make_unique<FillStage>()); }
+void register_stages(core::StageRegistry& registry) {
+  registry.add(std::make_unique<core::PlannedStage<FillPlan>>(
+      "fill", "Source volume -> SPH particles with a geostatic initial state (particles.h5, particles.vtp, fill.json)",
+      declare_options()));
+}
 
 }  // namespace runout::fill

@@ -3,6 +3,7 @@
 #include <cpl_conv.h>
 #include <cpl_error.h>
 #include <gdal_priv.h>
+#include <gdal_version.h>
 #include <gdal_utils.h>
 #include <gdalwarper.h>
 #include <ogr_spatialref.h>
@@ -20,6 +21,8 @@
 namespace runout::io {
 
 namespace fs = std::filesystem;
+
+std::string gdal_release_name() { return GDAL_RELEASE_NAME; }
 
 void initialise_gdal() {
   static const bool done = [] {

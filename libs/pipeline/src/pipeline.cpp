@@ -20,6 +20,7 @@
 #include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
+#include "runout/io/polygons.hpp"
 #include "runout/io/vector.hpp"
 #include "runout/post/compare.hpp"
 #include "runout/post/figure.hpp"
@@ -207,7 +208,7 @@ void collect_inputs(const core::Stage& stage, const json& options, const std::st
 /// the JSON path of the pipeline file in the message.
 void validate_options(const core::Stage& stage, const json& options, const std::string& where) {
   try {
-    stage.check_configuration(options, where);
+    stage.plan(options, where);  // the plan itself is made again when the stage runs
   } catch (const ConfigError& e) {
     // "file: /stages/2/options: /dx_m: ..." reads better as ".../options/dx_m: ...".
     std::string message = e.what();
@@ -592,7 +593,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
           std::vector<std::vector<std::array<double, 3>>> rings;
           for (const auto& feature : io::read_vector(file, "deposit outline", {}).features)
             for (const auto& part : feature.parts) rings.push_back(part);
-          return post::rings_to_wkt(rings);
+          return io::polygon_wkt_of_rings(rings);
         }
       return std::nullopt;
     };

@@ -1,7 +1,6 @@
 #include "runout/post/figure.hpp"
 
 #include <cairo.h>
-#include <ogr_geometry.h>
 
 #include <algorithm>
 #include <cmath>
@@ -201,35 +200,6 @@ std::string length_label(double metres) {
 }
 
 }  // namespace
-
-std::vector<Ring> rings_of_wkt(const std::string& wkt) {
-  std::vector<Ring> rings;
-  if (wkt.empty()) return rings;
-  OGRGeometry* geometry = nullptr;
-  const char* cursor = wkt.c_str();
-  if (OGRGeometryFactory::createFromWkt(&cursor, nullptr, &geometry) != OGRERR_NONE || geometry == nullptr)
-    throw std::invalid_argument("figure: outline is not WKT");
-  std::unique_ptr<OGRGeometry, void (*)(OGRGeometry*)> owner(geometry, [](OGRGeometry* g) { OGRGeometryFactory::destroyGeometry(g); });
-  const auto add_polygon = [&](const OGRPolygon* polygon) {
-    for (int k = -1; k < polygon->getNumInteriorRings(); ++k) {
-      const OGRLinearRing* ring = k < 0 ? polygon->getExteriorRing() : polygon->getInteriorRing(k);
-      if (ring == nullptr) continue;
-      Ring points;
-      for (int p = 0; p < ring->getNumPoints(); ++p) points.push_back({ring->getX(p), ring->getY(p)});
-      rings.push_back(std::move(points));
-    }
-  };
-  const OGRwkbGeometryType type = wkbFlatten(geometry->getGeometryType());
-  if (type == wkbPolygon) {
-    add_polygon(geometry->toPolygon());
-  } else if (type == wkbMultiPolygon || type == wkbGeometryCollection) {
-    for (const OGRGeometry* part : *geometry->toGeometryCollection())
-      if (wkbFlatten(part->getGeometryType()) == wkbPolygon) add_polygon(part->toPolygon());
-  } else {
-    throw std::invalid_argument("figure: outline is not a polygon");
-  }
-  return rings;
-}
 
 std::vector<double> nice_ticks(double low, double high, int count) {
   if (!(high > low) || count < 1) return {low};

@@ -1,7 +1,8 @@
 #include "runout/terrain/terrain_stage.hpp"
 
+#include <CGAL/version.h>
+
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -86,23 +87,61 @@ struct Bounds {
   bool empty() const { return !(min_x <= max_x); }
 };
 
-/// The checks across options that need no input file: a DEM or contours, what contours and
-/// refinement need, and a working CRS in metres. `pipeline validate` runs them for every
-/// stage before the first one starts.
-/// \param[in] config the options with their defaults. \throws ConfigError naming the key.
-void check_option_combinations(const json& config, const std::string& where) {
-  const auto dem_path = core::optional_text(config, "dem");
-  const auto contours_path = core::optional_text(config, "contours");
-  const auto refine_path = core::optional_text(config, "refine");
-  if (!dem_path && !contours_path) throw ConfigError(where + ": give a dem, contours, or both");
-  if (contours_path && !config.contains("contour_elevation_field"))
+/// |elevation| [m] beyond which a contour or spot height is a missing-value marker, not a
+/// height (the raster reader's bound: the Earth's relief spans -11 km to 9 km).
+constexpr double kLargestPlausibleHeightM = 1e5;
+
+/// Everything the terrain is built from, read and checked, in the working CRS.
+struct TerrainInputs {
+  std::optional<io::Raster> dem;
+  io::RasterProvenance dem_report;
+  std::string crs_wkt;
+  std::vector<ConstraintLine> contours;
+  std::vector<std::array<double, 3>> spot_heights;
+  std::vector<ConstraintLine> breaklines;
+  std::vector<Ring> aoi_rings, refine_rings;
+  json summary = json::object();  ///< terrain.json's "inputs"
+};
+
+/// The terrain's options, parsed and checked as a whole: a DEM or contours, what contours and
+/// refinement need, and a working CRS in metres.
+class TerrainPlan final : public core::StagePlan {
+ public:
+  TerrainPlan(const json& config, const std::string& source);
+  fs::path output_folder() const override { return config_.at("output").get<std::string>(); }
+  json execute(core::RunContext& context, core::OutputFolder& folder) override;
+
+ private:
+  void read_dem(TerrainInputs& inputs, core::Log& log) const;
+  void read_contours(TerrainInputs& inputs, core::Log& log) const;
+  void read_points_lines_and_polygons(TerrainInputs& inputs) const;
+  /// The TIN builder's input from inputs in the local frame: the domain, the cells' classes,
+  /// the DEM's NoData holes filled (`filled` marks them) and the 2D breaklines' heights from
+  /// the DEM.
+  TinBuildInput prepare_build(TerrainInputs& inputs, std::vector<std::uint8_t>& filled, json& nodata_summary, core::Log& log) const;
+
+  json config_;
+  std::optional<std::string> dem_path_, contours_path_, refine_path_;
+  double tolerance_m_ = 0.0, refine_tolerance_m_ = 0.0;
+};
+
+TerrainPlan::TerrainPlan(const json& config, const std::string& source)
+    : config_(config),
+      dem_path_(core::optional_text(config, "dem")),
+      contours_path_(core::optional_text(config, "contours")),
+      refine_path_(core::optional_text(config, "refine")),
+      tolerance_m_(config.at("tolerance_m").get<double>()),
+      refine_tolerance_m_(config.value("refine_tolerance_m", tolerance_m_)) {
+  const std::string where = source + ": terrain";
+  if (!dem_path_ && !contours_path_) throw ConfigError(where + ": give a dem, contours, or both");
+  if (contours_path_ && !config.contains("contour_elevation_field"))
     throw ConfigError(where + ": /contour_elevation_field: required with contours");
-  if (refine_path && !config.contains("refine_tolerance_m"))
+  if (refine_path_ && !config.contains("refine_tolerance_m"))
     throw ConfigError(where + ": /refine_tolerance_m: required with refine");
-  if (refine_path && !dem_path) throw ConfigError(where + ": /refine: needs a dem (tolerances apply to DEM cells)");
-  if (config.contains("refine_tolerance_m") && !refine_path)
+  if (refine_path_ && !dem_path_) throw ConfigError(where + ": /refine: needs a dem (tolerances apply to DEM cells)");
+  if (config.contains("refine_tolerance_m") && !refine_path_)
     throw ConfigError(where + ": /refine_tolerance_m: given without a refine polygon");
-  if (config.contains("cell_size_m") && !dem_path) throw ConfigError(where + ": /cell_size_m: needs a dem");
+  if (config.contains("cell_size_m") && !dem_path_) throw ConfigError(where + ": /cell_size_m: needs a dem");
   if (config.contains("target_epsg")) {
     // Every later stage measures in metres (dx, depths, speeds): a CRS in degrees or feet
     // would make a 20 m spacing 20 degrees (a fill of 66 million particles weighing a kilogram).
@@ -116,250 +155,203 @@ void check_option_combinations(const json& config, const std::string& where) {
   }
 }
 
-class TerrainStage final : public core::Stage {
- public:
-  TerrainStage() : options_(declare_options()) {}
-  std::string name() const override { return "terrain"; }
-  std::string description() const override {
-    return "DEM and/or contour lines -> error-bounded triangulated terrain (HDF5, VTP, GeoTIFF check, terrain.json)";
+void TerrainPlan::read_dem(TerrainInputs& inputs, core::Log& log) const {
+  if (!dem_path_) return;
+  io::RasterReadOptions read_options;
+  read_options.band = config_.at("dem_band").get<int>();
+  if (config_.contains("target_epsg")) read_options.target_epsg = config_.at("target_epsg").get<int>();
+  if (config_.contains("cell_size_m")) read_options.target_cell_size_m = config_.at("cell_size_m").get<double>();
+  io::RasterProvenance& report = inputs.dem_report;
+  inputs.dem = io::read_elevation_raster(*dem_path_, "dem", read_options, &report);
+  const io::Raster& dem = *inputs.dem;
+  if (dem.grid.cell_count() >= std::numeric_limits<std::uint32_t>::max())
+    throw InputDataError("dem '" + *dem_path_ + "': more than 4.29e9 cells");
+  inputs.crs_wkt = dem.crs_wkt;
+  if (report.reprojected) log.debug("terrain: DEM reprojected from '" + report.source_crs_name + "' to '" + report.crs_name + "'");
+  inputs.summary["dem"] = {{"path", *dem_path_},
+                           {"driver", report.driver},
+                           {"band", read_options.band},
+                           {"source_crs", report.source_crs_name},
+                           {"source_size", {report.source_columns, report.source_rows}},
+                           {"reprojected", report.reprojected},
+                           {"size", {dem.grid.columns, dem.grid.rows}},
+                           {"cell_size_m", {dem.grid.cell_width, dem.grid.cell_height}},
+                           {"vertical_unit", report.vertical_unit.empty() ? "not stated (taken as metres)" : report.vertical_unit},
+                           {"nodata_cells", report.nodata_cells}};
+}
+
+/// The working CRS of contours read without a DEM: target_epsg if given, the contours' own
+/// if metric, else the UTM zone of their centre.
+std::string contour_crs(const io::VectorData& contours, const json& config, const std::string& path) {
+  const io::CrsInfo info = io::describe_crs(contours.crs_wkt);
+  if (config.contains("target_epsg")) return io::crs_wkt_from_epsg(config.at("target_epsg").get<int>());
+  if (info.geographic) {
+    Bounds bounds;
+    for (const auto& feature : contours.features)
+      for (const auto& part : feature.parts)
+        for (const auto& p : part) bounds.add(p[0], p[1]);
+    const io::CoordinateTransform to_lonlat(contours.crs_wkt, io::crs_wkt_from_epsg(4326));
+    const auto centre = to_lonlat.apply(0.5 * (bounds.min_x + bounds.max_x), 0.5 * (bounds.min_y + bounds.max_y));
+    return io::crs_wkt_from_epsg(io::utm_epsg_for(centre[0], centre[1]));
   }
-  const core::OptionSet& options() const override { return options_; }
-  void check_configuration(const json& config, const std::string& source) const override {
-    check_option_combinations(options_.validate(config, source), source + ": terrain");
+  if (info.projected && std::abs(info.linear_unit_m - 1.0) < 1e-12) return contours.crs_wkt;
+  throw InputDataError("contours '" + path + "': CRS '" + info.name + "' is not metric; name one with target_epsg");
+}
+
+void TerrainPlan::read_contours(TerrainInputs& inputs, core::Log& log) const {
+  if (!contours_path_) return;
+  const std::string& path = *contours_path_;
+  io::VectorReadOptions read_options;
+  read_options.layer = config_.value("contour_layer", std::string());
+  read_options.value_field = config_.at("contour_elevation_field").get<std::string>();
+  io::VectorData contours = io::read_vector(path, "contours", read_options);
+  if (inputs.crs_wkt.empty()) inputs.crs_wkt = contour_crs(contours, config_, path);
+  if (!io::same_crs(contours.crs_wkt, inputs.crs_wkt)) {
+    const io::CoordinateTransform transform(contours.crs_wkt, inputs.crs_wkt);
+    for (auto& feature : contours.features)
+      for (auto& part : feature.parts) transform.apply(part);
   }
-  json run(const json& raw_config, core::RunContext& context) const override;
-
- private:
-  core::OptionSet options_;
-};
-
-/// |elevation| [m] beyond which a contour or spot height is a missing-value marker, not a
-/// height (the raster reader's bound: the Earth's relief spans -11 km to 9 km).
-constexpr double kLargestPlausibleHeightM = 1e5;
-
-json TerrainStage::run(const json& raw_config, core::RunContext& context) const {
-  core::Log& log = context.log;
-  const auto start = std::chrono::steady_clock::now();
-  const json config = options_.validate(raw_config, context.config_source);
-  const std::string where = context.config_source + ": terrain";
-
-  // ---- 1. The configuration as a whole (also what `pipeline validate` checks). -----------
-  check_option_combinations(config, where);
-  const auto dem_path = core::optional_text(config, "dem");
-  const auto contours_path = core::optional_text(config, "contours");
-  const auto refine_path = core::optional_text(config, "refine");
-  const double tolerance_m = config.at("tolerance_m").get<double>();
-  const double refine_tolerance_m = config.value("refine_tolerance_m", tolerance_m);
-  const fs::path output = config.at("output").get<std::string>();
-
-  json inputs = json::object();
-
-  // ---- 2. Read and check every input before any work. -------------------------------------
-  std::optional<io::Raster> dem;
-  io::RasterProvenance dem_report;
-  std::string crs_wkt;
-  if (dem_path) {
-    io::RasterReadOptions read_options;
-    read_options.band = config.at("dem_band").get<int>();
-    if (config.contains("target_epsg")) read_options.target_epsg = config.at("target_epsg").get<int>();
-    if (config.contains("cell_size_m")) read_options.target_cell_size_m = config.at("cell_size_m").get<double>();
-    dem = io::read_elevation_raster(*dem_path, "dem", read_options, &dem_report);
-    if (dem->grid.cell_count() >= std::numeric_limits<std::uint32_t>::max())
-      throw InputDataError("dem '" + *dem_path + "': more than 4.29e9 cells");
-    crs_wkt = dem->crs_wkt;
-    if (dem_report.reprojected)
-      log.debug("terrain: DEM reprojected from '" + dem_report.source_crs_name + "' to '" + dem_report.crs_name + "'");
-    inputs["dem"] = {{"path", *dem_path},
-                     {"driver", dem_report.driver},
-                     {"band", read_options.band},
-                     {"source_crs", dem_report.source_crs_name},
-                     {"source_size", {dem_report.source_columns, dem_report.source_rows}},
-                     {"reprojected", dem_report.reprojected},
-                     {"size", {dem->grid.columns, dem->grid.rows}},
-                     {"cell_size_m", {dem->grid.cell_width, dem->grid.cell_height}},
-                     {"vertical_unit", dem_report.vertical_unit.empty() ? "not stated (taken as metres)" : dem_report.vertical_unit},
-                     {"nodata_cells", dem_report.nodata_cells}};
-  }
-
-  std::vector<ConstraintLine> constraints;
-  std::vector<std::vector<std::array<double, 2>>> contour_lines_2d;
-  std::vector<double> contour_heights;
-  if (contours_path) {
-    io::VectorReadOptions read_options;
-    read_options.layer = config.value("contour_layer", std::string());
-    read_options.value_field = config.at("contour_elevation_field").get<std::string>();
-    io::VectorData contours = io::read_vector(*contours_path, "contours", read_options);
-    if (crs_wkt.empty()) {
-      // Contours alone: work in their CRS if metric, else in the UTM zone of their centre.
-      const io::CrsInfo info = io::describe_crs(contours.crs_wkt);
-      if (config.contains("target_epsg")) {
-        crs_wkt = io::crs_wkt_from_epsg(config.at("target_epsg").get<int>());
-      } else if (info.geographic) {
-        Bounds bounds;
-        for (const auto& feature : contours.features)
-          for (const auto& part : feature.parts)
-            for (const auto& p : part) bounds.add(p[0], p[1]);
-        const io::CoordinateTransform to_lonlat(contours.crs_wkt, io::crs_wkt_from_epsg(4326));
-        const auto centre = to_lonlat.apply(0.5 * (bounds.min_x + bounds.max_x), 0.5 * (bounds.min_y + bounds.max_y));
-        crs_wkt = io::crs_wkt_from_epsg(io::utm_epsg_for(centre[0], centre[1]));
-      } else if (info.projected && std::abs(info.linear_unit_m - 1.0) < 1e-12) {
-        crs_wkt = contours.crs_wkt;
-      } else {
-        throw InputDataError("contours '" + *contours_path + "': CRS '" + info.name +
-                             "' is not metric; name one with target_epsg");
+  std::vector<std::vector<std::array<double, 2>>> lines_2d;
+  std::size_t degenerate = 0, vertex_count = 0;
+  for (auto& feature : contours.features) {
+    const std::string which = "contours '" + path + "': feature " + std::to_string(feature.feature_id);
+    if (feature.kind == io::GeometryKind::point) throw InputDataError(which + " is a point, not a line");
+    if (!std::isfinite(*feature.value)) throw InputDataError(which + " has a non-finite elevation");
+    if (std::abs(*feature.value) > kLargestPlausibleHeightM)
+      throw InputDataError(which + " has the elevation " + std::to_string(*feature.value) +
+                           " m, beyond any height on Earth (a missing-value marker?)");
+    for (auto& part : feature.parts) {
+      for (auto& point : part) point[2] = *feature.value;
+      if (!tidy(part)) {
+        ++degenerate;
+        continue;
       }
+      vertex_count += part.size();
+      std::vector<std::array<double, 2>> flat;
+      for (const auto& point : part) flat.push_back({point[0], point[1]});
+      lines_2d.push_back(std::move(flat));
+      inputs.contours.push_back({part, VertexSource::contour, feature.feature_id});
     }
-    if (!io::same_crs(contours.crs_wkt, crs_wkt)) {
-      const io::CoordinateTransform transform(contours.crs_wkt, crs_wkt);
-      for (auto& feature : contours.features)
-        for (auto& part : feature.parts) transform.apply(part);
-    }
-    std::size_t degenerate = 0, vertex_count = 0;
-    for (auto& feature : contours.features) {
-      if (feature.kind == io::GeometryKind::point)
-        throw InputDataError("contours '" + *contours_path + "': feature " + std::to_string(feature.feature_id) +
-                             " is a point, not a line");
-      if (!std::isfinite(*feature.value))
-        throw InputDataError("contours '" + *contours_path + "': feature " + std::to_string(feature.feature_id) +
-                             " has a non-finite elevation");
-      if (std::abs(*feature.value) > kLargestPlausibleHeightM)
-        throw InputDataError("contours '" + *contours_path + "': feature " + std::to_string(feature.feature_id) + " has the elevation " +
-                             std::to_string(*feature.value) + " m, beyond any height on Earth (a missing-value marker?)");
-      for (auto& part : feature.parts) {
-        for (auto& point : part) point[2] = *feature.value;
-        if (!tidy(part)) {
-          ++degenerate;
-          continue;
-        }
-        vertex_count += part.size();
-        std::vector<std::array<double, 2>> flat;
-        for (const auto& point : part) flat.push_back({point[0], point[1]});
-        contour_lines_2d.push_back(std::move(flat));
-        contour_heights.push_back(*feature.value);
-        constraints.push_back({part, VertexSource::contour, feature.feature_id});
-      }
-    }
-    if (const auto crossing = find_crossing(contour_lines_2d)) {
-      const auto& a = constraints[crossing->first_line];
-      const auto& b = constraints[crossing->second_line];
-      std::ostringstream message;
-      message.precision(10);
-      message << "contours '" << *contours_path << "': ";
-      if (crossing->first_line == crossing->second_line)
-        message << "feature " << a.feature_id << " (z = " << a.points[0][2] << ") crosses itself";
-      else
-        message << "feature " << a.feature_id << " (z = " << a.points[0][2] << ") crosses feature " << b.feature_id
-                << " (z = " << b.points[0][2] << ")";
-      message << " near (" << crossing->near[0] << ", " << crossing->near[1] << ")";
-      throw InputDataError(message.str());
-    }
-    if (degenerate > 0) log.warning("terrain: " + std::to_string(degenerate) + " contour part(s) with fewer than two distinct points ignored");
-    inputs["contours"] = {{"path", *contours_path},
-                          {"layer", contours.layer_name},
-                          {"elevation_field", read_options.value_field},
-                          {"lines", contour_lines_2d.size()},
-                          {"vertices", vertex_count},
-                          {"degenerate_parts_ignored", degenerate}};
   }
+  if (const auto crossing = find_crossing(lines_2d)) {
+    const auto& a = inputs.contours[crossing->first_line];
+    const auto& b = inputs.contours[crossing->second_line];
+    std::ostringstream message;
+    message.precision(10);
+    message << "contours '" << path << "': ";
+    if (crossing->first_line == crossing->second_line)
+      message << "feature " << a.feature_id << " (z = " << a.points[0][2] << ") crosses itself";
+    else
+      message << "feature " << a.feature_id << " (z = " << a.points[0][2] << ") crosses feature " << b.feature_id
+              << " (z = " << b.points[0][2] << ")";
+    message << " near (" << crossing->near[0] << ", " << crossing->near[1] << ")";
+    throw InputDataError(message.str());
+  }
+  if (degenerate > 0) log.warning("terrain: " + std::to_string(degenerate) + " contour part(s) with fewer than two distinct points ignored");
+  inputs.summary["contours"] = {{"path", path},
+                                {"layer", contours.layer_name},
+                                {"elevation_field", read_options.value_field},
+                                {"lines", lines_2d.size()},
+                                {"vertices", vertex_count},
+                                {"degenerate_parts_ignored", degenerate}};
+}
 
-  std::vector<std::array<double, 3>> spot_heights;
-  if (const auto path = core::optional_text(config, "spot_heights")) {
+void TerrainPlan::read_points_lines_and_polygons(TerrainInputs& inputs) const {
+  if (const auto path = core::optional_text(config_, "spot_heights")) {
     io::VectorReadOptions read_options;
-    read_options.value_field = config.value("spot_height_field", std::string());
-    read_options.target_crs_wkt = crs_wkt;
+    read_options.value_field = config_.value("spot_height_field", std::string());
+    read_options.target_crs_wkt = inputs.crs_wkt;
     const io::VectorData data = io::read_vector(*path, "spot_heights", read_options);
     for (const auto& feature : data.features) {
-      if (feature.kind != io::GeometryKind::point)
-        throw InputDataError("spot_heights '" + *path + "': feature " + std::to_string(feature.feature_id) + " is not a point");
-      if (!feature.value && !feature.has_z)
-        throw InputDataError("spot_heights '" + *path + "': feature " + std::to_string(feature.feature_id) +
-                             " has no Z; name spot_height_field");
+      const std::string which = "spot_heights '" + *path + "': feature " + std::to_string(feature.feature_id);
+      if (feature.kind != io::GeometryKind::point) throw InputDataError(which + " is not a point");
+      if (!feature.value && !feature.has_z) throw InputDataError(which + " has no Z; name spot_height_field");
       for (const auto& part : feature.parts) {
         auto point = part[0];
         if (feature.value) point[2] = *feature.value;
         if (!std::isfinite(point[2]) || std::abs(point[2]) > kLargestPlausibleHeightM)
-          throw InputDataError("spot_heights '" + *path + "': feature " + std::to_string(feature.feature_id) + " has the height " +
-                               std::to_string(point[2]) + " m, not finite or beyond any height on Earth");
-        spot_heights.push_back(point);
+          throw InputDataError(which + " has the height " + std::to_string(point[2]) + " m, not finite or beyond any height on Earth");
+        inputs.spot_heights.push_back(point);
       }
     }
-    inputs["spot_heights"] = {{"path", *path}, {"points", spot_heights.size()}};
+    inputs.summary["spot_heights"] = {{"path", *path}, {"points", inputs.spot_heights.size()}};
   }
-
-  std::vector<ConstraintLine> breaklines;
-  if (const auto path = core::optional_text(config, "breaklines")) {
+  if (const auto path = core::optional_text(config_, "breaklines")) {
     io::VectorReadOptions read_options;
-    read_options.target_crs_wkt = crs_wkt;
+    read_options.target_crs_wkt = inputs.crs_wkt;
     const io::VectorData data = io::read_vector(*path, "breaklines", read_options);
     for (const auto& feature : data.features) {
-      if (feature.kind == io::GeometryKind::point)
-        throw InputDataError("breaklines '" + *path + "': feature " + std::to_string(feature.feature_id) + " is a point");
-      if (!feature.has_z && !dem)
-        throw InputDataError("breaklines '" + *path + "': feature " + std::to_string(feature.feature_id) +
-                             " has no Z and there is no DEM to take it from");
+      const std::string which = "breaklines '" + *path + "': feature " + std::to_string(feature.feature_id);
+      if (feature.kind == io::GeometryKind::point) throw InputDataError(which + " is a point");
+      if (!feature.has_z && !inputs.dem) throw InputDataError(which + " has no Z and there is no DEM to take it from");
       for (auto part : feature.parts) {
         if (!tidy(part)) continue;
         if (!feature.has_z)  // heights come from the DEM once it is in the local frame
           for (auto& point : part) point[2] = std::numeric_limits<double>::quiet_NaN();
-        breaklines.push_back({part, VertexSource::breakline, feature.feature_id});
+        inputs.breaklines.push_back({part, VertexSource::breakline, feature.feature_id});
       }
     }
-    inputs["breaklines"] = {{"path", *path}, {"lines", breaklines.size()}};
+    inputs.summary["breaklines"] = {{"path", *path}, {"lines", inputs.breaklines.size()}};
   }
+  if (const auto path = core::optional_text(config_, "aoi")) {
+    inputs.aoi_rings = read_polygon_rings(*path, "aoi", inputs.crs_wkt);
+    inputs.summary["aoi"] = {{"path", *path}, {"rings", inputs.aoi_rings.size()}, {"area_m2", PolygonSet(inputs.aoi_rings).area()}};
+  }
+  if (refine_path_) {
+    inputs.refine_rings = read_polygon_rings(*refine_path_, "refine", inputs.crs_wkt);
+    inputs.summary["refine"] = {
+        {"path", *refine_path_}, {"rings", inputs.refine_rings.size()}, {"area_m2", PolygonSet(inputs.refine_rings).area()}};
+  }
+}
 
-  std::vector<Ring> aoi_rings, refine_rings;
-  if (const auto path = core::optional_text(config, "aoi")) {
-    aoi_rings = read_polygon_rings(*path, "aoi", crs_wkt);
-    inputs["aoi"] = {{"path", *path}, {"rings", aoi_rings.size()}, {"area_m2", PolygonSet(aoi_rings).area()}};
-  }
-  if (refine_path) {
-    refine_rings = read_polygon_rings(*refine_path, "refine", crs_wkt);
-    inputs["refine"] = {{"path", *refine_path}, {"rings", refine_rings.size()}, {"area_m2", PolygonSet(refine_rings).area()}};
-  }
-
-  // ---- 3. One local frame: world minus an origin rounded to 100 m keeps doubles precise. ---
+/// The local frame's origin: the inputs' south-west corner rounded down to 100 m, which keeps
+/// doubles precise (world coordinates of UTM are 1e6-1e7 m).
+std::array<double, 3> local_origin(const TerrainInputs& inputs) {
   Bounds bounds;
-  if (dem) {
-    bounds.add(dem->grid.origin_x, dem->grid.origin_y - dem->grid.rows * dem->grid.cell_height);
-    bounds.add(dem->grid.origin_x + dem->grid.columns * dem->grid.cell_width, dem->grid.origin_y);
+  if (inputs.dem) {
+    const io::GridGeometry& grid = inputs.dem->grid;
+    bounds.add(grid.origin_x, grid.origin_y - grid.rows * grid.cell_height);
+    bounds.add(grid.origin_x + grid.columns * grid.cell_width, grid.origin_y);
   }
-  for (const auto& line : constraints)
+  for (const auto& line : inputs.contours)
     for (const auto& p : line.points) bounds.add(p[0], p[1]);
-  const std::array<double, 3> origin = {100.0 * std::floor(bounds.min_x / 100.0), 100.0 * std::floor(bounds.min_y / 100.0), 0.0};
-  const auto shift_ring = [&](Ring& ring) {
-    for (auto& p : ring) {
-      p[0] -= origin[0];
-      p[1] -= origin[1];
-    }
-  };
-  const auto shift_points = [&](std::vector<std::array<double, 3>>& points) {
+  return {100.0 * std::floor(bounds.min_x / 100.0), 100.0 * std::floor(bounds.min_y / 100.0), 0.0};
+}
+
+/// Moves every input into the local frame of `origin`.
+void shift_to_local_frame(TerrainInputs& inputs, const std::array<double, 3>& origin) {
+  const auto shift = [&](auto& points) {
     for (auto& p : points) {
       p[0] -= origin[0];
       p[1] -= origin[1];
     }
   };
-  for (auto& line : constraints) shift_points(line.points);
-  for (auto& line : breaklines) shift_points(line.points);
-  shift_points(spot_heights);
-  for (auto& ring : aoi_rings) shift_ring(ring);
-  for (auto& ring : refine_rings) shift_ring(ring);
+  for (auto& line : inputs.contours) shift(line.points);
+  for (auto& line : inputs.breaklines) shift(line.points);
+  shift(inputs.spot_heights);
+  for (auto& ring : inputs.aoi_rings) shift(ring);
+  for (auto& ring : inputs.refine_rings) shift(ring);
+  shift(inputs.dem_report.footprint);
+  if (inputs.dem) {
+    inputs.dem->grid.origin_x -= origin[0];
+    inputs.dem->grid.origin_y -= origin[1];
+  }
+}
 
+TinBuildInput TerrainPlan::prepare_build(TerrainInputs& inputs, std::vector<std::uint8_t>& filled, json& nodata_summary,
+                                         core::Log& log) const {
   TinBuildInput build;
-  build.tolerance_m = tolerance_m;
-  build.refine_tolerance_m = refine_tolerance_m;
-  build.spot_heights = spot_heights;
-  json nodata_summary = nullptr;
-  std::vector<std::uint8_t> filled;
-  if (dem) {
-    dem->grid.origin_x -= origin[0];
-    dem->grid.origin_y -= origin[1];
-    const auto& grid = dem->grid;
+  build.tolerance_m = tolerance_m_;
+  build.refine_tolerance_m = refine_tolerance_m_;
+  build.spot_heights = inputs.spot_heights;
+  if (inputs.dem) {
+    io::Raster& dem = *inputs.dem;
+    const auto& grid = dem.grid;
+    const Ring& footprint = inputs.dem_report.footprint;
     // The domain: the AOI; else the valid footprint of a reprojected DEM; else all cell centres.
-    if (!aoi_rings.empty()) {
-      build.domain_rings = aoi_rings;
-    } else if (!dem_report.footprint.empty()) {
-      Ring footprint = dem_report.footprint;
-      shift_ring(footprint);
+    if (!inputs.aoi_rings.empty()) {
+      build.domain_rings = inputs.aoi_rings;
+    } else if (!footprint.empty()) {
       build.domain_rings = {footprint};
     } else {
       const double x0 = grid.centre_x(0), x1 = grid.centre_x(grid.columns - 1);
@@ -367,13 +359,13 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
       build.domain_rings = {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}};
     }
     build.cell_class.assign(grid.cell_count(), 0);
-    if (aoi_rings.empty() && dem_report.footprint.empty())
+    if (inputs.aoi_rings.empty() && footprint.empty())
       std::fill(build.cell_class.begin(), build.cell_class.end(), static_cast<std::uint8_t>(CellClass::base));
     else
       PolygonSet(build.domain_rings).rasterise(grid, build.cell_class, static_cast<std::uint8_t>(CellClass::base));
-    if (!refine_rings.empty()) {
+    if (!inputs.refine_rings.empty()) {
       std::vector<std::uint8_t> refine_mask(grid.cell_count(), 0);
-      PolygonSet(refine_rings).rasterise(grid, refine_mask, 1);
+      PolygonSet(inputs.refine_rings).rasterise(grid, refine_mask, 1);
       std::size_t refined = 0;
       for (std::size_t i = 0; i < grid.cell_count(); ++i) {
         if (refine_mask[i] && build.cell_class[i]) {
@@ -381,13 +373,13 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
           ++refined;
         }
       }
-      if (refined == 0) throw InputDataError("refine '" + *refine_path + "': covers no DEM cell of the terrain");
-      inputs["refine"]["cells"] = refined;
+      if (refined == 0) throw InputDataError("refine '" + *refine_path_ + "': covers no DEM cell of the terrain");
+      inputs.summary["refine"]["cells"] = refined;
     }
     NodataPolicy policy;
-    policy.max_hole_cells = config.at("nodata_max_hole_cells").get<std::size_t>();
-    policy.max_nodata_fraction = config.at("nodata_max_fraction").get<double>();
-    const NodataReport report = fill_nodata_holes(*dem, build.cell_class, policy, filled, "dem '" + *dem_path + "'");
+    policy.max_hole_cells = config_.at("nodata_max_hole_cells").get<std::size_t>();
+    policy.max_nodata_fraction = config_.at("nodata_max_fraction").get<double>();
+    const NodataReport report = fill_nodata_holes(dem, build.cell_class, policy, filled, "dem '" + *dem_path_ + "'");
     nodata_summary = {{"domain_cells", report.region_cells},
                       {"nodata_cells", report.nodata_cells},
                       {"holes_filled", report.holes_filled},
@@ -397,33 +389,46 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
     if (report.holes_filled > 0)
       log.info("terrain: filled " + std::to_string(report.holes_filled) + " NoData hole(s), " +
                std::to_string(report.cells_filled) + " cells (largest " + std::to_string(report.largest_hole_cells) + ")");
-    for (auto& line : breaklines)
+    for (auto& line : inputs.breaklines)
       for (auto& p : line.points)
-        if (std::isnan(p[2])) p[2] = sample_bilinear(*dem, p[0], p[1]);
-    build.dem = &*dem;
+        if (std::isnan(p[2])) p[2] = sample_bilinear(dem, p[0], p[1]);
+    build.dem = &dem;
     build.cell_filled = filled;
   } else {
-    build.domain_rings = aoi_rings;
+    build.domain_rings = inputs.aoi_rings;
   }
-  build.constraints = constraints;
-  build.constraints.insert(build.constraints.end(), breaklines.begin(), breaklines.end());
+  build.constraints = inputs.contours;
+  build.constraints.insert(build.constraints.end(), inputs.breaklines.begin(), inputs.breaklines.end());
   for (const auto& line : build.constraints)
     for (const auto& p : line.points)
       if (!std::isfinite(p[2]))
         throw InputDataError("terrain: " + std::string(line.source == VertexSource::breakline ? "breakline" : "contour") +
                              " feature " + std::to_string(line.feature_id) + " has a vertex without height (outside the DEM?)");
+  return build;
+}
 
-  // ---- 4. Work. --------------------------------------------------------------------------
+json TerrainPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
+  core::Log& log = context.log;
+  TerrainInputs inputs;
+  read_dem(inputs, log);
+  read_contours(inputs, log);
+  read_points_lines_and_polygons(inputs);
+  const std::array<double, 3> origin = local_origin(inputs);
+  shift_to_local_frame(inputs, origin);
+  std::vector<std::uint8_t> filled;
+  json nodata_summary = nullptr;
+  const TinBuildInput build = prepare_build(inputs, filled, nodata_summary, log);
+  const std::optional<io::Raster>& dem = inputs.dem;
   {
     std::ostringstream message;
     message << "terrain: building TIN ";
-    if (dem) message << "within " << tolerance_m << " m of the DEM (" << dem->grid.columns << " x " << dem->grid.rows << " cells)";
-    else message << "from " << constraints.size() << " contour lines";
+    if (dem) message << "within " << tolerance_m_ << " m of the DEM (" << dem->grid.columns << " x " << dem->grid.rows << " cells)";
+    else message << "from " << inputs.contours.size() << " contour lines";
     log.debug(message.str());
   }
   TinBuildResult result = build_tin(build, log);
   result.mesh.origin = origin;
-  result.mesh.crs_wkt = crs_wkt;
+  result.mesh.crs_wkt = inputs.crs_wkt;
   const TinBuildStatistics& stats = result.statistics;
   if (dem && stats.max_error_ratio > 1.0 + 1e-9) {
     std::ostringstream message;
@@ -445,27 +450,24 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
     area += 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
   }
 
-  // ---- 5. Write everything under temporary names, then rename. --------------------------
-  core::OutputFolder folder(output);
   log.attach_file(folder.stage("terrain.log").string());
   io::write_terrain_hdf5(folder.stage("terrain.h5"), result.mesh, version_line());
   io::write_vtp(folder.stage("terrain.vtp"), result.mesh);
-  if (dem && config.at("write_raster").get<bool>()) {
+  if (dem && config_.at("write_raster").get<bool>()) {
     std::vector<float> error(dem->values.size(), std::numeric_limits<float>::quiet_NaN());
     for (std::size_t i = 0; i < error.size(); ++i)
       if (!filled[i] && build.cell_class[i]) error[i] = result.tin_at_cells[i] - dem->values[i];
     io::GridGeometry world_grid = dem->grid;
     world_grid.origin_x += origin[0];
     world_grid.origin_y += origin[1];
-    io::write_geotiff(folder.stage("terrain_tin.tif"), world_grid, crs_wkt, {&result.tin_at_cells, &error},
+    io::write_geotiff(folder.stage("terrain_tin.tif"), world_grid, inputs.crs_wkt, {&result.tin_at_cells, &error},
                       {"tin_elevation_m", "tin_minus_dem_m"});
   }
-  const io::CrsInfo crs_info = io::describe_crs(crs_wkt);
-  json summary = core::summary_header("terrain", context);
-  summary.update({
-      {"inputs", inputs},
-      {"parameters", config},
-      {"crs", {{"name", crs_info.name}, {"epsg", crs_info.epsg ? json(*crs_info.epsg) : json(nullptr)}, {"wkt", crs_wkt}}},
+  const io::CrsInfo crs_info = io::describe_crs(inputs.crs_wkt);
+  json summary = {
+      {"inputs", inputs.summary},
+      {"parameters", config_},
+      {"crs", {{"name", crs_info.name}, {"epsg", crs_info.epsg ? json(*crs_info.epsg) : json(nullptr)}, {"wkt", inputs.crs_wkt}}},
       {"origin_m", origin},
       {"nodata", nodata_summary},
       {"figures",
@@ -476,12 +478,12 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
         {"area_m2", area},
         {"extent_m", {{"min_x", mesh_bounds.min_x}, {"min_y", mesh_bounds.min_y}, {"max_x", mesh_bounds.max_x}, {"max_y", mesh_bounds.max_y}}},
         {"elevation_m", {{"min", min_z}, {"max", max_z}}}}},
-      {"seconds", {{"build", stats.seconds}}}});
+      {"seconds", {{"build", stats.seconds}}}};
   if (dem) {
     summary["figures"]["error"] = {{"cells_evaluated", stats.cells_evaluated},
                                    {"max_m", stats.max_error_m},
                                    {"rms_m", stats.rms_error_m},
-                                   {"max_refined_m", refine_rings.empty() ? json(nullptr) : json(stats.max_error_refined_m)},
+                                   {"max_refined_m", inputs.refine_rings.empty() ? json(nullptr) : json(stats.max_error_refined_m)},
                                    {"max_error_over_tolerance", stats.max_error_ratio},
                                    {"cells_not_covered", stats.cells_not_covered},
                                    {"cells_conflicting_with_constraints", stats.cells_conflicting},
@@ -489,15 +491,21 @@ json TerrainStage::run(const json& raw_config, core::RunContext& context) const 
   }
   std::ostringstream done;
   done << "terrain: " << stats.triangles << " triangles, " << stats.vertices << " vertices";
-  if (dem_report.reprojected) done << " (DEM reprojected from '" << dem_report.source_crs_name << "' to '" << dem_report.crs_name << "')";
+  if (inputs.dem_report.reprojected)
+    done << " (DEM reprojected from '" << inputs.dem_report.source_crs_name << "' to '" << inputs.dem_report.crs_name << "')";
   if (dem) done << ", max error " << stats.max_error_m << " m, RMS " << stats.rms_error_m << " m";
   log.info(done.str());
-  core::finish_stage(folder, summary, log, "terrain", start);
   return summary;
 }
 
 }  // namespace
 
-void register_stages(core::StageRegistry& registry) { registry.add(std::make_unique<TerrainStage>()); }
+void register_stages(core::StageRegistry& registry) {
+  registry.add(std::make_unique<core::PlannedStage<TerrainPlan>>(
+      "terrain", "DEM and/or contour lines -> error-bounded triangulated terrain (HDF5, VTP, GeoTIFF check, terrain.json)",
+      declare_options()));
+}
+
+std::string cgal_version() { return CGAL_VERSION_STR; }
 
 }  // namespace runout::terrain

@@ -1,14 +1,16 @@
 #pragma once
 /// \file
-/// The stage interface and registry. Each stage (terrain, fill, simulate, post) declares its
-/// options, validates a configuration completely, and only then does its work; the CLI and,
-/// later, the pipeline runner find stages by name here.
+/// The stage interface and registry. Each stage (site, terrain, fill, simulate, post) declares
+/// its options, plans (parses and checks the whole configuration) and only then executes; the
+/// CLI and the pipeline runner find stages by name here.
 
 #include <chrono>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "runout/core/log.hpp"
@@ -24,8 +26,24 @@ struct RunContext {
   std::string config_source;    ///< where the configuration came from, for messages
 };
 
-/// One step of the pipeline. Lifecycle: options() -> run(), where run() first validates the
-/// whole configuration and all inputs, then works, then writes all outputs atomically.
+/// A stage's configuration parsed into its typed form and checked as a whole (every key, every
+/// option that needs or excludes another, the models it names created), ready to be carried out.
+/// Stage::plan() makes one without reading any input file; execute() then does the work.
+class StagePlan {
+ public:
+  virtual ~StagePlan() = default;
+  /// The folder the stage publishes into (its `output` option).
+  virtual std::filesystem::path output_folder() const = 0;
+  /// Reads and checks every input (an InputDataError before any output is written), does the
+  /// work and stages every output file in `folder`. Returns the summary's own fields (inputs,
+  /// parameters, figures, ...): Stage::run adds the header, the file list and the time.
+  virtual nlohmann::json execute(RunContext& context, OutputFolder& folder) = 0;
+  /// Runs after the stage has published (simulate removes its work folder here).
+  virtual void after_publish() {}
+};
+
+/// One step of the pipeline. Lifecycle: plan() checks the whole configuration (what `pipeline
+/// validate` and `--dry-run` call), run() plans, executes and publishes.
 class Stage {
  public:
   virtual ~Stage() = default;
@@ -35,25 +53,35 @@ class Stage {
   virtual std::string description() const = 0;
   /// The declared options.
   virtual const OptionSet& options() const = 0;
-  /// Checks a raw configuration as far as it can be checked without reading any input file
-  /// (the declared options, and what a stage adds: a material's parameters, options that
-  /// exclude each other), so that a pipeline can check every stage before it runs the first.
-  /// \throws ConfigError naming `source` and the key.
-  virtual void check_configuration(const nlohmann::json& config, const std::string& source) const { options().validate(config, source); }
-  /// Runs the stage on a raw configuration object and returns its summary (also written as
-  /// `<name>.json` next to the outputs). \throws ConfigError / InputDataError on bad input
-  /// (before any output exists), Error on a runtime failure.
-  virtual nlohmann::json run(const nlohmann::json& config, RunContext& context) const = 0;
+  /// Parses a raw configuration into the stage's plan, as far as it can be checked without
+  /// reading any input file. Pure: reads no file, writes none.
+  /// 	hrows ConfigError naming `source` and the key.
+  virtual std::unique_ptr<StagePlan> plan(const nlohmann::json& config, const std::string& source) const = 0;
+  /// Plans, executes and publishes: the timer, the summary header, `<name>.json` and the
+  /// atomic publication are the same for every stage. Returns the summary.
+  /// 	hrows ConfigError / InputDataError on bad input (before any output exists), Error on a
+  /// runtime failure.
+  nlohmann::json run(const nlohmann::json& config, RunContext& context) const;
 };
 
-/// Fields every `<stage>.json` starts with: stage, runout version, created_utc, config_source.
-nlohmann::json summary_header(const std::string& stage, const RunContext& context);
+/// The stage whose plan is a `TPlan`, made from the configuration checked against `options`
+/// (defaults filled in) and its source: `TPlan(const nlohmann::json&, const std::string&)`.
+template <typename TPlan>
+class PlannedStage final : public Stage {
+ public:
+  PlannedStage(std::string name, std::string description, OptionSet options)
+      : name_(std::move(name)), description_(std::move(description)), options_(std::move(options)) {}
+  std::string name() const override { return name_; }
+  std::string description() const override { return description_; }
+  const OptionSet& options() const override { return options_; }
+  std::unique_ptr<StagePlan> plan(const nlohmann::json& config, const std::string& source) const override {
+    return std::make_unique<TPlan>(options_.validate(config, source), source);
+  }
 
-/// Ends a stage's run: adds the list of files (including `<stage>.json` itself) and the total
-/// time since `start` to `summary`, writes it as `<stage>.json` into `folder`, closes the log
-/// file and makes every staged file visible at once.
-void finish_stage(OutputFolder& folder, nlohmann::json& summary, Log& log, const std::string& stage,
-                  std::chrono::steady_clock::time_point start);
+ private:
+  std::string name_, description_;
+  OptionSet options_;
+};
 
 /// Stages by name.
 class StageRegistry {

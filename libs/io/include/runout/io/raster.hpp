@@ -72,6 +72,9 @@ struct RasterProvenance {
 /// project reports errors itself, one line each). Safe to call more than once.
 void initialise_gdal();
 
+/// The GDAL release the project was built with ("3.6.2"), for `--info`.
+std::string gdal_release_name();
+
 /// A GDAL file in memory (`/vsimem/`), unique in this process: GDAL writes there, where a
 /// full disk cannot fail it half-way (GDALClose reports nothing), and publish() then writes
 /// the bytes out with one checked write. Freed when it goes out of scope.

@@ -36,8 +36,4 @@ struct OutlineComparison {
 /// \throws std::invalid_argument for WKT that is not a valid polygon or multipolygon.
 OutlineComparison compare_outlines(const std::string& simulated_wkt, const std::string& surveyed_wkt, double study_area, double step);
 
-/// Rings (outer boundaries and holes alike, as io::read_vector returns a polygon's parts) as
-/// one WKT (multi)polygon under the even-odd rule.
-std::string rings_to_wkt(const std::vector<std::vector<std::array<double, 3>>>& rings);
-
 }  // namespace runout::post

@@ -10,16 +10,14 @@
 #include <string>
 #include <vector>
 
+#include "runout/io/polygons.hpp"
 #include "runout/io/raster.hpp"
 
 namespace runout::post {
 
-/// A closed ring of plan points [m]; the last point need not repeat the first.
-using Ring = std::vector<std::array<double, 2>>;
-
-/// The outer and inner rings of every polygon in `wkt` (POLYGON or MULTIPOLYGON); empty for an
-/// empty geometry. \throws std::invalid_argument for text OGR cannot parse.
-std::vector<Ring> rings_of_wkt(const std::string& wkt);
+/// A closed ring of plan points [m]; the last point need not repeat the first
+/// (io::rings_of_polygon_wkt gives them from an outline's WKT).
+using Ring = io::PlanRing;
 
 /// What the deposit map shows.
 struct DepositMap {

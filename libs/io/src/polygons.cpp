@@ -1,0 +1,248 @@
+#include "runout/io/polygons.hpp"
+
+#include <gdal_alg.h>
+#include <gdal_priv.h>
+#include <ogrsf_frmts.h>
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+
+#include "runout/core/error.hpp"
+
+namespace runout::io {
+
+namespace {
+
+using GeometryPtr = std::unique_ptr<OGRGeometry, void (*)(OGRGeometry*)>;
+void destroy(OGRGeometry* g) { OGRGeometryFactory::destroyGeometry(g); }
+GeometryPtr own(OGRGeometry* g) { return GeometryPtr(g, destroy); }
+
+struct DatasetCloser {
+  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
+};
+using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
+
+std::string to_wkt(const OGRGeometry& geometry) {
+  char* text = nullptr;
+  geometry.exportToWkt(&text);
+  std::string wkt(text);
+  CPLFree(text);
+  return wkt;
+}
+
+double area_of(const OGRGeometry* g) {
+  if (g == nullptr || g->IsEmpty()) return 0.0;
+  const auto type = wkbFlatten(g->getGeometryType());
+  if (type == wkbPolygon) return g->toPolygon()->get_Area();
+  if (type == wkbMultiPolygon) return g->toMultiPolygon()->get_Area();
+  if (type == wkbGeometryCollection) return g->toGeometryCollection()->get_Area();
+  return 0.0;
+}
+
+/// Boundary sample points of `g` at most `step` apart (every vertex kept), each with the
+/// length of boundary it stands for.
+void sample_boundary(const OGRGeometry* g, double step, std::vector<std::array<double, 3>>& samples) {
+  const auto add_ring = [&](const OGRLinearRing* ring) {
+    for (int k = 0; k + 1 < ring->getNumPoints(); ++k) {
+      const double x0 = ring->getX(k), y0 = ring->getY(k), x1 = ring->getX(k + 1), y1 = ring->getY(k + 1);
+      const double length = std::hypot(x1 - x0, y1 - y0);
+      const int pieces = std::max(1, static_cast<int>(std::ceil(length / step)));
+      // Midpoints of equal pieces: the midpoint rule for the mean distance along the edge.
+      for (int p = 0; p < pieces; ++p) {
+        const double t = (p + 0.5) / pieces;
+        samples.push_back({x0 + t * (x1 - x0), y0 + t * (y1 - y0), length / pieces});
+      }
+      samples.push_back({x0, y0, 0.0});  // the vertex itself, for the largest distance
+    }
+  };
+  const auto add_polygon = [&](const OGRPolygon* polygon) {
+    add_ring(polygon->getExteriorRing());
+    for (int r = 0; r < polygon->getNumInteriorRings(); ++r) add_ring(polygon->getInteriorRing(r));
+  };
+  const auto type = wkbFlatten(g->getGeometryType());
+  if (type == wkbPolygon) add_polygon(g->toPolygon());
+  else
+    for (const auto* part : *g->toMultiPolygon()) add_polygon(part);
+}
+
+OGRSpatialReference spatial_reference(const std::string& crs) {
+  OGRSpatialReference srs;
+  srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  if (srs.SetFromUserInput(crs.c_str()) != OGRERR_NONE) throw InputDataError("the CRS '" + crs.substr(0, 60) + "' is not valid");
+  return srs;
+}
+
+}  // namespace
+
+std::string polygon_wkt_of_rings(const std::vector<std::vector<std::array<double, 3>>>& rings) {
+  GeometryPtr result = own(new OGRPolygon());
+  for (const auto& ring : rings) {
+    if (ring.size() < 3) continue;
+    auto* linear = new OGRLinearRing();
+    for (const auto& p : ring) linear->addPoint(p[0], p[1]);
+    linear->closeRings();
+    auto* polygon = new OGRPolygon();
+    polygon->addRingDirectly(linear);
+    // Even-odd: each ring toggles what it covers.
+    GeometryPtr toggled = own(result->SymDifference(polygon));
+    delete polygon;
+    if (!toggled) throw std::invalid_argument("outline: its rings could not be combined (self-crossing?)");
+    result = std::move(toggled);
+  }
+  return to_wkt(*result);
+}
+
+std::vector<PlanRing> rings_of_polygon_wkt(const std::string& wkt) {
+  std::vector<PlanRing> rings;
+  if (wkt.empty()) return rings;
+  OGRGeometry* geometry = nullptr;
+  const char* cursor = wkt.c_str();
+  if (OGRGeometryFactory::createFromWkt(&cursor, nullptr, &geometry) != OGRERR_NONE || geometry == nullptr)
+    throw std::invalid_argument("outline: not WKT");
+  const GeometryPtr owner = own(geometry);
+  const auto add_polygon = [&](const OGRPolygon* polygon) {
+    for (int k = -1; k < polygon->getNumInteriorRings(); ++k) {
+      const OGRLinearRing* ring = k < 0 ? polygon->getExteriorRing() : polygon->getInteriorRing(k);
+      if (ring == nullptr) continue;
+      PlanRing points;
+      for (int p = 0; p < ring->getNumPoints(); ++p) points.push_back({ring->getX(p), ring->getY(p)});
+      rings.push_back(std::move(points));
+    }
+  };
+  const OGRwkbGeometryType type = wkbFlatten(geometry->getGeometryType());
+  if (type == wkbPolygon) {
+    add_polygon(geometry->toPolygon());
+  } else if (type == wkbMultiPolygon || type == wkbGeometryCollection) {
+    for (const OGRGeometry* part : *geometry->toGeometryCollection())
+      if (wkbFlatten(part->getGeometryType()) == wkbPolygon) add_polygon(part->toPolygon());
+  } else {
+    throw std::invalid_argument("outline: not a polygon");
+  }
+  return rings;
+}
+
+struct PolygonGeometry::Geometry {
+  GeometryPtr ogr{nullptr, destroy};
+};
+
+PolygonGeometry::PolygonGeometry(const std::string& wkt, const std::string& what) : geometry_(std::make_unique<Geometry>()) {
+  OGRGeometry* geometry = nullptr;
+  if (OGRGeometryFactory::createFromWkt(wkt.c_str(), nullptr, &geometry) != OGRERR_NONE || geometry == nullptr)
+    throw std::invalid_argument(what + ": not WKT");
+  geometry_->ogr = own(geometry);
+  const auto type = wkbFlatten(geometry->getGeometryType());
+  if (type != wkbPolygon && type != wkbMultiPolygon) throw std::invalid_argument(what + ": not a polygon");
+}
+
+PolygonGeometry::~PolygonGeometry() = default;
+PolygonGeometry::PolygonGeometry(PolygonGeometry&&) noexcept = default;
+PolygonGeometry& PolygonGeometry::operator=(PolygonGeometry&&) noexcept = default;
+
+double PolygonGeometry::area() const { return area_of(geometry_->ogr.get()); }
+
+double PolygonGeometry::intersection_area(const PolygonGeometry& other) const {
+  const GeometryPtr both = own(geometry_->ogr->Intersection(other.geometry_->ogr.get()));
+  return area_of(both.get());
+}
+
+std::pair<double, double> PolygonGeometry::boundary_distances_to(const PolygonGeometry& other, double step) const {
+  std::vector<std::array<double, 3>> samples;
+  sample_boundary(geometry_->ogr.get(), step, samples);
+  const GeometryPtr boundary = own(other.geometry_->ogr->Boundary());
+  double largest = 0.0, weighted = 0.0, length = 0.0;
+  for (const auto& s : samples) {
+    OGRPoint point(s[0], s[1]);
+    const double d = boundary->Distance(&point);
+    largest = std::max(largest, d);
+    weighted += d * s[2];
+    length += s[2];
+  }
+  return {largest, length > 0 ? weighted / length : 0.0};
+}
+
+void write_polygon_features(const std::filesystem::path& path, const char* driver_name, const std::string& layer_name, const std::string& crs,
+                            const std::vector<PolygonFeature>& features, const std::string& what) {
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
+  if (driver == nullptr) throw Error(what + ": GDAL has no " + driver_name + " driver");
+  MemoryFile memory(std::string(".") + driver_name);
+  DatasetPtr out(driver->Create(memory.name().c_str(), 0, 0, 0, GDT_Unknown, nullptr));
+  if (!out) throw Error(what + " '" + path.string() + "': cannot create it");
+  OGRSpatialReference srs = spatial_reference(crs);
+  OGRLayer* layer = out->CreateLayer(layer_name.c_str(), &srs, wkbPolygon, nullptr);
+  if (layer == nullptr) throw Error(what + " '" + path.string() + "': cannot create the layer " + layer_name);
+  if (!features.empty())
+    for (const auto& [name, value] : features.front().attributes) {
+      const OGRFieldType type = std::holds_alternative<long long>(value) ? OFTInteger64
+                                : std::holds_alternative<double>(value)  ? OFTReal
+                                                                         : OFTString;
+      OGRFieldDefn field(name.c_str(), type);
+      if (layer->CreateField(&field) != OGRERR_NONE) throw Error(what + " '" + path.string() + "': cannot create the field " + name);
+    }
+  for (const PolygonFeature& source : features) {
+    OGRFeature feature(layer->GetLayerDefn());
+    for (const auto& [name, value] : source.attributes) {
+      if (const auto* integer = std::get_if<long long>(&value)) feature.SetField(name.c_str(), static_cast<GIntBig>(*integer));
+      else if (const auto* real = std::get_if<double>(&value)) feature.SetField(name.c_str(), *real);
+      else feature.SetField(name.c_str(), std::get<std::string>(value).c_str());
+    }
+    OGRPolygon polygon;
+    for (const PlanRing& ring : source.rings) {
+      OGRLinearRing linear;
+      for (const auto& p : ring) linear.addPoint(p[0], p[1]);
+      linear.closeRings();
+      polygon.addRing(&linear);
+    }
+    feature.SetGeometry(&polygon);
+    if (layer->CreateFeature(&feature) != OGRERR_NONE) throw Error(what + " '" + path.string() + "': cannot write a feature");
+  }
+  out.reset();
+  memory.publish(path, what);
+}
+
+std::size_t write_threshold_outline(const std::filesystem::path& path, const char* driver_name, const GridGeometry& grid,
+                                    const std::string& crs_wkt, const std::vector<double>& values, double threshold, std::string* union_wkt) {
+  GDALDriver* memory = GetGDALDriverManager()->GetDriverByName("MEM");
+  DatasetPtr mask(memory->Create("", grid.columns, grid.rows, 1, GDT_Byte, nullptr));
+  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
+  mask->SetGeoTransform(transform);
+  std::vector<std::uint8_t> cells(values.size());
+  for (std::size_t k = 0; k < cells.size(); ++k) cells[k] = values[k] >= threshold ? 1 : 0;
+  GDALRasterBand* band = mask->GetRasterBand(1);
+  if (band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, cells.data(), grid.columns, grid.rows, GDT_Byte, 0, 0) != CE_None)
+    throw Error("post: cannot fill the outline mask");
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
+  if (driver == nullptr) throw Error(std::string("post: GDAL has no ") + driver_name + " driver");
+  // A file format is written in memory and published with one checked write; the Memory
+  // driver (the union alone is wanted) writes nothing.
+  const bool to_file = std::string(driver_name) != "Memory";
+  MemoryFile staged_in_memory(std::string(".") + driver_name);
+  DatasetPtr out(driver->Create(to_file ? staged_in_memory.name().c_str() : "", 0, 0, 0, GDT_Unknown, nullptr));
+  if (!out) throw Error("post: cannot create '" + path.string() + "'");
+  OGRSpatialReference srs;
+  srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  if (srs.SetFromUserInput(crs_wkt.c_str()) != OGRERR_NONE) throw InputDataError("post: the particles' CRS is not valid WKT");
+  OGRLayer* layer = out->CreateLayer("deposit", &srs, wkbPolygon, nullptr);
+  if (layer == nullptr) throw Error("post: cannot create the outline layer in '" + path.string() + "'");
+  OGRFieldDefn field("inside", OFTInteger);
+  layer->CreateField(&field);
+  if (GDALPolygonize(band, band, OGRLayer::ToHandle(layer), 0, nullptr, nullptr, nullptr) != CE_None)
+    throw Error("post: polygonize failed for '" + path.string() + "'");
+  if (union_wkt != nullptr) {
+    OGRMultiPolygon parts;
+    layer->ResetReading();
+    while (OGRFeature* feature = layer->GetNextFeature()) {
+      if (const OGRGeometry* g = feature->GetGeometryRef(); g != nullptr) parts.addGeometry(g);
+      OGRFeature::DestroyFeature(feature);
+    }
+    const GeometryPtr merged = own(parts.UnionCascaded());
+    if (!merged) throw Error("post: cannot merge the outline polygons");
+    *union_wkt = to_wkt(*merged);
+  }
+  const auto count = static_cast<std::size_t>(layer->GetFeatureCount());
+  out.reset();
+  if (to_file) staged_in_memory.publish(path, "outline");
+  return count;
+}
+
+}  // namespace runout::io

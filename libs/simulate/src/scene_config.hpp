@@ -1,0 +1,77 @@
+#pragma once
+/// \file
+/// simulate's configuration as a typed whole: the options, the materials with their models, the
+/// walls, the basal friction and every bound the configuration alone fixes. What `pipeline
+/// validate` and `--dry-run` check; no input file is read here.
+
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "runout/core/options.hpp"
+#include "runout/material/constitutive_model.hpp"
+#include "runout/sph/solver.hpp"
+
+namespace runout::simulate {
+
+constexpr double kLargestDomainCoordinate = 1e6;  ///< [m] from the local origin
+constexpr double kMostSnapshots = 1e5;
+constexpr double kMostSteps = 1e9;                 ///< a run of more steps cannot finish on any machine runout targets
+constexpr double kBytesPerParticle = 1300.0;       ///< measured 1235 B a particle with its lists and the last good copy (docs/benchmarks.md)
+
+core::OptionSet declare_options();
+
+/// A material of the scene: its id in the particle file and its model.
+struct SceneMaterial {
+  std::int32_t id = 0;
+  std::string model_name;
+  nlohmann::json parameters;
+  std::unique_ptr<material::ConstitutiveModel> model;
+  double density_floor_ratio = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the stage's density_floor_ratio
+};
+
+/// What the configuration alone fixes, checked as a whole before any input is read.
+struct SceneSettings {
+  std::filesystem::path output;
+  std::string particles_path;
+  std::vector<SceneMaterial> materials;
+  std::vector<sph::PlaneWall> walls;
+  std::optional<std::string> terrain_path;
+  sph::BasalFriction friction;
+  bool weakening = false;
+  nlohmann::json friction_zones = nullptr;  ///< the option's list; null: none
+  std::optional<sph::Box3> domain;          ///< none: the terrain's extent
+  double end_time = 0, snapshot_interval = 0, relaxation_time = 0;
+  std::optional<double> relaxation_damping;  ///< [1/s]; none: critical for the column's fundamental mode
+  double checkpoint_interval = 0;            ///< [s] of wall-clock time
+  bool resume = true;
+  /// The solver's settings but those dx and the materials fix (spacing, smoothing length,
+  /// viscosity, per-material floors).
+  sph::SolverSettings solver;
+  double smoothing_ratio = 0;      ///< h / dx
+  std::optional<int> wall_layers;  ///< none: ceil(2 h / dx)
+  double position_perturbation = 0;
+  std::uint64_t perturbation_seed = 1;
+  bool terrain_walls_near_flow = true;
+};
+
+/// Parses the options (with their defaults) into the scene's settings, making every check
+/// across options. \throws ConfigError naming `where` and the key.
+SceneSettings scene_settings(const nlohmann::json& config, const std::string& where, const std::string& source);
+
+/// A number for a message, to four significant digits.
+std::string format_number(double value);
+/// "(x, y, z)" to six significant digits.
+std::string format_point(const sph::Vec3& x);
+/// Checks that `entry` is an object with only `allowed` keys. \throws ConfigError.
+void check_keys(const nlohmann::json& entry, const std::vector<std::string>& allowed, const std::string& where);
+/// One basal friction law from a JSON object with basal_friction_deg and, for weakening,
+/// basal_friction_weakened_deg and weakening_speed_m_s (the keys of the scene itself).
+sph::BasalFriction friction_law(const nlohmann::json& entry, const std::string& at);
+
+}  // namespace runout::simulate
