@@ -42,7 +42,7 @@ runout_add_test(sph_unit_test LABEL unit FILES sph/kernels_test.cpp sph/cell_lis
 runout_add_test(sph_regression_test LABEL regression
   FILES regression/sph_hydrostatic_test.cpp regression/sph_dam_break_test.cpp regression/sph_elastic_column_test.cpp
         regression/sph_restart_test.cpp regression/sph_granular_collapse_test.cpp
-  LINK runout::sph runout::material runout::io)
+  LINK runout::sph runout::material runout::io runout::simulate)
 runout_add_test(post_unit_test LABEL unit FILES post/deposit_test.cpp post/compare_test.cpp post/figure_test.cpp
   LINK runout::post PkgConfig::Cairo)
 runout_add_test(site_unit_test LABEL unit FILES site/shenzhen_site_test.cpp LINK runout::site)
@@ -50,10 +50,10 @@ runout_add_test(dilatancy_slope_test LABEL regression FILES regression/dilatancy
 runout_add_test(terrain_contact_test LABEL regression FILES regression/terrain_contact_test.cpp regression/terrain_hard_cases_test.cpp
   LINK runout::sph runout::material)
 runout_add_test(terrain_restart_test LABEL regression FILES regression/terrain_restart_test.cpp
-  LINK runout::sph runout::material runout::io)
+  LINK runout::sph runout::material runout::io runout::simulate)
 runout_add_test(app_test LABEL app FILES apps/runout_app_test.cpp apps/runout_fill_app_test.cpp apps/runout_simulate_app_test.cpp
   apps/runout_real_dem_rest_test.cpp apps/runout_post_app_test.cpp apps/runout_pipeline_app_test.cpp apps/runout_kill_test.cpp
-  LINK runout::io)
+  LINK runout::io runout::simulate)
 add_dependencies(app_test runout)
 runout_add_test(shenzhen_bifurcation_test LABEL regression FILES regression/shenzhen_bifurcation_test.cpp LINK runout::io)
 add_dependencies(shenzhen_bifurcation_test runout)

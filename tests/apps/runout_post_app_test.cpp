@@ -17,6 +17,7 @@
 #include "runout/io/raster.hpp"
 #include "runout/io/terrain_file.hpp"
 #include "runout/io/vtk_writer.hpp"
+#include "runout/simulate/solver_files.hpp"
 #include "runout/sph/particles.hpp"
 #include "support.hpp"
 
@@ -298,7 +299,7 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
       for (std::size_t n = 0; n < ramp.size(); ++n) ramp[n] = static_cast<double>(n);
       derived.emplace_back("ramp", ramp);
     }
-    runout::io::write_solver_particles_vtu(run / ("snapshot_000" + std::to_string(k) + ".vtu"), particles, start.origin,
+    runout::simulate::write_solver_particles_vtu(run / ("snapshot_000" + std::to_string(k) + ".vtu"), particles, start.origin,
                                            k == 2 ? 20.0 : 5.0 * k, {}, false, derived);
   }
   list_published_files(run);
@@ -310,7 +311,7 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
       fast.add_soil(start.position[n], start.mass[n], start.density[n], runout::material::Matrix3::Zero(), 0);
       fast.velocity.back() = {300.0, 0.0, 0.0};
     }
-    runout::io::write_solver_particles_vtu(run / "snapshot_0009.vtu", fast, start.origin, 90.0, {}, false, {});
+    runout::simulate::write_solver_particles_vtu(run / "snapshot_0009.vtu", fast, start.origin, 90.0, {}, false, {});
   }
   const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;

@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "../sph/scene_builder.hpp"
-#include "runout/io/checkpoint_file.hpp"
+#include "runout/simulate/solver_files.hpp"
 #include "runout/material/newtonian_fluid.hpp"
 #include "runout/sph/solver.hpp"
 #include "runout/core/error.hpp"
@@ -38,10 +38,10 @@ TEST(SphRestart, ContinuesBitIdenticallyFromACheckpoint) {
   auto uninterrupted = sloshing_box(water);
   auto interrupted = sloshing_box(water);
   for (int i = 0; i < 300; ++i) interrupted.step();
-  runout::io::write_checkpoint_hdf5(folder / "checkpoint.h5", interrupted.state(), "test");
+  runout::simulate::write_checkpoint(folder / "checkpoint.h5", interrupted.state(), "test");
   // A new solver (as after a kill), restored from the file.
   auto resumed = sloshing_box(water);
-  resumed.restore(runout::io::read_checkpoint_hdf5(folder / "checkpoint.h5"));
+  resumed.restore(runout::simulate::read_checkpoint(folder / "checkpoint.h5"));
   for (int i = 0; i < 600; ++i) uninterrupted.step();
   for (int i = 0; i < 300; ++i) resumed.step();
 
@@ -62,7 +62,7 @@ TEST(SphRestart, ContinuesBitIdenticallyFromACheckpoint) {
 
 TEST(SphRestart, RejectsFilesThatAreNotCheckpoints) {
   const auto folder = runout::test::temp_path("sph_restart_bad");
-  EXPECT_THROW(runout::io::read_checkpoint_hdf5(folder / "missing.h5"), runout::InputDataError);
+  EXPECT_THROW(runout::simulate::read_checkpoint(folder / "missing.h5"), runout::InputDataError);
 }
 
 }  // namespace

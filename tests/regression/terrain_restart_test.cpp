@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "runout/io/checkpoint_file.hpp"
+#include "runout/simulate/solver_files.hpp"
 #include "runout/material/dilatancy_model.hpp"
 #include "runout/material/drucker_prager.hpp"
 #include "runout/material/linear_elastic.hpp"
@@ -164,12 +164,12 @@ void expect_bit_identical_resume(const Case& material, Friction friction, Walls 
     auto interrupted = release(scene, friction, walls);
     while (interrupted.status().time < 0.5) interrupted.step();
     first = interrupted.status().steps;
-    runout::io::write_checkpoint_hdf5(file, interrupted.state(), "test");
+    runout::simulate::write_checkpoint(file, interrupted.state(), "test");
   }
   auto uninterrupted = release(scene, friction, walls);
   for (std::uint64_t i = 0; i < first + kSecond; ++i) uninterrupted.step();
   auto resumed = release(scene, friction, walls);
-  resumed.restore(runout::io::read_checkpoint_hdf5(file));
+  resumed.restore(runout::simulate::read_checkpoint(file));
   for (int i = 0; i < kSecond; ++i) resumed.step();
   const auto& status = uninterrupted.status();
   std::cout << label << ": " << status.steps << " steps to t = " << status.time << " s, max speed " << status.max_speed << " m/s, "

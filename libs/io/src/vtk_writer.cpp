@@ -145,53 +145,16 @@ void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& p
   write_poly_data(path, poly, particles.origin, true);
 }
 
-void write_solver_particles_vtu(const std::filesystem::path& path, const sph::Particles& particles,
-                                const std::array<double, 3>& origin, double time_s,
-                                const std::vector<sph::Vec3>& start_position, bool walls,
-                                const std::vector<PointScalars>& extra) {
-  const sph::ParticleKind wanted = walls ? sph::ParticleKind::wall : sph::ParticleKind::soil;
-  std::vector<std::size_t> chosen;
-  for (std::size_t i = 0; i < particles.size(); ++i)
-    if (particles.kind[i] == wanted) chosen.push_back(i);
-  const std::size_t count = chosen.size();
+void write_point_cloud_vtu(const std::filesystem::path& path, const PointCloud& cloud) {
+  const std::size_t count = cloud.position.size();
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(static_cast<vtkIdType>(count));
-  std::vector<double> velocity(3 * count), speed(count), displacement(3 * count), acceleration(3 * count), mass(count), volume(count),
-      density(count), pressure(count), pore_pressure(count), stress(6 * count), strain_rate(6 * count);
-  vtkNew<vtkIntArray> material, id;
-  material->SetName("material");
-  material->SetNumberOfValues(static_cast<vtkIdType>(count));
-  id->SetName("id");
-  id->SetNumberOfValues(static_cast<vtkIdType>(count));
-  const bool with_displacement = !start_position.empty();
   for (std::size_t n = 0; n < count; ++n) {
-    const std::size_t i = chosen[n];
-    const auto& x = particles.position[i];
-    const auto& v = particles.velocity[i];
-    const auto& sigma = particles.stress[i];
+    const auto& x = cloud.position[n];
     points->SetPoint(static_cast<vtkIdType>(n), x[0], x[1], x[2]);
-    for (int d = 0; d < 3; ++d) velocity[3 * n + d] = v[d];
-    speed[n] = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    if (with_displacement) {
-      const auto& x0 = start_position.at(particles.id[i]);
-      for (int d = 0; d < 3; ++d) displacement[3 * n + d] = x[d] - x0[d];
-    }
-    for (int d = 0; d < 3; ++d) acceleration[3 * n + d] = particles.acceleration[i][d];
-    mass[n] = particles.mass[i];
-    density[n] = particles.density[i];
-    volume[n] = particles.mass[i] / particles.density[i];
-    const material::Matrix3& L = particles.velocity_gradient[i];
-    const double rate[6] = {L(0, 0), L(1, 1), L(2, 2), 0.5 * (L(0, 1) + L(1, 0)), 0.5 * (L(1, 2) + L(2, 1)), 0.5 * (L(2, 0) + L(0, 2))};
-    std::copy(rate, rate + 6, strain_rate.begin() + static_cast<std::ptrdiff_t>(6 * n));
-    pressure[n] = -sigma.trace() / 3.0;
-    pore_pressure[n] = particles.pore_pressure[i];
-    const double voigt[6] = {sigma(0, 0), sigma(1, 1), sigma(2, 2), sigma(0, 1), sigma(1, 2), sigma(2, 0)};
-    std::copy(voigt, voigt + 6, stress.begin() + static_cast<std::ptrdiff_t>(6 * n));
-    material->SetValue(static_cast<vtkIdType>(n), particles.material[i]);
-    id->SetValue(static_cast<vtkIdType>(n), static_cast<int>(particles.id[i]));
   }
-  // One VTK_VERTEX cell per particle, so that ParaView draws and filters them as points.
+  // One VTK_VERTEX cell per point.
   vtkNew<vtkCellArray> vertices;
   vertices->AllocateExact(static_cast<vtkIdType>(count), static_cast<vtkIdType>(count));
   for (std::size_t n = 0; n < count; ++n) {
@@ -202,31 +165,25 @@ void write_solver_particles_vtu(const std::filesystem::path& path, const sph::Pa
   grid->SetPoints(points);
   grid->SetCells(VTK_VERTEX, vertices);
   auto* data = grid->GetPointData();
-  data->AddArray(double_array("velocity_m_s", 3, velocity.data(), count));
-  data->AddArray(double_array("speed_m_s", 1, speed.data(), count));
-  data->AddArray(double_array("acceleration_m_s2", 3, acceleration.data(), count));
-  if (with_displacement) data->AddArray(double_array("displacement_m", 3, displacement.data(), count));
-  data->AddArray(double_array("mass_kg", 1, mass.data(), count));
-  data->AddArray(double_array("volume_m3", 1, volume.data(), count));
-  data->AddArray(double_array("density_kg_m3", 1, density.data(), count));
-  data->AddArray(double_array("pressure_Pa", 1, pressure.data(), count));
-  data->AddArray(double_array("stress_Pa", 6, stress.data(), count));
-  data->AddArray(double_array("strain_rate_1_s", 6, strain_rate.data(), count));
-  data->AddArray(double_array("pore_pressure_Pa", 1, pore_pressure.data(), count));
-  std::vector<double> values(count);
-  for (const auto& [name, all] : extra) {
-    if (all.size() != particles.size()) throw Error("vtu '" + path.string() + "': field " + name + " has the wrong length");
-    for (std::size_t n = 0; n < count; ++n) values[n] = all[chosen[n]];
-    data->AddArray(double_array(name.c_str(), 1, values.data(), count));
+  for (const auto& array : cloud.reals) {
+    if (array.values.size() != count * static_cast<std::size_t>(array.components))
+      throw Error("vtu '" + path.string() + "': field " + array.name + " has the wrong length");
+    data->AddArray(double_array(array.name.c_str(), array.components, array.values.data(), count));
   }
-  data->AddArray(material);
-  data->AddArray(id);
+  for (const auto& [name, values] : cloud.integers) {
+    if (values.size() != count) throw Error("vtu '" + path.string() + "': field " + name + " has the wrong length");
+    vtkNew<vtkIntArray> array;
+    array->SetName(name.c_str());
+    array->SetNumberOfValues(static_cast<vtkIdType>(count));
+    for (std::size_t n = 0; n < count; ++n) array->SetValue(static_cast<vtkIdType>(n), values[n]);
+    data->AddArray(array);
+  }
   vtkNew<vtkDoubleArray> time;
   time->SetName("time_s");
   time->SetNumberOfValues(1);
-  time->SetValue(0, time_s);
+  time->SetValue(0, cloud.time_s);
   grid->GetFieldData()->AddArray(time);
-  write_xml<vtkXMLUnstructuredGridWriter>(path, grid, origin, true);
+  write_xml<vtkXMLUnstructuredGridWriter>(path, grid, cloud.origin, true);
 }
 
 SolverSnapshot read_solver_snapshot_vtu(const std::filesystem::path& path) {

@@ -11,7 +11,7 @@
 
 #include "runout/core/error.hpp"
 #include "runout/core/version.hpp"
-#include "runout/io/checkpoint_file.hpp"
+#include "runout/simulate/solver_files.hpp"
 #include "runout/io/vtk_writer.hpp"
 
 namespace runout::simulate {
@@ -115,7 +115,7 @@ void SimulationRun::open_work_folder() {
   std::error_code code;
   if (fs::exists(checkpoint_path_)) {
     std::string metadata;
-    sph::SolverState state = io::read_checkpoint_hdf5(checkpoint_path_, &metadata);
+    sph::SolverState state = read_checkpoint(checkpoint_path_, &metadata);
     const json saved = json::parse(metadata, nullptr, false);
     const bool same = !saved.is_discarded() && saved.value("fingerprint", std::string()) == fingerprint_;
     if (settings_.resume && !same)
@@ -173,7 +173,7 @@ void SimulationRun::with_checkpoint_note(TWrite&& write) const {
 void SimulationRun::write_checkpoint(const sph::Solver& solver) {
   with_checkpoint_note([&] {
     write_atomically(checkpoint_path_, [&](const fs::path& path) {
-      io::write_checkpoint_hdf5(path, solver.state(), version_line(), progress_json(progress_, fingerprint_, threads_).dump());
+      simulate::write_checkpoint(path, solver.state(), version_line(), progress_json(progress_, fingerprint_, threads_).dump());
     });
   });
   last_checkpoint_ = Clock::now();
@@ -291,7 +291,7 @@ std::unique_ptr<sph::Solver> SimulationRun::run() {
     // No state with a NaN gets here: the solver stops at the step that makes one.
     with_checkpoint_note([&] {
       write_atomically(work_ / snapshot_name(progress_.next_snapshot), [&](const fs::path& path) {
-        io::write_solver_particles_vtu(path, solver->particles(), scene_.input.origin, solver->status().time, scene_.start_position,
+        write_solver_particles_vtu(path, solver->particles(), scene_.input.origin, solver->status().time, scene_.start_position,
                                        false, derived_fields(solver->particles(), scene_.models));
       });
     });

@@ -8,6 +8,7 @@
 #include "runout/core/version.hpp"
 #include "runout/io/particle_file.hpp"
 #include "runout/io/vtk_writer.hpp"
+#include "runout/simulate/solver_files.hpp"
 
 namespace runout::simulate {
 
@@ -156,7 +157,7 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
   if (progress.energy.empty() || progress.energy.back()[0].get<double>() < status.time)
     progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
   const auto [peak_energy, peak_speed] = write_energy_table(folder.stage("energy.csv"), progress.energy);
-  io::write_solver_particles_vtu(folder.stage("walls.vtu"), solver.particles(), scene.input.origin, status.time, {}, true);
+  write_solver_particles_vtu(folder.stage("walls.vtu"), solver.particles(), scene.input.origin, status.time, {}, true);
   const ParticleSet final_particles = final_particle_set(solver.particles(), scene.input);
   io::write_particles_hdf5(folder.stage("final_particles.h5"), final_particles, version_line());
 

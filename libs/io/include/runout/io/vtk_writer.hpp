@@ -10,7 +10,6 @@
 #include "runout/core/particle_set.hpp"
 #include "runout/core/triangle_mesh.hpp"
 #include "runout/io/raster.hpp"
-#include "runout/sph/particles.hpp"
 
 namespace runout::io {
 
@@ -28,22 +27,27 @@ void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, cons
 /// \throws Error if VTK cannot write the file.
 void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles);
 
-/// Writes the solver's soil particles (or, with `walls`, its wall particles) as a VTK
-/// unstructured grid of vertex cells (`.vtu`, binary, LZ4) with every state field:
-/// velocity_m_s (3), speed_m_s, acceleration_m_s2 (3), displacement_m (3; from
-/// `start_position`, indexed by particle id; omitted if empty), mass_kg, volume_m3,
-/// density_kg_m3, pressure_Pa (-tr(sigma)/3, compression positive), stress_Pa (6, Voigt xx yy
-/// zz xy yz zx, tension positive), strain_rate_1_s (6, the same order: sym grad v),
-/// pore_pressure_Pa, material and id; `origin_m` and `time_s` in field data.
-/// `extra` arrays hold one value per solver particle (indexed like `particles`), e.g. the
-/// quantities a constitutive model derives; only the written particles' values are kept.
-/// \throws Error if VTK cannot write the file.
-void write_solver_particles_vtu(const std::filesystem::path& path, const sph::Particles& particles,
-                                const std::array<double, 3>& origin, double time_s,
-                                const std::vector<sph::Vec3>& start_position, bool walls = false,
-                                const std::vector<PointScalars>& extra = {});
+/// Points with named per-point arrays: what a snapshot of the solver's particles is made of.
+struct PointCloud {
+  std::array<double, 3> origin{};               ///< world origin of the local frame, origin_m in field data
+  double time_s = 0.0;                          ///< time_s in field data
+  std::vector<std::array<double, 3>> position;  ///< local frame
+  struct RealArray {
+    std::string name;
+    int components = 1;
+    std::vector<double> values;  ///< components per point, point after point
+  };
+  std::vector<RealArray> reals;  ///< in file order
+  std::vector<std::pair<std::string, std::vector<int>>> integers;  ///< after the real arrays
+};
 
-/// What post needs of a snapshot written by write_solver_particles_vtu.
+/// Writes `cloud` as a VTK unstructured grid of vertex cells (`.vtu`, binary, LZ4), so that
+/// ParaView draws and filters the points as points.
+/// \throws Error if an array has the wrong length or VTK cannot write the file.
+void write_point_cloud_vtu(const std::filesystem::path& path, const PointCloud& cloud);
+
+/// What post needs of a snapshot of the solver's particles (simulate writes them with
+/// write_point_cloud_vtu: speed_m_s, density_kg_m3, id and one-component fields).
 struct SolverSnapshot {
   double time_s = 0.0;
   std::array<double, 3> origin{};                 ///< origin_m of the file
