@@ -39,16 +39,18 @@ std::string utm33_wkt() {
   return wkt;
 }
 
-/// Lists the files of `run` in its simulate.json, as simulate does for what it published.
-void list_published_files(const fs::path& run) {
-  json summary = json::parse(std::ifstream(run / "simulate.json"));
-  summary["files"] = json::array();
-  for (const auto& entry : fs::directory_iterator(run)) summary["files"].push_back(entry.path().string());
-  std::ofstream(run / "simulate.json") << summary.dump();
+/// Lists the snapshots now in `run` in its snapshots.pvd, as simulate does for those it
+/// published.
+void write_collection(const fs::path& run) {
+  std::vector<runout::io::CollectionEntry> entries;
+  for (const auto& entry : fs::directory_iterator(run))
+    if (entry.path().extension() == ".vtu") entries.push_back({0.0, entry.path().filename().string()});
+  runout::io::write_pvd(run / "snapshots.pvd", entries);
 }
 
 /// A 10 x 8 x 2 block of particles (volume dx^3) at local (100, 200, 50), moved by `shift`;
-/// writes the fill's particles.h5, final_particles.h5, energy.csv and simulate.json.
+/// writes the fill's particles.h5, final_particles.h5, energy.csv, an empty snapshots.pvd and
+/// simulate.json.
 fs::path write_run(const fs::path& folder, const std::array<double, 3>& shift, std::size_t drop_last = 0) {
   runout::ParticleSet start;
   start.origin = {500000.0, 4000000.0, 0.0};
@@ -85,15 +87,15 @@ fs::path write_run(const fs::path& folder, const std::array<double, 3>& shift, s
   fs::create_directories(run);
   runout::io::write_particles_hdf5(run / "final_particles.h5", end, "test");
   std::ofstream(run / "energy.csv") << "time_s,kinetic_energy_J,max_speed_m_s\n0,0,0\n5,2.5e9,12\n10,1e8,3\n20,0,0\n";
-  std::ofstream(run / "simulate.json") << json{{"stage", "simulate"}, {"inputs", {{"particles", {{"path", (folder / "particles.h5").string()}}}}}}.dump();
-  list_published_files(run);
+  std::ofstream(run / "simulate.json") << json{{"stage", "simulate"}}.dump();
+  write_collection(run);
   return run;
 }
 
 TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   const auto folder = runout::test::temp_path("post_app_good");
   const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
-  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "out").string()});
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "1", "-o", (folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
   for (const auto& file : summary["files"]) EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
@@ -115,7 +117,7 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
 
   // A flow still moving at the end (46 m/s, 30% of its peak E_k) is said to be one.
   std::ofstream(run / "energy.csv") << "time_s,kinetic_energy_J,max_speed_m_s\n0,0,0\n5,2.5e9,12\n10,1e9,30\n20,7.5e8,46\n";
-  const auto moving = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "moving").string()});
+  const auto moving = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "1", "-o", (folder / "moving").string()});
   ASSERT_EQ(moving.exit_code, 0) << moving.errors;
   const auto rest = json::parse(std::ifstream(folder / "moving" / "post.json"))["figures"]["rest"];
   EXPECT_FALSE(rest["at_rest"].get<bool>());
@@ -180,8 +182,8 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   }
 }
 
-// With the terrain stage's files beside the run (terrain.h5, and terrain_tin.tif on a 12.5 m
-// DEM lattice), the rasters nest in the DEM's cells (12.5 / 3 m, the division closest to dx =
+// With the terrain stage's files given (terrain.h5, and terrain_tin.tif on a 12.5 m DEM
+// lattice), the rasters nest in the DEM's cells (12.5 / 3 m, the division closest to dx =
 // 5 m); the VTK image data holds the GeoTIFF's values; the XDMF, the map and the E_k plot exist.
 TEST(RunoutPostApp, RastersNestInTheDemGridAndParaViewFilesMatchThem) {
   const auto folder = runout::test::temp_path("post_app_dem_grid");
@@ -203,10 +205,9 @@ TEST(RunoutPostApp, RastersNestInTheDemGridAndParaViewFilesMatchThem) {
   for (int r = 0; r < dem.rows; ++r)
     for (int c = 0; c < dem.columns; ++c) z[dem.index(c, r)] = static_cast<float>(200.0 - 0.2 * (dem.centre_y(r) - 4000000.0));
   runout::io::write_geotiff(folder / "terrain" / "terrain_tin.tif", dem, utm33_wkt(), {&z}, {"elevation"});
-  json simulated = json::parse(std::ifstream(run / "simulate.json"));
-  simulated["inputs"]["terrain"] = {{"path", (folder / "terrain" / "terrain.h5").string()}};
-  std::ofstream(run / "simulate.json") << simulated.dump();
-  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "-o", (folder / "out").string()});
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(),
+                                                "--terrain", (folder / "terrain" / "terrain.h5").string(), "--raster-grid",
+                                                (folder / "terrain" / "terrain_tin.tif").string(), "-o", (folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
   const double cell = summary["grid"]["cell_m"].get<double>();
@@ -259,7 +260,7 @@ TEST(RunoutPostApp, ComparesWithASurveyedOutline) {
   const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
   const fs::path surveyed = write_rectangle(folder / "surveyed.geojson", 500170.0, 4000280.0, 500220.0, 4000320.0);
   const auto result = runout::test::run_runout(
-      {"post", "--simulate", run.string(), "--threshold-m", "1", "--surveyed-outline", surveyed.string(), "-o", (folder / "out").string()});
+      {"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "1", "--surveyed-outline", surveyed.string(), "-o", (folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
   const auto& c = summary["figures"]["comparison"];
@@ -302,7 +303,7 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
     runout::simulate::write_solver_particles_vtu(run / ("snapshot_000" + std::to_string(k) + ".vtu"), particles, start.origin,
                                            k == 2 ? 20.0 : 5.0 * k, {}, false, derived);
   }
-  list_published_files(run);
+  write_collection(run);
   // A snapshot the run did not publish (an earlier, longer run's, say) is not read: its
   // particles are much faster than any of the run's.
   {
@@ -313,7 +314,7 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
     }
     runout::simulate::write_solver_particles_vtu(run / "snapshot_0009.vtu", fast, start.origin, 90.0, {}, false, {});
   }
-  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--threshold-m", "1", "-o", (folder / "out").string()});
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "1", "-o", (folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
   const auto& over = summary["figures"]["over_time"];
@@ -384,21 +385,21 @@ TEST(RunoutPostApp, BadInputsGiveOneLineErrors) {
   const auto expect = [&](const std::vector<std::string>& arguments, const std::vector<std::string>& fragments) {
     runout::test::expect_input_error(arguments, fragments, out);
   };
-  expect({"post", "--simulate", (folder / "nowhere").string(), "-o", out.string()}, {"nowhere", "not a folder"});
-  expect({"post", "--simulate", run.string(), "--threshold-m", "0", "-o", out.string()}, {"threshold_m"});
-  expect({"post", "--simulate", run.string(), "--threshold-m", "-1", "-o", out.string()}, {"threshold_m"});
-  expect({"post", "--simulate", run.string(), "--threshold-m", "50", "-o", out.string()}, {"no cell", "threshold_m = 50", "10 m"});
-  expect({"post", "--simulate", run.string(), "--surveyed-outline", (folder / "no_outline.gpkg").string(), "-o", out.string()},
+  expect({"post", "--simulate", (folder / "nowhere").string(), "--particles", (folder / "particles.h5").string(), "-o", out.string()}, {"nowhere", "not a folder"});
+  expect({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "0", "-o", out.string()}, {"threshold_m"});
+  expect({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "-1", "-o", out.string()}, {"threshold_m"});
+  expect({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--threshold-m", "50", "-o", out.string()}, {"no cell", "threshold_m = 50", "10 m"});
+  expect({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--surveyed-outline", (folder / "no_outline.gpkg").string(), "-o", out.string()},
          {"no_outline.gpkg"});
   const fs::path unknown = write_rectangle(folder / "unknown_crs.geojson", 0, 0, 10, 10, "EPSG:999999");
-  expect({"post", "--simulate", run.string(), "--surveyed-outline", unknown.string(), "-o", out.string()}, {"unknown_crs.geojson"});
+  expect({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "--surveyed-outline", unknown.string(), "-o", out.string()}, {"unknown_crs.geojson"});
   fs::remove(run / "energy.csv");
-  expect({"post", "--simulate", run.string(), "-o", out.string()}, {"energy.csv"});
+  expect({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(), "-o", out.string()}, {"energy.csv"});
   const auto other = runout::test::temp_path("post_app_other");
   const fs::path short_run = write_run(other, {10.0, 0.0, -1.0}, 3);
-  expect({"post", "--simulate", short_run.string(), "-o", out.string()}, {"not from the scene", "157 against 160"});
+  expect({"post", "--simulate", short_run.string(), "--particles", (other / "particles.h5").string(), "-o", out.string()}, {"not from the scene", "157 against 160"});
   fs::remove(short_run / "simulate.json");
-  expect({"post", "--simulate", short_run.string(), "-o", out.string()}, {"no simulate.json"});
+  expect({"post", "--simulate", short_run.string(), "--particles", (other / "particles.h5").string(), "-o", out.string()}, {"no simulate.json"});
 }
 
 }  // namespace

@@ -24,6 +24,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
 #include <sstream>
 
 #include "runout/core/error.hpp"
@@ -295,6 +298,31 @@ void write_pvd(const std::filesystem::path& path, const std::vector<CollectionEn
   }
   file << "  </Collection>\n</VTKFile>\n";
   core::write_file(path, file.str(), "pvd");
+}
+
+std::vector<CollectionEntry> read_pvd(const std::filesystem::path& path) {
+  const std::string where = "collection '" + path.string() + "'";
+  std::ifstream file(path);
+  if (!file) throw InputDataError(where + ": is missing");
+  std::stringstream text;
+  text << file.rdbuf();
+  const std::string content = text.str();
+  if (content.find("<VTKFile type=\"Collection\"") == std::string::npos) throw InputDataError(where + ": is not a ParaView collection");
+  std::vector<CollectionEntry> entries;
+  const std::regex data_set(R"re(<DataSet\s+timestep="([^"]*)"[^>]*\sfile="([^"]*)")re");
+  for (auto match = std::sregex_iterator(content.begin(), content.end(), data_set); match != std::sregex_iterator(); ++match) {
+    CollectionEntry entry;
+    const std::string time = (*match)[1].str();
+    char* end = nullptr;
+    entry.time_s = std::strtod(time.c_str(), &end);
+    if (time.empty() || *end != '\0' || !std::isfinite(entry.time_s))
+      throw InputDataError(where + ": timestep '" + time + "' is not a number");
+    entry.file = (*match)[2].str();
+    if (entry.file.empty() || entry.file.find('/') != std::string::npos || entry.file == "." || entry.file == "..")
+      throw InputDataError(where + ": file '" + entry.file + "' is not a plain name in the collection's folder");
+    entries.push_back(std::move(entry));
+  }
+  return entries;
 }
 
 }  // namespace runout::io

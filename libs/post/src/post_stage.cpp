@@ -41,7 +41,14 @@ using nlohmann::json;
 
 core::OptionSet declare_options() {
   core::OptionSet options("post");
-  options.add("simulate", OptionType::path, "Output folder of a finished `runout simulate` run").set_required();
+  options.add("simulate", OptionType::path,
+              "Output folder of a finished `runout simulate` run (its final_particles.h5, energy.csv and snapshots.pvd)")
+      .set_required();
+  options.add("particles", OptionType::path, "The particles the run started from (the fill's particles.h5)").set_required();
+  options.add("terrain", OptionType::path, "terrain.h5 the run flowed over: the hillshade of the map and the comparison's study area");
+  options.add("raster_grid", OptionType::path,
+              "A raster whose lattice the deposit rasters nest in (the terrain stage's terrain_tin.tif); default: a lattice anchored "
+              "at the origin");
   options.add("output", OptionType::path, "Output folder (created if missing)").set_required();
   options.add("threshold_m", OptionType::number, "Thickness that bounds the deposit outline and area [m]")
       .set_default(0.5)
@@ -49,8 +56,8 @@ core::OptionSet declare_options() {
   options.add("surveyed_outline", OptionType::path,
               "Vector file of the surveyed deposit (any OGR format, any CRS: reprojected) to compare the outline with");
   options.add("cell_size_m", OptionType::number,
-              "Cell size of the deposit rasters [m], on the DEM's lattice; default: the DEM's cell divided into as many parts as "
-              "come closest to the particle spacing dx (dx without a terrain)")
+              "Cell size of the deposit rasters [m]; default: raster_grid's cell divided into as many parts as come closest to "
+              "the particle spacing dx (dx without raster_grid)")
       .set_minimum(0.0, true);
   options.add("particle_volume", OptionType::string,
               "Volume each particle places in the rasters: start (the fill's volume: mass at its initial density) or end "
@@ -84,36 +91,39 @@ std::vector<std::array<double, 3>> read_energy(const fs::path& path) {
   return samples;
 }
 
-/// A finished simulate run as post reads it: the summary, the particles at the start and the
-/// end, E_k(t), the terrain and the DEM lattice, and the snapshots it published.
+/// A finished simulate run as post reads it: the particles at the start and the end, E_k(t),
+/// the terrain and the DEM lattice, and the snapshots it published.
 struct SimulatedRun {
   fs::path folder;
   std::string label;  ///< "simulate output 'FOLDER'", for messages
-  json summary;
   fs::path start_path;
   ParticleSet start, end;
   std::vector<std::array<double, 3>> energy;
   std::optional<TriangleMesh> terrain;
-  std::optional<io::GridGeometry> dem_grid;  ///< the lattice the terrain stage resampled the DEM on
+  std::optional<io::GridGeometry> dem_grid;  ///< the lattice the deposit rasters nest in
   std::vector<fs::path> snapshot_paths;
-  double end_time_s = 0.0;
+  double end_time_s = 0.0;  ///< the last E_k(t) sample's time
 };
 
-/// Reads and checks the run in `folder`: its particles must be those of its start, finite and
-/// with a CRS.
-SimulatedRun read_simulated_run(const fs::path& folder) {
+/// The files post reads, as its options name them.
+struct RunFiles {
+  fs::path folder, start_particles;
+  std::optional<std::string> terrain, raster_grid;
+};
+
+/// Reads and checks the run: its particles must be those of its start, finite and with a CRS.
+/// simulate.json is read only as the mark of a finished run (a stage publishes it last).
+SimulatedRun read_simulated_run(const RunFiles& files) {
   SimulatedRun run;
+  const fs::path& folder = files.folder;
   run.folder = folder;
   run.label = "simulate output '" + folder.string() + "'";
   const std::string& in_run = run.label;
   if (!fs::is_directory(folder)) throw InputDataError(in_run + ": is not a folder");
   if (!fs::exists(folder / "simulate.json")) throw InputDataError(in_run + ": has no simulate.json (not a finished simulate run)");
-  run.summary = core::read_json_file(folder / "simulate.json");
-  const json& simulated = run.summary;
-  if (simulated.value("stage", "") != "simulate") throw InputDataError(in_run + ": simulate.json is not a simulate summary");
-  run.start_path = simulated.at("inputs").at("particles").at("path").get<std::string>();
-  if (!fs::exists(run.start_path))
-    throw InputDataError(in_run + ": its start particles '" + run.start_path.string() + "' are missing (run post where simulate ran)");
+  if (core::read_json_file(folder / "simulate.json").value("stage", "") != "simulate")
+    throw InputDataError(in_run + ": simulate.json is not a simulate summary");
+  run.start_path = files.start_particles;
   run.start = io::read_particles_hdf5(run.start_path);
   run.end = io::read_particles_hdf5(folder / "final_particles.h5");
   const ParticleSet& start = run.start;
@@ -129,30 +139,22 @@ SimulatedRun read_simulated_run(const fs::path& folder) {
   if (end.crs_wkt.empty()) throw InputDataError(in_run + ": the particles carry no CRS");
   if (!(end.lattice_spacing > 0)) throw InputDataError(in_run + ": the particles' spacing is not positive");
   run.energy = read_energy(folder / "energy.csv");
-  run.end_time_s = simulated.value("parameters", json::object()).value("end_time_s", run.energy.back()[0]);
-  // The terrain the run used (none for a scene of planes), and the DEM lattice the terrain
-  // stage resampled it on (terrain_tin.tif beside terrain.h5), which the rasters nest in.
-  if (const json& input = simulated.at("inputs").value("terrain", json(nullptr)); input.is_object() && input.contains("path")) {
-    const fs::path terrain_path = input.at("path").get<std::string>();
-    if (!fs::exists(terrain_path))
-      throw InputDataError(in_run + ": its terrain '" + terrain_path.string() + "' is missing (run post where simulate ran)");
-    run.terrain = io::read_terrain_hdf5(terrain_path);
-    if (const fs::path tin = terrain_path.parent_path() / "terrain_tin.tif"; fs::exists(tin)) {
-      io::RasterReadOptions read_options;
-      read_options.target_crs_wkt = end.crs_wkt;
-      run.dem_grid = io::read_elevation_raster(tin, "terrain stage raster", read_options).grid;
-    }
+  run.end_time_s = run.energy.back()[0];
+  if (files.terrain) {
+    run.terrain = io::read_terrain_hdf5(*files.terrain);
+    if (std::abs(run.terrain->origin[0] - end.origin[0]) > 1e-6 || std::abs(run.terrain->origin[1] - end.origin[1]) > 1e-6 ||
+        !io::same_crs(run.terrain->crs_wkt, end.crs_wkt))
+      throw InputDataError("terrain '" + *files.terrain + "': its origin or CRS is not the particles' (give the terrain the run flowed over)");
   }
-  // Only the snapshots that run published (its summary's files), never whatever else lies in
-  // the folder: a shorter run into the folder of a longer one left the longer one's later
+  if (files.raster_grid) {
+    io::RasterReadOptions read_options;
+    read_options.target_crs_wkt = end.crs_wkt;
+    run.dem_grid = io::read_elevation_raster(*files.raster_grid, "raster_grid", read_options).grid;
+  }
+  // Only the snapshots that run published (its collection), never whatever else lies in the
+  // folder: a shorter run into the folder of a longer one left the longer one's later
   // snapshots beside it, and they were read as this run's.
-  if (!simulated.contains("files") || !simulated.at("files").is_array())
-    throw InputDataError(in_run + ": simulate.json lists no files (rerun simulate)");
-  for (const auto& entry : simulated.at("files")) {
-    if (!entry.is_string()) throw InputDataError(in_run + ": simulate.json: a file entry is not a string");
-    const fs::path name = fs::path(entry.get<std::string>()).filename();
-    if (name.string().rfind("snapshot_", 0) == 0 && name.extension() == ".vtu") run.snapshot_paths.push_back(folder / name);
-  }
+  for (const auto& entry : io::read_pvd(folder / "snapshots.pvd")) run.snapshot_paths.push_back(folder / entry.file);
   std::sort(run.snapshot_paths.begin(), run.snapshot_paths.end());
   return run;
 }
@@ -553,7 +555,9 @@ class PostPlan final : public core::StagePlan {
  public:
   PostPlan(const json& config, const std::string& /*source: post has no option that needs another*/)
       : config_(config),
-        run_folder_(config.at("simulate").get<std::string>()),
+        run_files_{config.at("simulate").get<std::string>(), config.at("particles").get<std::string>(), core::optional_text(config, "terrain"),
+                   core::optional_text(config, "raster_grid")},
+        run_folder_(run_files_.folder),
         output_(config.at("output").get<std::string>()),
         threshold_(config.at("threshold_m").get<double>()),
         volume_from_start_(config.at("particle_volume").get<std::string>() == "start"),
@@ -581,6 +585,7 @@ class PostPlan final : public core::StagePlan {
   json summary(const SimulatedRun& run, const Deposit& deposit, const DepositFigures& figures, const json& outputs) const;
 
   json config_;
+  RunFiles run_files_;
   fs::path run_folder_, output_;
   double threshold_;
   bool volume_from_start_;
@@ -611,7 +616,13 @@ json PostPlan::summary(const SimulatedRun& run, const Deposit& deposit, const De
   for (const double v : deposit.volume) particle_volume += v;
   for (const double v : run.end.volume) end_volume += v;
   const io::GridGeometry& grid = deposit.grid;
-  return {{"inputs", {{"simulate", run_folder_.string()}, {"start_particles", run.start_path.string()}, {"particles", run.end.size()}}},
+  return {{"inputs",
+           {{"simulate", run_folder_.string()},
+            {"start_particles", run.start_path.string()},
+            {"particles", run.end.size()},
+            {"terrain", run_files_.terrain ? json(*run_files_.terrain) : json(nullptr)},
+            {"raster_grid", run_files_.raster_grid ? json(*run_files_.raster_grid) : json(nullptr)},
+            {"snapshots", run.snapshot_paths.size()}}},
           {"parameters", config_},
           {"grid",
            {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", deposit.cell}, {"columns", grid.columns}, {"rows", grid.rows},
@@ -650,7 +661,7 @@ json PostPlan::summary(const SimulatedRun& run, const Deposit& deposit, const De
 json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   core::Log& log = context.log;
   io::initialise_gdal();
-  const SimulatedRun run = read_simulated_run(run_folder_);
+  const SimulatedRun run = read_simulated_run(run_files_);
   std::optional<SurveyedOutline> surveyed;
   if (surveyed_path_) surveyed = read_surveyed_outline(*surveyed_path_, run);
   const std::vector<Frame> frames = read_frames(run, volume_from_start_);

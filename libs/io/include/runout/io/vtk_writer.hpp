@@ -87,4 +87,9 @@ struct CollectionEntry {
 /// \throws Error if the file cannot be written.
 void write_pvd(const std::filesystem::path& path, const std::vector<CollectionEntry>& entries);
 
+/// Reads a collection written by write_pvd: its entries in file order, each file a plain name
+/// in the collection's folder. \throws InputDataError naming the file: missing, not a
+/// collection, a time that is not a number, a file that is not a plain name.
+std::vector<CollectionEntry> read_pvd(const std::filesystem::path& path);
+
 }  // namespace runout::io
