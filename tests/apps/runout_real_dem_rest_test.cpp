@@ -1,4 +1,4 @@
-// Issue 5: a mass released on terrain from the terrain stage's real DEM comes to rest, with no
+// A mass released on terrain from the terrain stage's real DEM comes to rest, with no
 // leaks. The three stages run through the real binary on the bundled La Frasse DEM
 // (data/frasse-kotropi-landslides, 1 arc-second, MIT): terrain -> fill (a dome 12 m high and
 // 100 m across, dx 5 m, on a 30-40 degree slope of the upper slide) -> simulate (dry

@@ -1,4 +1,4 @@
-// Issue 6, scene test: a saturated soil mass of the dilatancy model of Liang et al. (2017) on a
+// Scene test: a saturated soil mass of the dilatancy model of Liang et al. (2017) on a
 // planar slope that runs out onto a flat floor, loose (m0 = 0.57 < m_eq) against dense
 // (m0 = 0.66 > m_crit), everything else equal. The reference is the observation the paper's
 // model was built to explain, Iverson, Reid, Iverson, LaHusen, Logan, Mann & Brien (2000),

@@ -108,11 +108,10 @@ TEST(SphElasticBar, TotalEnergyIsKeptWithoutDamping) {
 }
 
 // With the plain kernel gradient the period is 27.5%, 12.8%, 8.9%, 7.2% longer than 2L/c for
-// bars 4, 8, 12, 16 particles wide (measured 2026-12-14): the kernel is truncated within 2h of
+// bars 4, 8, 12, 16 particles wide: the kernel is truncated within 2h of
 // the free lateral surfaces, L there is too small and the bar too soft. The corrected gradient
 // with its energy-consistent momentum form (SolverSettings::velocity_gradient_correction) is
-// exact for linear fields up to the surface: 0.18% (4 wide) and 0.35% (8 wide), measured
-// 2026-12-15.
+// exact for linear fields up to the surface: 0.18% (4 wide) and 0.35% (8 wide), measured.
 TEST(SphElasticBar, AxialModePeriodMatchesTheBarSpeedWithTheCorrectedGradient) {
   for (const int width : {4, 8}) {
     const BarRun run = run_bar(true, width);

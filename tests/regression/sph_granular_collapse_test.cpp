@@ -7,7 +7,7 @@
 // and below a = 1.15 the top of the column is left at its initial height (H_inf = H0), because a
 // wedge fails and the rest of the column stays put.
 //
-// Tolerances, chosen before the first run (2026-12-14): runout distance L_inf - L0 within 15% of
+// Tolerances, chosen before the first run: runout distance L_inf - L0 within 15% of
 // 1.2 a L0 (the spread of Lube et al.'s data about their fit is about 10%, and their grains have
 // no single friction angle); final height within 5% of H0.
 //
@@ -27,7 +27,7 @@
 // Coulomb friction tan(delta) on the terrain's normal force and delta = phi: a rough bed where
 // grains slide on grains (an assumption: Lube et al. give no basal friction angle).
 //
-// Why the bed is a Coulomb contact (measured 2026-12-14/15): with a no-slip wall of Adami
+// Why the bed is a Coulomb contact: with a no-slip wall of Adami
 // particles the bed's resistance is the soil's own Drucker-Prager strength at the mean stress
 // of the lowest particles, about half the base's normal stress in a layer one particle thick,
 // so the thinning front slid too far and further the finer the particles: +64% at dx = 10 mm and

@@ -51,7 +51,7 @@ void run_column(const Case& parameters) {
   settings.density_diffusion = 0.1;
   // The plain kernel gradient: with the corrected one (the solver's default) the profile is
   // better (1.07% against 1.88%) but the surface particles keep moving at 5.2 mm/s =
-  // 1.7e-3 sqrt(gH), over the 1e-3 bound (measured 2026-12-15, cubic spline, h = 1.3 dx).
+  // 1.7e-3 sqrt(gH), over the 1e-3 bound (cubic spline, h = 1.3 dx).
   settings.velocity_gradient_correction = false;
   runout::sph::Solver solver(std::move(scene.particles), {&water}, scene.walls, settings);
   // Settle as the product does before t = 0 (dynamic relaxation): damped for 0.8 s, about six
@@ -100,7 +100,7 @@ void run_column(const Case& parameters) {
 
 TEST_P(SphHydrostatic, WaterColumnKeepsHydrostaticPressureAndStaysStill) { run_column(GetParam()); }
 
-// Measured 2026-12-14: profile error 1.5%, largest speed 6.0 mm/s = 1.9e-3 sqrt(gH) (> 1e-3).
+// Measured: profile error 1.5%, largest speed 6.0 mm/s = 1.9e-3 sqrt(gH) (> 1e-3).
 TEST(SphHydrostaticWendland, DISABLED_WaterColumnSettlesWithWendlandC2) {
   run_column(Case{runout::sph::KernelType::wendland_c2, 1.6, 4});
 }

@@ -171,7 +171,7 @@ TEST(TerrainContact, StaticFrictionHoldsABlockBelowTheFrictionAngle) {
 
 // A granular block 4 particles thick (Drucker-Prager, c = 0): its per-particle terrain forces are
 // positive, as a material without tensile strength gives, and friction on them adds up to mu N.
-// Measured 2026-12-15: 1.904 against 1.880 m/s^2 (+1.3%), with the corrected gradient and with
+// Measured: 1.904 against 1.880 m/s^2 (+1.3%), with the corrected gradient and with
 // the plain one alike.
 TEST(TerrainContact, ThickGranularBlockSlidesWithCoulombAcceleration) {
   const double theta = radians(35.0), delta = radians(25.0);
@@ -184,8 +184,8 @@ TEST(TerrainContact, ThickGranularBlockSlidesWithCoulombAcceleration) {
 }
 
 // DISABLED: an elastic block 4 particles thick slides slower than the rigid-block law: 1.308
-// against 1.880 m/s^2 (-30%) with the corrected gradient, 1.766 (-6%) with the plain one
-// (2026-12-15). It bounces on the terrain and goes into tension near its base, so the
+// against 1.880 m/s^2 (-30%) with the corrected gradient, 1.766 (-6%) with the plain one.
+// It bounces on the terrain and goes into tension near its base, so the
 // per-particle terrain forces turn positive and negative (summing to the weight: 2564 N
 // against 2571 N averaged over the run), and friction on the positive ones is 16% more than
 // mu N. (Spreading each particle's normal force conservatively over its neighbours in contact

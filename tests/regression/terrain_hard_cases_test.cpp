@@ -209,7 +209,7 @@ TEST_P(TerrainHardCaseEnergy, EnergyNeverRises) {
 }
 
 // The same cases at the solver's default Courant number (0.4, twice the suite's step): no leak,
-// no NaN, mass kept, and the same energy bound. Measured 2026-12-16 over C_cfl = 0.2 ... 1.0
+// no NaN, mass kept, and the same energy bound. Measured over C_cfl = 0.2 ... 1.0
 // (docs/sph.md, "Time step"): no case leaked or diverged even at 1.0; the energy bound held up
 // to 0.5 and failed at 0.6 (spike 0.045) and 0.8 (spike 0.047, cliff 0.018). At 0.4 the spike
 // comes to 0.0099967 of m g H_blob, just under the bound: its rise is trajectory noise of
@@ -270,12 +270,12 @@ std::string case_name(const ::testing::TestParamInfo<HardCase>& param_info) { re
 
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
                          case_name);
-// Largest energy rise as a share of the blob's m g H, measured 2026-12-15 with the solver's
+// Largest energy rise as a share of the blob's m g H, measured with the solver's
 // default (corrected) gradient: V valley 1.9e-4, cliff 0.0097, ridge 0.0097, spike 6e-16,
 // slivers 4e-16, on vertices 1.1e-6, pit 1.1e-4 (limit 0.01). The cliff and the ridge sit just
 // under the limit and are sensitive to the trajectory: with Courant numbers 0.18-0.22 they
 // range over 0.006-0.0097 (cliff) and 0.0047-0.0100 (ridge); with the plain gradient 0.0024-
-// 0.0050 and 0.0052-0.0121 (the ridge failed at the default 0.2, 2026-12-14). Where the energy
+// 0.0050 and 0.0052-0.0121 (the ridge failed at the default 0.2). Where the energy
 // comes from: at the ridge the wall particles of two faces overlap under the crest and push
 // harder than the soil's stress warrants, and the guard's lift adds potential energy.
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "runout/core/error.hpp"
@@ -24,109 +25,77 @@ struct Column {
 
 }  // namespace
 
-ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core::Log& log) {
-  const auto start = std::chrono::steady_clock::now();
+namespace {
+
+/// Column (i, j) of the lattice: its thickness, the mean of s x s samples of top - base, where
+/// the particles stand and the water table above them; none where the column holds no fill.
+/// Counts the samples where the fill reaches beyond the base into `statistics` and keeps the
+/// thickest sample in `thickest_sample` [m].
+std::optional<Column> sample_column(const FillInput& input, long long i, long long j, FillStatistics& statistics, double& thickest_sample) {
   const double dx = input.spacing;
   const int s = input.sub_samples;
-  const long long i0 = static_cast<long long>(std::floor(input.min_x / dx));
-  const long long i1 = static_cast<long long>(std::ceil(input.max_x / dx));
-  const long long j0 = static_cast<long long>(std::floor(input.min_y / dx));
-  const long long j1 = static_cast<long long>(std::ceil(input.max_y / dx));
-  statistics = FillStatistics{};
-  // A spacing wider than the source's whole plan extent samples it nowhere (or once, by
-  // chance): say so, not that the fill is empty.
-  const double extent = std::max(input.max_x - input.min_x, input.max_y - input.min_y);
-  if (!(dx < extent)) {
-    std::ostringstream message;
-    message << "fill: dx_m = " << dx << " m is wider than the source's plan extent (" << input.max_x - input.min_x << " m x "
-            << input.max_y - input.min_y << " m); use a spacing of a fraction of the fill's thickness";
-    throw InputDataError(message.str());
-  }
-  double thickest_sample = 0.0;  // [m], the largest top - base at any sample point
-
-  // Pass 1: the columns and their thickness.
-  std::vector<Column> columns;
-  core::ProgressReporter column_progress(log, "fill: columns", "rows", static_cast<double>(j1 - j0));
-  for (long long j = j0; j < j1; ++j) {
-    for (long long i = i0; i < i1; ++i) {
-      const double cx = (static_cast<double>(i) + 0.5) * dx, cy = (static_cast<double>(j) + 0.5) * dx;
-      double sum = 0.0, filled_x = 0.0, filled_y = 0.0;
-      std::array<double, 2> first_filled{};
-      int filled = 0;
-      for (int a = 0; a < s; ++a) {
-        for (int b = 0; b < s; ++b) {
-          const double x = cx + ((a + 0.5) / s - 0.5) * dx, y = cy + ((b + 0.5) / s - 0.5) * dx;
-          if (input.inside && !input.inside(x, y)) continue;
-          const double bottom = input.base->height(x, y), top = input.top->height(x, y);
-          if (std::isnan(bottom) || std::isnan(top)) {
-            if (input.claims_fill && input.claims_fill(x, y)) {
-              if (statistics.samples_beyond_base++ == 0) statistics.first_beyond_base = {x, y};
-            }
-            continue;
-          }
-          if (top > bottom) {
-            thickest_sample = std::max(thickest_sample, top - bottom);
-            if (filled == 0) first_filled = {x, y};
-            sum += top - bottom;
-            filled_x += x;
-            filled_y += y;
-            ++filled;
-          }
+  const double cx = (static_cast<double>(i) + 0.5) * dx, cy = (static_cast<double>(j) + 0.5) * dx;
+  double sum = 0.0, filled_x = 0.0, filled_y = 0.0;
+  std::array<double, 2> first_filled{};
+  int filled = 0;
+  for (int a = 0; a < s; ++a) {
+    for (int b = 0; b < s; ++b) {
+      const double x = cx + ((a + 0.5) / s - 0.5) * dx, y = cy + ((b + 0.5) / s - 0.5) * dx;
+      if (input.inside && !input.inside(x, y)) continue;
+      const double bottom = input.base->height(x, y), top = input.top->height(x, y);
+      if (std::isnan(bottom) || std::isnan(top)) {
+        if (input.claims_fill && input.claims_fill(x, y)) {
+          if (statistics.samples_beyond_base++ == 0) statistics.first_beyond_base = {x, y};
         }
+        continue;
       }
-      const double thickness = sum / (s * s);
-      if (!(thickness > 0.0)) continue;
-      // The particles stand at the column centre, or, in an edge column whose centre lies
-      // outside the fill's domain, at the centroid of its filled samples (inside the domain).
-      double px = cx, py = cy;
-      const bool centre_usable = (!input.inside || input.inside(cx, cy)) && !std::isnan(input.top->height(cx, cy));
-      double base = centre_usable ? input.base->height(cx, cy) : std::numeric_limits<double>::quiet_NaN();
-      if (std::isnan(base)) {
-        px = filled_x / filled;
-        py = filled_y / filled;
-        base = input.base->height(px, py);
+      if (top > bottom) {
+        thickest_sample = std::max(thickest_sample, top - bottom);
+        if (filled == 0) first_filled = {x, y};
+        sum += top - bottom;
+        filled_x += x;
+        filled_y += y;
+        ++filled;
       }
-      if (std::isnan(base) || (input.inside && !input.inside(px, py))) {
-        // A non-convex edge put the centroid outside: use a filled sample, inside by construction.
-        px = first_filled[0];
-        py = first_filled[1];
-        base = input.base->height(px, py);
-      }
-      double water = std::numeric_limits<double>::quiet_NaN();
-      switch (input.water_table) {
-        case WaterTable::fill_surface: water = base + thickness; break;
-        case WaterTable::elevation: water = input.water_elevation; break;
-        case WaterTable::raster: water = input.water_surface->height(px, py); break;
-        case WaterTable::dry: break;
-      }
-      if (input.water_table == WaterTable::raster && std::isnan(water)) {
-        std::ostringstream message;
-        message << "fill: the water-table raster does not cover the fill at local (" << px << ", " << py << ")";
-        throw InputDataError(message.str());
-      }
-      const std::size_t material = input.zone_at ? input.zone_at(px, py) : 0;
-      columns.push_back({px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0, material});
-      statistics.max_thickness_m = std::max(statistics.max_thickness_m, thickness);
     }
-    column_progress.update(static_cast<double>(j - j0 + 1));
   }
-  if (statistics.samples_beyond_base > 0) {
+  const double thickness = sum / (s * s);
+  if (!(thickness > 0.0)) return std::nullopt;
+  // The particles stand at the column centre, or, in an edge column whose centre lies
+  // outside the fill's domain, at the centroid of its filled samples (inside the domain).
+  double px = cx, py = cy;
+  const bool centre_usable = (!input.inside || input.inside(cx, cy)) && !std::isnan(input.top->height(cx, cy));
+  double base = centre_usable ? input.base->height(cx, cy) : std::numeric_limits<double>::quiet_NaN();
+  if (std::isnan(base)) {
+    px = filled_x / filled;
+    py = filled_y / filled;
+    base = input.base->height(px, py);
+  }
+  if (std::isnan(base) || (input.inside && !input.inside(px, py))) {
+    // A non-convex edge put the centroid outside: use a filled sample, inside by construction.
+    px = first_filled[0];
+    py = first_filled[1];
+    base = input.base->height(px, py);
+  }
+  double water = std::numeric_limits<double>::quiet_NaN();
+  switch (input.water_table) {
+    case WaterTable::fill_surface: water = base + thickness; break;
+    case WaterTable::elevation: water = input.water_elevation; break;
+    case WaterTable::raster: water = input.water_surface->height(px, py); break;
+    case WaterTable::dry: break;
+  }
+  if (input.water_table == WaterTable::raster && std::isnan(water)) {
     std::ostringstream message;
-    message << "fill: the fill reaches beyond the terrain (" << statistics.samples_beyond_base
-            << " sample points, e.g. near local (" << statistics.first_beyond_base[0] << ", "
-            << statistics.first_beyond_base[1] << ") m); extend the terrain or clip the source";
+    message << "fill: the water-table raster does not cover the fill at local (" << px << ", " << py << ")";
     throw InputDataError(message.str());
   }
-  if (columns.empty()) throw InputDataError("fill: the fill is empty (the top surface is nowhere above the base)");
-  if (statistics.max_thickness_m < dx) {
-    std::ostringstream message;
-    message << "fill: dx_m = " << dx << " m is coarser than the fill: sampled every " << dx / s << " m (sub_samples " << s
-            << " a column side), its thickest sample is " << thickest_sample << " m and its thickest column, the mean over a "
-            << dx << " m cross-section, " << statistics.max_thickness_m << " m; use a spacing below the fill's thickness";
-    throw InputDataError(message.str());
-  }
+  const std::size_t material = input.zone_at ? input.zone_at(px, py) : 0;
+  return Column{px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0, material};
+}
 
-  // Pass 2: particles, their volumes and the geostatic state.
+/// The particles of `columns` with their volumes and the geostatic state.
+ParticleSet place_particles(const FillInput& input, const std::vector<Column>& columns, FillStatistics& statistics) {
+  const double dx = input.spacing;
   const double g = input.gravity;
   statistics.particles_per_material.assign(input.materials.size(), 0);
   statistics.volume_per_material_m3.assign(input.materials.size(), 0.0);
@@ -179,6 +148,61 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
       statistics.max_particle_volume_m3 = std::max(statistics.max_particle_volume_m3, volume);
     }
   }
+  return particles;
+}
+
+}  // namespace
+
+ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core::Log& log) {
+  const auto start = std::chrono::steady_clock::now();
+  const double dx = input.spacing;
+  const int s = input.sub_samples;
+  const long long i0 = static_cast<long long>(std::floor(input.min_x / dx));
+  const long long i1 = static_cast<long long>(std::ceil(input.max_x / dx));
+  const long long j0 = static_cast<long long>(std::floor(input.min_y / dx));
+  const long long j1 = static_cast<long long>(std::ceil(input.max_y / dx));
+  statistics = FillStatistics{};
+  // A spacing wider than the source's whole plan extent samples it nowhere (or once, by
+  // chance): say so, not that the fill is empty.
+  const double extent = std::max(input.max_x - input.min_x, input.max_y - input.min_y);
+  if (!(dx < extent)) {
+    std::ostringstream message;
+    message << "fill: dx_m = " << dx << " m is wider than the source's plan extent (" << input.max_x - input.min_x << " m x "
+            << input.max_y - input.min_y << " m); use a spacing of a fraction of the fill's thickness";
+    throw InputDataError(message.str());
+  }
+  double thickest_sample = 0.0;  // [m], the largest top - base at any sample point
+
+  // Pass 1: the columns and their thickness.
+  std::vector<Column> columns;
+  core::ProgressReporter column_progress(log, "fill: columns", "rows", static_cast<double>(j1 - j0));
+  for (long long j = j0; j < j1; ++j) {
+    for (long long i = i0; i < i1; ++i) {
+      const std::optional<Column> column = sample_column(input, i, j, statistics, thickest_sample);
+      if (!column) continue;
+      columns.push_back(*column);
+      statistics.max_thickness_m = std::max(statistics.max_thickness_m, column->thickness);
+    }
+    column_progress.update(static_cast<double>(j - j0 + 1));
+  }
+  if (statistics.samples_beyond_base > 0) {
+    std::ostringstream message;
+    message << "fill: the fill reaches beyond the terrain (" << statistics.samples_beyond_base
+            << " sample points, e.g. near local (" << statistics.first_beyond_base[0] << ", "
+            << statistics.first_beyond_base[1] << ") m); extend the terrain or clip the source";
+    throw InputDataError(message.str());
+  }
+  if (columns.empty()) throw InputDataError("fill: the fill is empty (the top surface is nowhere above the base)");
+  if (statistics.max_thickness_m < dx) {
+    std::ostringstream message;
+    message << "fill: dx_m = " << dx << " m is coarser than the fill: sampled every " << dx / s << " m (sub_samples " << s
+            << " a column side), its thickest sample is " << thickest_sample << " m and its thickest column, the mean over a "
+            << dx << " m cross-section, " << statistics.max_thickness_m << " m; use a spacing below the fill's thickness";
+    throw InputDataError(message.str());
+  }
+
+  // Pass 2: particles, their volumes and the geostatic state.
+  ParticleSet particles = place_particles(input, columns, statistics);
   statistics.columns = columns.size();
   statistics.particles = particles.size();
   statistics.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

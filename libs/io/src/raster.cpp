@@ -97,6 +97,120 @@ DatasetPtr warp(GDALDataset* source, const std::string& target_wkt, std::optiona
 /// inside 100 km.
 constexpr double kLargestPlausibleHeightM = 1e5;
 
+namespace {
+
+/// The CRS to work in, as WKT, or empty to keep the raster's own: never triangulate in
+/// degrees, never in feet; a rotated or south-up raster is warped north-up in its own CRS.
+std::string working_crs(GDALDataset& dataset, const double transform[6], const std::string& source_wkt, const CrsInfo& source_crs,
+                        const RasterReadOptions& options, const std::string& where) {
+  std::string target_wkt;
+  if (!options.target_crs_wkt.empty()) {
+    if (!same_crs(source_wkt, options.target_crs_wkt)) target_wkt = options.target_crs_wkt;
+  } else if (options.target_epsg) {
+    target_wkt = crs_wkt_from_epsg(*options.target_epsg);
+  } else if (source_crs.geographic) {
+    const double centre_x = transform[0] + 0.5 * dataset.GetRasterXSize() * transform[1];
+    const double centre_y = transform[3] + 0.5 * dataset.GetRasterYSize() * transform[5];
+    target_wkt = crs_wkt_from_epsg(utm_epsg_for(centre_x, centre_y));
+  } else if (std::abs(source_crs.linear_unit_m - 1.0) > 1e-12) {
+    throw InputDataError(where + ": CRS '" + source_crs.name + "' is in " + source_crs.linear_unit_name +
+                         "; name a metric CRS with target_epsg to reproject it");
+  }
+  const bool rotated = transform[2] != 0.0 || transform[4] != 0.0 || transform[5] > 0.0;
+  if (rotated && target_wkt.empty()) target_wkt = source_wkt;
+
+  return target_wkt;
+}
+
+/// The valid footprint of the raster in the working CRS: a ring through the centres of the
+/// second-outermost cells, reprojected. \throws InputDataError if it cannot be reprojected.
+std::vector<std::array<double, 2>> reprojected_footprint(GDALDataset& dataset, const double transform[6], const std::string& source_wkt,
+                                                         const std::string& target_wkt, const std::string& where) {
+  const int columns = dataset.GetRasterXSize(), rows = dataset.GetRasterYSize();
+  if (columns < 4 || rows < 4)
+    throw InputDataError(where + ": " + std::to_string(columns) + " x " + std::to_string(rows) +
+                         " cells is too small to reproject (4 x 4 at least)");
+  // Ring through the centres of the second-outermost cells, in pixel/line coordinates.
+  constexpr int kPointsPerSide = 8;
+  const double p0 = 1.5, p1 = columns - 1.5, l0 = 1.5, l1 = rows - 1.5;
+  std::vector<std::array<double, 3>> ring;
+  const auto add_side = [&](double pa, double la, double pb, double lb) {
+    for (int k = 0; k < kPointsPerSide; ++k) {
+      const double t = static_cast<double>(k) / kPointsPerSide;
+      const double p = pa + t * (pb - pa), l = la + t * (lb - la);
+      ring.push_back({transform[0] + p * transform[1] + l * transform[2], transform[3] + p * transform[4] + l * transform[5], 0.0});
+    }
+  };
+  add_side(p0, l0, p1, l0);
+  add_side(p1, l0, p1, l1);
+  add_side(p1, l1, p0, l1);
+  add_side(p0, l1, p0, l0);
+  try {
+    CoordinateTransform(source_wkt, target_wkt).apply(ring);
+  } catch (const InputDataError& error) {
+    throw InputDataError(where + ": cannot be reprojected to '" + describe_crs(target_wkt).name + "' (" + error.what() + ")");
+  }
+  std::vector<std::array<double, 2>> footprint;
+  for (const auto& point : ring) footprint.push_back({point[0], point[1]});
+  return footprint;
+}
+
+/// The requested band warped to `target_wkt` into memory.
+DatasetPtr warp_band(GDALDataset* dataset, const RasterReadOptions& options, const std::string& target_wkt, const std::string& where) {
+  DatasetPtr warped;
+  if (options.band != 1 || dataset->GetRasterCount() != 1) {
+    // Warp only the requested band.
+    std::vector<std::string> arguments = {"-of", "MEM", "-b", std::to_string(options.band)};
+    std::vector<char*> argv;
+    for (auto& argument : arguments) argv.push_back(argument.data());
+    argv.push_back(nullptr);
+    GDALTranslateOptions* translate_options = GDALTranslateOptionsNew(argv.data(), nullptr);
+    GDALDatasetH single = GDALTranslate("", GDALDataset::ToHandle(dataset), translate_options, nullptr);
+    GDALTranslateOptionsFree(translate_options);
+    if (single == nullptr) throw InputDataError(where + ": cannot extract band" + last_gdal_message());
+    DatasetPtr single_band(GDALDataset::FromHandle(single));
+    warped = warp(single_band.get(), target_wkt, options.target_cell_size_m, where);
+  } else {
+    warped = warp(dataset, target_wkt, options.target_cell_size_m, where);
+  }
+  return warped;
+}
+
+/// Reads `band` into `raster.values` in metres (times `scale`), NoData and NaN as NaN, counting
+/// them in `report`. \throws InputDataError for a value beyond any height on Earth or a NaN
+/// the raster does not declare as NoData.
+void read_values_in_metres(GDALRasterBand* band, double scale, Raster& raster, RasterProvenance& report, const std::string& where) {
+  int has_nodata = 0;
+  const double nodata = band->GetNoDataValue(&has_nodata);
+  const float nodata_float = static_cast<float>(nodata);
+  const float scale_to_m = static_cast<float>(scale);
+  // Plausibility: a NaN the raster does not declare as NoData, or a value
+  // beyond any height on Earth (1e30 for a missing cell), would silently drop or distort cells.
+  const bool nan_declared = has_nodata && std::isnan(nodata);
+  std::size_t undeclared_nan = 0;
+  for (std::size_t k = 0; k < raster.values.size(); ++k) {
+    float& value = raster.values[k];
+    if (!std::isfinite(value) || (has_nodata && (value == nodata_float || static_cast<double>(value) == nodata))) {
+      if (std::isnan(value) && !nan_declared) ++undeclared_nan;
+      value = std::numeric_limits<float>::quiet_NaN();
+      ++report.nodata_cells;
+    } else {
+      value *= scale_to_m;
+      if (std::abs(value) > kLargestPlausibleHeightM) {
+        const std::size_t column = k % static_cast<std::size_t>(raster.grid.columns), row = k / static_cast<std::size_t>(raster.grid.columns);
+        throw InputDataError(where + ": cell (column " + std::to_string(column) + ", row " + std::to_string(row) + ") holds " +
+                             std::to_string(value) + " m, beyond any height on Earth; declare the raster's NoData value " +
+                             "(gdal_edit.py -a_nodata) if it marks missing cells");
+      }
+    }
+  }
+  if (undeclared_nan > 0)
+    throw InputDataError(where + ": " + std::to_string(undeclared_nan) + " cells are NaN but the raster declares no NoData " +
+                         "value; declare NaN as NoData (gdal_edit.py -a_nodata nan) if they mark missing cells, or fill them");
+}
+
+}  // namespace
+
 Raster read_elevation_raster(const fs::path& path, const std::string& role, const RasterReadOptions& options,
                              RasterProvenance* provenance) {
   initialise_gdal();
@@ -140,70 +254,14 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   report.vertical_unit = source_band->GetUnitType();
   report.vertical_scale_to_m = *scale;
 
-  // Decide the working CRS: never triangulate in degrees, never in feet.
-  std::string target_wkt;
-  if (!options.target_crs_wkt.empty()) {
-    if (!same_crs(source_wkt, options.target_crs_wkt)) target_wkt = options.target_crs_wkt;
-  } else if (options.target_epsg) {
-    target_wkt = crs_wkt_from_epsg(*options.target_epsg);
-  } else if (source_crs.geographic) {
-    const double centre_x = transform[0] + 0.5 * dataset->GetRasterXSize() * transform[1];
-    const double centre_y = transform[3] + 0.5 * dataset->GetRasterYSize() * transform[5];
-    target_wkt = crs_wkt_from_epsg(utm_epsg_for(centre_x, centre_y));
-  } else if (std::abs(source_crs.linear_unit_m - 1.0) > 1e-12) {
-    throw InputDataError(where + ": CRS '" + source_crs.name + "' is in " + source_crs.linear_unit_name +
-                         "; name a metric CRS with target_epsg to reproject it");
-  }
-  const bool rotated = transform[2] != 0.0 || transform[4] != 0.0 || transform[5] > 0.0;
-  if (rotated && target_wkt.empty()) target_wkt = source_wkt;
-
-  if (!target_wkt.empty()) {
-    const int columns = dataset->GetRasterXSize(), rows = dataset->GetRasterYSize();
-    if (columns < 4 || rows < 4)
-      throw InputDataError(where + ": " + std::to_string(columns) + " x " + std::to_string(rows) +
-                           " cells is too small to reproject (4 x 4 at least)");
-    // Ring through the centres of the second-outermost cells, in pixel/line coordinates.
-    constexpr int kPointsPerSide = 8;
-    const double p0 = 1.5, p1 = columns - 1.5, l0 = 1.5, l1 = rows - 1.5;
-    std::vector<std::array<double, 3>> ring;
-    const auto add_side = [&](double pa, double la, double pb, double lb) {
-      for (int k = 0; k < kPointsPerSide; ++k) {
-        const double t = static_cast<double>(k) / kPointsPerSide;
-        const double p = pa + t * (pb - pa), l = la + t * (lb - la);
-        ring.push_back({transform[0] + p * transform[1] + l * transform[2], transform[3] + p * transform[4] + l * transform[5], 0.0});
-      }
-    };
-    add_side(p0, l0, p1, l0);
-    add_side(p1, l0, p1, l1);
-    add_side(p1, l1, p0, l1);
-    add_side(p0, l1, p0, l0);
-    try {
-      CoordinateTransform(source_wkt, target_wkt).apply(ring);
-    } catch (const InputDataError& error) {
-      throw InputDataError(where + ": cannot be reprojected to '" + describe_crs(target_wkt).name + "' (" + error.what() + ")");
-    }
-    for (const auto& point : ring) report.footprint.push_back({point[0], point[1]});
-  }
+  std::string target_wkt = working_crs(*dataset, transform, source_wkt, source_crs, options, where);
+  if (!target_wkt.empty()) report.footprint = reprojected_footprint(*dataset, transform, source_wkt, target_wkt, where);
 
   DatasetPtr warped;
   GDALDataset* working = dataset.get();
   int working_band = options.band;
   if (!target_wkt.empty()) {
-    if (options.band != 1 || dataset->GetRasterCount() != 1) {
-      // Warp only the requested band.
-      std::vector<std::string> arguments = {"-of", "MEM", "-b", std::to_string(options.band)};
-      std::vector<char*> argv;
-      for (auto& argument : arguments) argv.push_back(argument.data());
-      argv.push_back(nullptr);
-      GDALTranslateOptions* translate_options = GDALTranslateOptionsNew(argv.data(), nullptr);
-      GDALDatasetH single = GDALTranslate("", GDALDataset::ToHandle(dataset.get()), translate_options, nullptr);
-      GDALTranslateOptionsFree(translate_options);
-      if (single == nullptr) throw InputDataError(where + ": cannot extract band" + last_gdal_message());
-      DatasetPtr single_band(GDALDataset::FromHandle(single));
-      warped = warp(single_band.get(), target_wkt, options.target_cell_size_m, where);
-    } else {
-      warped = warp(dataset.get(), target_wkt, options.target_cell_size_m, where);
-    }
+    warped = warp_band(dataset.get(), options, target_wkt, where);
     working = warped.get();
     working_band = 1;
     report.reprojected = true;
@@ -225,33 +283,7 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   if (band->RasterIO(GF_Read, 0, 0, raster.grid.columns, raster.grid.rows, raster.values.data(), raster.grid.columns,
                      raster.grid.rows, GDT_Float32, 0, 0) != CE_None)
     throw InputDataError(where + ": cannot read band " + std::to_string(options.band) + last_gdal_message());
-  int has_nodata = 0;
-  const double nodata = band->GetNoDataValue(&has_nodata);
-  const float nodata_float = static_cast<float>(nodata);
-  const float scale_to_m = static_cast<float>(*scale);
-  // Plausibility: a NaN the raster does not declare as NoData, or a value
-  // beyond any height on Earth (1e30 for a missing cell), would silently drop or distort cells.
-  const bool nan_declared = has_nodata && std::isnan(nodata);
-  std::size_t undeclared_nan = 0;
-  for (std::size_t k = 0; k < raster.values.size(); ++k) {
-    float& value = raster.values[k];
-    if (!std::isfinite(value) || (has_nodata && (value == nodata_float || static_cast<double>(value) == nodata))) {
-      if (std::isnan(value) && !nan_declared) ++undeclared_nan;
-      value = std::numeric_limits<float>::quiet_NaN();
-      ++report.nodata_cells;
-    } else {
-      value *= scale_to_m;
-      if (std::abs(value) > kLargestPlausibleHeightM) {
-        const std::size_t column = k % static_cast<std::size_t>(raster.grid.columns), row = k / static_cast<std::size_t>(raster.grid.columns);
-        throw InputDataError(where + ": cell (column " + std::to_string(column) + ", row " + std::to_string(row) + ") holds " +
-                             std::to_string(value) + " m, beyond any height on Earth; declare the raster's NoData value " +
-                             "(gdal_edit.py -a_nodata) if it marks missing cells");
-      }
-    }
-  }
-  if (undeclared_nan > 0)
-    throw InputDataError(where + ": " + std::to_string(undeclared_nan) + " cells are NaN but the raster declares no NoData " +
-                         "value; declare NaN as NoData (gdal_edit.py -a_nodata nan) if they mark missing cells, or fill them");
+  read_values_in_metres(band, *scale, raster, report, where);
   const CrsInfo working_crs = describe_crs(raster.crs_wkt);
   report.crs_name = working_crs.name;
   report.epsg = working_crs.epsg;

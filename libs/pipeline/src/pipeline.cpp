@@ -241,7 +241,120 @@ PlannedStage plan_stage(const core::StageRegistry& registry, const std::string& 
   return planned;
 }
 
-Plan make_plan(const PipelineRequest& request, const core::StageRegistry& registry) {
+/// Checks a sweep's published values (one list of numbers or nulls per figure, as long as
+/// `values`) and keeps them in `sweep`. \throws ConfigError naming the entry.
+void check_published(const json& published, const std::string& at, PlannedSweep& sweep) {
+  check_keys(published, at,
+             {{"label", json::value_t::string}, {"source", json::value_t::string}, {"values", json::value_t::array},
+              {"L_M_m", json::value_t::array}, {"L_M_deposit_m", json::value_t::array},
+              {"peak_kinetic_energy_J", json::value_t::array}},
+             {"label", "values"});
+  if (sweep.parameter.empty()) throw ConfigError(at + ": needs a sweep over a numeric parameter");
+  for (const auto& [key, list] : published.items()) {
+    if (!list.is_array()) continue;
+    if (list.size() != published.at("values").size())
+      throw ConfigError(at + "/" + key + ": has " + std::to_string(list.size()) + " entries, values has " +
+                        std::to_string(published.at("values").size()));
+    for (std::size_t position = 0; position < list.size(); ++position) {
+      const json& item = list[position];
+      if (!(item.is_null() && key != "values") && !(item.is_number() && std::isfinite(item.get<double>())))
+        throw ConfigError(at + "/" + key + "/" + std::to_string(position) + ": must be a finite number" +
+                          (key == "values" ? "" : " or null") + " (got " + core::abbreviated(item.dump()) + ")");
+    }
+  }
+  sweep.published = published;
+}
+
+/// A sweep: a chain of earlier stages planned once per case, each case in its own folder.
+/// `raw_options` and `types` hold the earlier stages' options and types by name.
+PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& name, const json& options, const fs::path& folder,
+                        const std::map<std::string, std::string>& folders, const std::map<std::string, json>& raw_options,
+                        const std::map<std::string, std::string>& types, const std::string& where, const std::string& run_folder) {
+  check_keys(options, where,
+             {{"stages", json::value_t::array}, {"parameter", json::value_t::string}, {"values", json::value_t::array},
+              {"cases", json::value_t::array}, {"description", json::value_t::string}, {"reference", json::value_t::string},
+              {"published", json::value_t::object}},
+             {"stages"});
+  if (options.contains("parameter") == options.contains("cases") || options.contains("parameter") != options.contains("values"))
+    throw ConfigError(where + ": give either parameter with values, or cases");
+  PlannedSweep sweep;
+  sweep.name = name;
+  sweep.folder = folder;
+  std::vector<json> sets;
+  if (options.contains("parameter")) {
+    sweep.parameter = options.at("parameter").get<std::string>();
+    if (options.at("values").empty()) throw ConfigError(where + "/values: lists no value");
+    for (const auto& value : options.at("values")) {
+      sweep.labels.push_back(sweep.parameter + "=" + (value.is_string() ? value.get<std::string>() : value.dump()));
+      sweep.values.push_back(value);
+      sets.push_back(json{{sweep.parameter, value}});
+    }
+  } else {
+    for (std::size_t c = 0; c < options.at("cases").size(); ++c) {
+      const json& item = options.at("cases")[c];
+      const std::string case_where = where + "/cases/" + std::to_string(c);
+      check_keys(item, case_where, {{"label", json::value_t::string}, {"set", json::value_t::object}}, {"label", "set"});
+      sweep.labels.push_back(item.at("label").get<std::string>());
+      sweep.values.push_back(nullptr);
+      sets.push_back(item.at("set"));
+    }
+  }
+  if (options.contains("published")) check_published(options.at("published"), where + "/published", sweep);
+  if (options.contains("reference")) {
+    const auto found = std::find(sweep.labels.begin(), sweep.labels.end(), options.at("reference").get<std::string>());
+    if (found == sweep.labels.end()) throw ConfigError(where + "/reference: names no case of the sweep");
+    sweep.reference = static_cast<std::size_t>(found - sweep.labels.begin());
+  }
+  std::vector<std::string> chain;
+  for (const auto& stage_name : options.at("stages")) {
+    if (!stage_name.is_string() || !types.count(stage_name.get<std::string>()) || types.at(stage_name.get<std::string>()) == sweep_type)
+      throw ConfigError(where + "/stages: " + stage_name.dump() + " is not an earlier stage of the pipeline");
+    chain.push_back(stage_name.get<std::string>());
+  }
+  std::vector<std::string> case_folder_names;
+  for (std::size_t c = 0; c < sets.size(); ++c) {
+    const std::string case_where = where + (options.contains("cases") ? "/cases/" + std::to_string(c) : "/values/" + std::to_string(c));
+    std::map<std::string, json> case_options;
+    for (const auto& stage_name : chain) case_options[stage_name] = raw_options.at(stage_name);
+    for (const auto& [target, value] : sets[c].items()) {
+      const auto dot = target.find('.');
+      const std::string stage_name = target.substr(0, dot);
+      if (dot == std::string::npos || !case_options.count(stage_name))
+        throw ConfigError(case_where + ": '" + target + "' must be stage.key with the stage one of the sweep's stages");
+      at_path(case_options[stage_name], target.substr(dot + 1), case_where + ": '" + target + "'") = value;
+    }
+    bool unchanged = true;
+    for (const auto& stage_name : chain) unchanged = unchanged && case_options.at(stage_name) == raw_options.at(stage_name);
+    sweep.same_as_pipeline.push_back(unchanged);
+    // Labels become folder names: keep them to safe characters. Two cases of one folder
+    // would overwrite each other's results.
+    std::string folder_name = sweep.labels[c];
+    for (char& ch : folder_name)
+      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '-' && ch != '_' && ch != '=') ch = '_';
+    for (std::size_t earlier = 0; earlier < c; ++earlier) {
+      if (sweep.labels[earlier] == sweep.labels[c])
+        throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' is the same as case " + std::to_string(earlier) + "'s");
+      if (case_folder_names[earlier] == folder_name)
+        throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' makes the same folder name, '" + folder_name +
+                          "', as case " + std::to_string(earlier) + "'s ('" + sweep.labels[earlier] + "')");
+    }
+    case_folder_names.push_back(folder_name);
+    std::map<std::string, std::string> case_folders = folders;
+    std::vector<PlannedStage> stages;
+    for (const auto& stage_name : chain) {
+      const fs::path stage_folder = folder / folder_name / stage_name;
+      stages.push_back(plan_stage(registry, stage_name, types.at(stage_name), case_options.at(stage_name), stage_folder, case_folders,
+                                  case_where + " (stage " + stage_name + ")", run_folder));
+      case_folders[stage_name] = stage_folder.lexically_normal().string();
+    }
+    sweep.cases.push_back(std::move(stages));
+  }
+  return sweep;
+}
+
+/// The pipeline file with its includes resolved, its keys and stage entries checked and the
+/// command line's overrides applied.
+json read_pipeline(const PipelineRequest& request, const core::StageRegistry& registry) {
   const std::string file = request.file.string();
   if (!fs::exists(request.file)) throw InputDataError("pipeline '" + file + "': does not exist");
   json pipeline = resolve_includes(core::read_json_file(request.file), file);
@@ -269,6 +382,12 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     at_path((*found)["options"], key, "--set '" + text + "'") = value;
   }
 
+  return pipeline;
+}
+
+Plan make_plan(const PipelineRequest& request, const core::StageRegistry& registry) {
+  const std::string file = request.file.string();
+  const json pipeline = read_pipeline(request, registry);
   Plan plan;
   plan.effective = pipeline;
   plan.run_folder = request.output.empty() ? fs::path(pipeline.at("output").get<std::string>()) : request.output;
@@ -285,110 +404,7 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     if (type != sweep_type) {
       plan.steps.emplace_back(plan_stage(registry, name, type, entry.at("options"), folder, folders, where, run_folder));
     } else {
-      // A sweep re-runs a chain of earlier stages once per case, each case in its own folder.
-      const json& options = entry.at("options");
-      check_keys(options, where,
-                 {{"stages", json::value_t::array}, {"parameter", json::value_t::string}, {"values", json::value_t::array},
-                  {"cases", json::value_t::array}, {"description", json::value_t::string}, {"reference", json::value_t::string},
-                  {"published", json::value_t::object}},
-                 {"stages"});
-      if (options.contains("parameter") == options.contains("cases") || options.contains("parameter") != options.contains("values"))
-        throw ConfigError(where + ": give either parameter with values, or cases");
-      PlannedSweep sweep;
-      sweep.name = name;
-      sweep.folder = folder;
-      std::vector<json> sets;
-      if (options.contains("parameter")) {
-        sweep.parameter = options.at("parameter").get<std::string>();
-        if (options.at("values").empty()) throw ConfigError(where + "/values: lists no value");
-        for (const auto& value : options.at("values")) {
-          sweep.labels.push_back(sweep.parameter + "=" + (value.is_string() ? value.get<std::string>() : value.dump()));
-          sweep.values.push_back(value);
-          sets.push_back(json{{sweep.parameter, value}});
-        }
-      } else {
-        for (std::size_t c = 0; c < options.at("cases").size(); ++c) {
-          const json& item = options.at("cases")[c];
-          const std::string case_where = where + "/cases/" + std::to_string(c);
-          check_keys(item, case_where, {{"label", json::value_t::string}, {"set", json::value_t::object}}, {"label", "set"});
-          sweep.labels.push_back(item.at("label").get<std::string>());
-          sweep.values.push_back(nullptr);
-          sets.push_back(item.at("set"));
-        }
-      }
-      if (options.contains("published")) {
-        const json& published = options.at("published");
-        const std::string at = where + "/published";
-        check_keys(published, at,
-                   {{"label", json::value_t::string}, {"source", json::value_t::string}, {"values", json::value_t::array},
-                    {"L_M_m", json::value_t::array}, {"L_M_deposit_m", json::value_t::array},
-                    {"peak_kinetic_energy_J", json::value_t::array}},
-                   {"label", "values"});
-        if (sweep.parameter.empty()) throw ConfigError(at + ": needs a sweep over a numeric parameter");
-        for (const auto& [key, list] : published.items()) {
-          if (!list.is_array()) continue;
-          if (list.size() != published.at("values").size())
-            throw ConfigError(at + "/" + key + ": has " + std::to_string(list.size()) + " entries, values has " +
-                              std::to_string(published.at("values").size()));
-          for (std::size_t position = 0; position < list.size(); ++position) {
-            const json& item = list[position];
-            if (!(item.is_null() && key != "values") && !(item.is_number() && std::isfinite(item.get<double>())))
-              throw ConfigError(at + "/" + key + "/" + std::to_string(position) + ": must be a finite number" +
-                                (key == "values" ? "" : " or null") + " (got " + core::abbreviated(item.dump()) + ")");
-          }
-        }
-        sweep.published = published;
-      }
-      if (options.contains("reference")) {
-        const auto found = std::find(sweep.labels.begin(), sweep.labels.end(), options.at("reference").get<std::string>());
-        if (found == sweep.labels.end()) throw ConfigError(where + "/reference: names no case of the sweep");
-        sweep.reference = static_cast<std::size_t>(found - sweep.labels.begin());
-      }
-      std::vector<std::string> chain;
-      for (const auto& stage_name : options.at("stages")) {
-        if (!stage_name.is_string() || !types.count(stage_name.get<std::string>()) || types.at(stage_name.get<std::string>()) == sweep_type)
-          throw ConfigError(where + "/stages: " + stage_name.dump() + " is not an earlier stage of the pipeline");
-        chain.push_back(stage_name.get<std::string>());
-      }
-      std::vector<std::string> case_folder_names;
-      for (std::size_t c = 0; c < sets.size(); ++c) {
-        const std::string case_where = where + (options.contains("cases") ? "/cases/" + std::to_string(c) : "/values/" + std::to_string(c));
-        std::map<std::string, json> case_options;
-        for (const auto& stage_name : chain) case_options[stage_name] = raw_options.at(stage_name);
-        for (const auto& [target, value] : sets[c].items()) {
-          const auto dot = target.find('.');
-          const std::string stage_name = target.substr(0, dot);
-          if (dot == std::string::npos || !case_options.count(stage_name))
-            throw ConfigError(case_where + ": '" + target + "' must be stage.key with the stage one of the sweep's stages");
-          at_path(case_options[stage_name], target.substr(dot + 1), case_where + ": '" + target + "'") = value;
-        }
-        bool unchanged = true;
-        for (const auto& stage_name : chain) unchanged = unchanged && case_options.at(stage_name) == raw_options.at(stage_name);
-        sweep.same_as_pipeline.push_back(unchanged);
-        // Labels become folder names: keep them to safe characters. Two cases of one folder
-        // would overwrite each other's results.
-        std::string folder_name = sweep.labels[c];
-        for (char& ch : folder_name)
-          if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '-' && ch != '_' && ch != '=') ch = '_';
-        for (std::size_t earlier = 0; earlier < c; ++earlier) {
-          if (sweep.labels[earlier] == sweep.labels[c])
-            throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' is the same as case " + std::to_string(earlier) + "'s");
-          if (case_folder_names[earlier] == folder_name)
-            throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' makes the same folder name, '" + folder_name +
-                              "', as case " + std::to_string(earlier) + "'s ('" + sweep.labels[earlier] + "')");
-        }
-        case_folder_names.push_back(folder_name);
-        std::map<std::string, std::string> case_folders = folders;
-        std::vector<PlannedStage> stages;
-        for (const auto& stage_name : chain) {
-          const fs::path stage_folder = folder / folder_name / stage_name;
-          stages.push_back(plan_stage(registry, stage_name, types.at(stage_name), case_options.at(stage_name), stage_folder, case_folders,
-                                      case_where + " (stage " + stage_name + ")", run_folder));
-          case_folders[stage_name] = stage_folder.lexically_normal().string();
-        }
-        sweep.cases.push_back(std::move(stages));
-      }
-      plan.steps.emplace_back(std::move(sweep));
+      plan.steps.emplace_back(plan_sweep(registry, name, entry.at("options"), folder, folders, raw_options, types, where, run_folder));
     }
     folders[name] = folder.lexically_normal().string();
     raw_options[name] = entry.at("options");

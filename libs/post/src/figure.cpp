@@ -236,71 +236,34 @@ std::vector<double> hillshade(const io::GridGeometry& grid, const std::vector<do
   return shade;
 }
 
-void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px) {
-  if (map.elevation.size() != map.terrain_grid.cell_count() || map.thickness.size() != map.thickness_grid.cell_count())
-    throw std::invalid_argument("deposit map: one value per cell");
-  const io::GridGeometry& area = map.terrain_grid;
-  const double extent_x = area.columns * area.cell_width, extent_y = area.rows * area.cell_height;
-  const double left = 100, right = 230, top = 64, bottom = 96;
-  double map_width = width_px - left - right;
-  double map_height = map_width * extent_y / extent_x;
-  if (map_height > 1.3 * width_px) {  // a tall area: keep the picture from growing without bound
-    map_height = 1.3 * width_px;
-    map_width = map_height * extent_x / extent_y;
-  }
-  const int height_px = static_cast<int>(std::ceil(top + map_height + bottom));
-  const MapFrame frame{left, top, map_width / extent_x, area.origin_x, area.origin_y};
+namespace {
 
-  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_px, height_px));
-  ContextPtr context(cairo_create(surface.get()));
-  cairo_t* cr = context.get();
-  cairo_set_source_rgb(cr, 1, 1, 1);
-  cairo_paint(cr);
+/// The map's layout in pixels: the frame's corner and size.
+struct MapLayout {
+  double left = 100, right = 230, top = 64, bottom = 96;
+  double map_width = 0, map_height = 0;
+};
 
-  // Map body, clipped to the frame.
-  cairo_save(cr);
-  cairo_rectangle(cr, left, top, map_width, map_height);
-  cairo_clip(cr);
-  cairo_set_source_rgb(cr, 0.93, 0.93, 0.93);
-  cairo_paint(cr);
-  const std::vector<double> shade = hillshade(area, map.elevation);
-  paint_grid(
-      cr, frame, area, shade,
-      [](double s) {
-        if (!std::isfinite(s)) return std::uint32_t{0};
-        const double grey = 0.35 + 0.6 * s;
-        return pack({grey, grey, grey}, 1.0);
-      },
-      CAIRO_FILTER_BILINEAR);
-  double thickest = map.threshold_m;
-  for (const double t : map.thickness)
-    if (std::isfinite(t)) thickest = std::max(thickest, t);
-  const double range = std::max(thickest - map.threshold_m, 1e-9);
-  paint_grid(
-      cr, frame, map.thickness_grid, map.thickness,
-      [&](double t) {
-        if (!(t >= map.threshold_m)) return std::uint32_t{0};
-        return pack(viridis((t - map.threshold_m) / range), 0.85);
-      },
-      CAIRO_FILTER_NEAREST);
-  // Elevation contours, drawn cell by cell (marching squares on the cell centres).
+/// Elevation contours at `lines` nice levels, drawn cell by cell (marching squares on the cell
+/// centres); returns the contour interval [m] (0 for none).
+double draw_contours(cairo_t* cr, const MapFrame& frame, const io::GridGeometry& area, const std::vector<double>& elevation, int lines) {
   double contour_step = 0.0;
-  if (map.contour_lines > 0) {
+  if (lines > 0) {
     double low = INFINITY, high = -INFINITY;
-    for (const double z : map.elevation)
+    for (const double z : elevation)
       if (std::isfinite(z)) {
         low = std::min(low, z);
         high = std::max(high, z);
       }
-    const std::vector<double> levels = std::isfinite(low) ? nice_ticks(low, high, map.contour_lines) : std::vector<double>{};
+    const std::vector<double> levels = std::isfinite(low) ? nice_ticks(low, high, lines) : std::vector<double>{};
     if (levels.size() > 1) contour_step = levels[1] - levels[0];
     cairo_set_source_rgba(cr, 0.25, 0.2, 0.1, 0.45);
     cairo_set_line_width(cr, 0.8);
     for (int row = 0; row + 1 < area.rows; ++row)
       for (int column = 0; column + 1 < area.columns; ++column) {
         // Corners counter-clockwise from the north-west centre.
-        const std::array<double, 4> z{map.elevation[area.index(column, row)], map.elevation[area.index(column + 1, row)],
-                                      map.elevation[area.index(column + 1, row + 1)], map.elevation[area.index(column, row + 1)]};
+        const std::array<double, 4> z{elevation[area.index(column, row)], elevation[area.index(column + 1, row)],
+                                      elevation[area.index(column + 1, row + 1)], elevation[area.index(column, row + 1)]};
         if (!std::isfinite(z[0]) || !std::isfinite(z[1]) || !std::isfinite(z[2]) || !std::isfinite(z[3])) continue;
         const std::array<double, 4> cx{area.centre_x(column), area.centre_x(column + 1), area.centre_x(column + 1), area.centre_x(column)};
         const std::array<double, 4> cy{area.centre_y(row), area.centre_y(row), area.centre_y(row + 1), area.centre_y(row + 1)};
@@ -324,18 +287,12 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
       }
     cairo_stroke(cr);
   }
-  trace_rings(cr, frame, map.source_outline);
-  use(cr, source_style);
-  cairo_stroke(cr);
-  trace_rings(cr, frame, map.surveyed_outline);
-  use(cr, surveyed_style);
-  cairo_stroke(cr);
-  trace_rings(cr, frame, map.simulated_outline);
-  use(cr, simulated_style);
-  cairo_stroke(cr);
-  cairo_set_dash(cr, nullptr, 0, 0);
+  return contour_step;
+}
 
-  // Scale bar (lower left): four alternating segments on a white panel.
+/// Scale bar (lower left): four alternating segments on a white panel.
+void draw_scale_bar(cairo_t* cr, const MapFrame& frame, const MapLayout& layout, double extent_x) {
+  const double left = layout.left, top = layout.top, map_height = layout.map_height;
   const double bar_metres = round_length(0.25 * extent_x);
   const double bar_px = bar_metres * frame.scale, bar_x = left + 18, bar_y = top + map_height - 26;
   cairo_set_source_rgba(cr, 1, 1, 1, 0.8);
@@ -355,7 +312,11 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   text(cr, bar_x, bar_y - 6, "0", 13, Align::centre);
   text(cr, bar_x + bar_px, bar_y - 6, length_label(bar_metres), 13, Align::centre);
 
-  // North arrow (upper right): grid north of the map's CRS.
+}
+
+/// North arrow (upper right): grid north of the map's CRS.
+void draw_north_arrow(cairo_t* cr, const MapLayout& layout) {
+  const double left = layout.left, top = layout.top, map_width = layout.map_width;
   const double arrow_x = left + map_width - 34, arrow_y = top + 22;
   cairo_set_source_rgba(cr, 1, 1, 1, 0.8);
   cairo_new_path(cr);
@@ -369,9 +330,13 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   cairo_close_path(cr);
   cairo_fill(cr);
   text(cr, arrow_x, arrow_y + 3, "N", 14, Align::centre, true);
-  cairo_restore(cr);
+}
 
-  // Frame, coordinate ticks, title and CRS.
+/// The frame, its coordinate ticks, the axis names, the title and the CRS.
+void draw_frame_and_ticks(cairo_t* cr, const MapFrame& frame, const MapLayout& layout, const DepositMap& map) {
+  const double left = layout.left, top = layout.top, map_width = layout.map_width, map_height = layout.map_height;
+  const io::GridGeometry& area = map.terrain_grid;
+  const double extent_x = area.columns * area.cell_width, extent_y = area.rows * area.cell_height;
   cairo_set_source_rgb(cr, 0, 0, 0);
   cairo_set_line_width(cr, 1.2);
   cairo_rectangle(cr, left, top, map_width, map_height);
@@ -399,7 +364,12 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   text(cr, left, top + map_height + 70, map.crs_name, 12);
   text(cr, left, 36, map.title, 19, Align::left, true);
 
-  // Colour bar and legend (right).
+}
+
+/// The thickness colour bar from the threshold to `thickest`, and the legend of the lines.
+void draw_colour_bar_and_legend(cairo_t* cr, const MapLayout& layout, const DepositMap& map, double thickest, double contour_step) {
+  const double left = layout.left, top = layout.top, map_width = layout.map_width, map_height = layout.map_height;
+  const double range = std::max(thickest - map.threshold_m, 1e-9);
   const double bar_left = left + map_width + 30, bar_top = top + 30, bar_height = std::min(300.0, 0.55 * map_height), bar_width = 22;
   text(cr, bar_left, top + 14, "deposit thickness [m]", 13, Align::left, true);
   for (int k = 0; k < 200; ++k) {
@@ -442,16 +412,97 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
     std::snprintf(note, sizeof note, "contours every %g m", contour_step);
     legend_line({{0.25, 0.2, 0.1}, 0.8, {}}, note);
   }
+}
+
+}  // namespace
+
+void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px) {
+  if (map.elevation.size() != map.terrain_grid.cell_count() || map.thickness.size() != map.thickness_grid.cell_count())
+    throw std::invalid_argument("deposit map: one value per cell");
+  const io::GridGeometry& area = map.terrain_grid;
+  const double extent_x = area.columns * area.cell_width, extent_y = area.rows * area.cell_height;
+  MapLayout layout;
+  const double left = layout.left, top = layout.top, bottom = layout.bottom;
+  double& map_width = layout.map_width;
+  double& map_height = layout.map_height;
+  map_width = width_px - left - layout.right;
+  map_height = map_width * extent_y / extent_x;
+  if (map_height > 1.3 * width_px) {  // a tall area: keep the picture from growing without bound
+    map_height = 1.3 * width_px;
+    map_width = map_height * extent_x / extent_y;
+  }
+  const int height_px = static_cast<int>(std::ceil(top + map_height + bottom));
+  const MapFrame frame{left, top, map_width / extent_x, area.origin_x, area.origin_y};
+
+  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_px, height_px));
+  ContextPtr context(cairo_create(surface.get()));
+  cairo_t* cr = context.get();
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+
+  // Map body, clipped to the frame.
+  cairo_save(cr);
+  cairo_rectangle(cr, left, top, map_width, map_height);
+  cairo_clip(cr);
+  cairo_set_source_rgb(cr, 0.93, 0.93, 0.93);
+  cairo_paint(cr);
+  const std::vector<double> shade = hillshade(area, map.elevation);
+  paint_grid(
+      cr, frame, area, shade,
+      [](double s) {
+        if (!std::isfinite(s)) return std::uint32_t{0};
+        const double grey = 0.35 + 0.6 * s;
+        return pack({grey, grey, grey}, 1.0);
+      },
+      CAIRO_FILTER_BILINEAR);
+  double thickest = map.threshold_m;
+  for (const double t : map.thickness)
+    if (std::isfinite(t)) thickest = std::max(thickest, t);
+  const double range = std::max(thickest - map.threshold_m, 1e-9);
+  paint_grid(
+      cr, frame, map.thickness_grid, map.thickness,
+      [&](double t) {
+        if (!(t >= map.threshold_m)) return std::uint32_t{0};
+        return pack(viridis((t - map.threshold_m) / range), 0.85);
+      },
+      CAIRO_FILTER_NEAREST);
+  const double contour_step = draw_contours(cr, frame, area, map.elevation, map.contour_lines);
+  trace_rings(cr, frame, map.source_outline);
+  use(cr, source_style);
+  cairo_stroke(cr);
+  trace_rings(cr, frame, map.surveyed_outline);
+  use(cr, surveyed_style);
+  cairo_stroke(cr);
+  trace_rings(cr, frame, map.simulated_outline);
+  use(cr, simulated_style);
+  cairo_stroke(cr);
+  cairo_set_dash(cr, nullptr, 0, 0);
+
+  draw_scale_bar(cr, frame, layout, extent_x);
+  draw_north_arrow(cr, layout);
+  cairo_restore(cr);
+
+  draw_frame_and_ticks(cr, frame, layout, map);
+  draw_colour_bar_and_legend(cr, layout, map, thickest, contour_step);
   check_status(cr, path);
   write_png(surface.get(), path);
 }
 
 namespace {
 
-/// Draws `plot`; with `log_labels` its y values are already log10 of the data, the y ticks
-/// fall on whole decades and read as powers of ten.
-void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int width_px, int height_px, bool log_labels) {
+/// The plot's axes: the data ranges, padded, and where they fall in pixels.
+struct PlotAxes {
   double x_low = INFINITY, x_high = -INFINITY, y_low = INFINITY, y_high = -INFINITY;
+  double left = 100, right = 30, top = 56, bottom = 70;
+  double w = 0, h = 0;  ///< the axes' width and height [px]
+  double px(double x) const { return left + (x - x_low) / (x_high - x_low) * w; }
+  double py(double y) const { return top + (y_high - y) / (y_high - y_low) * h; }
+};
+
+/// The ranges of every finite point of `plot`, widened where flat and padded.
+PlotAxes plot_axes(const LinePlot& plot, int width_px, int height_px) {
+  PlotAxes axes;
+  double &x_low = axes.x_low, &x_high = axes.x_high, &y_low = axes.y_low, &y_high = axes.y_high;
   for (const auto& s : plot.series) {
     if (s.x.size() != s.y.size()) throw std::invalid_argument("line plot: series '" + s.label + "' has unequal x and y");
     for (std::size_t k = 0; k < s.x.size(); ++k)
@@ -482,17 +533,18 @@ void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int
   x_low -= x_pad;
   x_high += x_pad;
 
-  const double left = 100, right = 30, top = 56, bottom = 70;
-  const double w = width_px - left - right, h = height_px - top - bottom;
-  const auto px = [&](double x) { return left + (x - x_low) / (x_high - x_low) * w; };
-  const auto py = [&](double y) { return top + (y_high - y) / (y_high - y_low) * h; };
+  axes.w = width_px - axes.left - axes.right;
+  axes.h = height_px - axes.top - axes.bottom;
+  return axes;
+}
 
-  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_px, height_px));
-  ContextPtr context(cairo_create(surface.get()));
-  cairo_t* cr = context.get();
-  cairo_set_source_rgb(cr, 1, 1, 1);
-  cairo_paint(cr);
-
+/// Grid lines with their tick labels (powers of ten with `log_labels`), the frame, the axis
+/// names and the title.
+void draw_plot_axes(cairo_t* cr, const PlotAxes& axes, const LinePlot& plot, bool log_labels, int height_px) {
+  const double x_low = axes.x_low, x_high = axes.x_high, y_low = axes.y_low, y_high = axes.y_high;
+  const double left = axes.left, top = axes.top, w = axes.w, h = axes.h;
+  const auto px = [&](double x) { return axes.px(x); };
+  const auto py = [&](double y) { return axes.py(y); };
   const std::vector<double> x_ticks = nice_ticks(x_low, x_high, 6);
   std::vector<double> y_ticks;
   TickLabels y_labels;
@@ -534,6 +586,13 @@ void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int
   text(cr, 24, top + h / 2, plot.y_label + y_labels.factor, 14, Align::centre, false, -std::numbers::pi / 2);
   text(cr, left, 34, plot.title, 18, Align::left, true);
 
+}
+
+/// The series as lines and markers, and the notes, clipped to the axes.
+void draw_plot_series(cairo_t* cr, const PlotAxes& axes, const LinePlot& plot) {
+  const double left = axes.left, top = axes.top, w = axes.w, h = axes.h;
+  const auto px = [&](double x) { return axes.px(x); };
+  const auto py = [&](double y) { return axes.py(y); };
   cairo_save(cr);
   cairo_rectangle(cr, left, top, w, h);
   cairo_clip(cr);
@@ -576,7 +635,13 @@ void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int
     text(cr, px(note.x) + (right_half ? -10 : 10), py(note.y) + 16, note.text, 13, right_half ? Align::right : Align::left);
   }
   cairo_restore(cr);
-  // Legend for the named series, in the corner of the axes that covers the fewest points.
+}
+
+/// The legend for the named series, in the corner of the axes that covers the fewest points.
+void draw_plot_legend(cairo_t* cr, const PlotAxes& axes, const LinePlot& plot) {
+  const double left = axes.left, top = axes.top, w = axes.w, h = axes.h;
+  const auto px = [&](double x) { return axes.px(x); };
+  const auto py = [&](double y) { return axes.py(y); };
   std::size_t named = 0;
   for (const auto& s : plot.series) named += s.label.empty() ? 0 : 1;
   const double legend_width = 270, legend_height = 22.0 * named + 8;
@@ -619,6 +684,20 @@ void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int
     text(cr, legend_left + 50, legend_y, plot.series[n].label, 13);
     legend_y += 22;
   }
+}
+
+/// Draws `plot`; with `log_labels` its y values are already log10 of the data, the y ticks
+/// fall on whole decades and read as powers of ten.
+void draw_line_plot(const std::filesystem::path& path, const LinePlot& plot, int width_px, int height_px, bool log_labels) {
+  const PlotAxes axes = plot_axes(plot, width_px, height_px);
+  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_px, height_px));
+  ContextPtr context(cairo_create(surface.get()));
+  cairo_t* cr = context.get();
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  draw_plot_axes(cr, axes, plot, log_labels, height_px);
+  draw_plot_series(cr, axes, plot);
+  draw_plot_legend(cr, axes, plot);
   check_status(cr, path);
   write_png(surface.get(), path);
 }
