@@ -96,7 +96,8 @@ int main(int argc, char** argv) {
     spacing.precision(10);
     spacing << dx;
     const runout::bench::ProcessRun run = runout::bench::run_process({RUNOUT_BINARY, "fill", "--terrain", (work / "terrain.h5").string(), "--thickness",
-                                        (work / "thickness.tif").string(), "--dx-m", spacing.str(), "--write-vtk",
+                                        (work / "thickness.tif").string(), "--dx-m", spacing.str(),
+                                        "--materials", R"([{"id": 0, "model": "liang2017_dilatancy"}])", "--write-vtk",
                                         vtk ? "true" : "false", "-o", output.string()},
                                        work / (name + ".log"));
     if (run.exit_code != 0) {

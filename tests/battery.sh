@@ -44,12 +44,12 @@ expect() {
 # Inputs that work, at the coarsest (the site at 50 m, particles at 50 m).
 "$runout" site --cell-size-m 50 -o site > /dev/null 2>&1 || { echo "setup: site failed"; exit 1; }
 "$runout" terrain --dem site/bedrock.tif --tolerance-m 2 -o terrain > /dev/null 2>&1 || { echo "setup: terrain failed"; exit 1; }
-"$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 50 --m0 0.57 -o fill > /dev/null 2>&1 ||
+table="[$(cat "$materials")]"
+"$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 50 --materials "$table" -o fill > /dev/null 2>&1 ||
   { echo "setup: fill failed"; exit 1; }
 "$runout" terrain --dem site/bedrock.tif --tolerance-m 2 --target-epsg 32650 -o terrain_utm50 > /dev/null 2>&1 ||
   { echo "setup: terrain in UTM 50N failed"; exit 1; }
-printf '{"particles": "fill/particles.h5", "terrain": "terrain/terrain.h5", "materials": [%s], "end_time_s": 1.0}\n' \
-  "$(cat "$materials")" > simulate.json
+printf '{"particles": "fill/particles.h5", "terrain": "terrain/terrain.h5", "end_time_s": 1.0}\n' > simulate.json
 sed 's|terrain/terrain.h5|terrain_utm50/terrain.h5|' simulate.json > simulate_other_terrain.json
 
 # Rasters that are not what they claim.
@@ -65,7 +65,7 @@ expect 2 "EPSG:4326 'WGS 84' is in degrees" out -- "$runout" terrain --dem site/
 expect 2 "particles 'fill/particles.h5'" out -- "$runout" simulate -c simulate_other_terrain.json -o out
 # Absurd numbers.
 expect 2 "wider than the source's plan extent" out -- "$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif \
-  --dx-m 1e308 --m0 0.57 -o out
+  --dx-m 1e308 --materials "$table" -o out
 expect 2 "/end_time_s: 1e+308 s" out -- "$runout" simulate -c simulate.json --set end_time_s=1e308 -o out
 expect 2 "more than 1e+09 can finish" out -- "$runout" simulate -c simulate.json --set cfl=1e-300 -o out
 expect 2 "'1e999' is not a finite number" out -- "$runout" simulate -c simulate.json --set end_time_s=1e999 -o out
@@ -96,7 +96,7 @@ expect 2 "nested deeper than" run -- "$runout" pipeline validate labels.json --s
 
 # A GeoJSON in degrees (no crs member) holding UTM numbers.
 sed -e '/"crs"/d' site/deposit_outline_reconstructed.geojson > no_crs.geojson
-expect 2 "no_crs.geojson" out -- "$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 50 --m0 0.57 \
+expect 2 "no_crs.geojson" out -- "$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 50 --materials "$table" \
   --source-polygon no_crs.geojson -o out
 
 # A full disk, as a file-size limit of 8 kB (every write beyond it fails with EFBIG).

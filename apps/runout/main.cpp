@@ -82,6 +82,8 @@ nlohmann::json build_config(const StageCommand& command, std::string& source) {
       throw runout::ConfigError("--set '" + assignment + "': expected key=value");
     const std::string key = assignment.substr(0, equals);
     const auto* spec = options.find(key);
+    if (const std::string* replacement = spec == nullptr ? options.retirement(key) : nullptr)
+      throw runout::ConfigError("--set: '" + key + "' is no longer an option of " + command.stage->name() + ": " + *replacement);
     if (spec == nullptr) throw runout::ConfigError("--set: unknown option '" + key + "' for " + command.stage->name());
     config[key] = options.parse_text(*spec, assignment.substr(equals + 1));
   }

@@ -6,4 +6,4 @@ add_library(runout_fill
   src/height_field.cpp)
 add_library(runout::fill ALIAS runout_fill)
 target_include_directories(runout_fill PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(runout_fill PUBLIC runout::core runout::io PRIVATE runout::terrain runout_warnings)
+target_link_libraries(runout_fill PUBLIC runout::core runout::io PRIVATE runout::terrain runout::material runout_warnings)

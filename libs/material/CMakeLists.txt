@@ -1,6 +1,7 @@
 # Constitutive models, point-level: no SPH, no files, no third-party geometry; Eigen only.
 add_library(runout_material
   src/constitutive_model.cpp
+  src/material_table.cpp
   src/dilatancy_model.cpp
   src/drucker_prager.cpp
   src/linear_elastic.cpp

@@ -80,7 +80,8 @@ TEST(RunoutApp, DryRunChecksTheWholeConfigurationAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
   expect_input_error({"terrain", "--dry-run", "--dem", missing, "--refine-tolerance-m", "1", "-o", out.string()},
                      {"/refine_tolerance_m", "given without a refine polygon"}, out);
-  expect_input_error({"fill", "--dry-run", "--terrain", missing, "--depth-m", "5", "-o", out.string()},
+  expect_input_error({"fill", "--dry-run", "--terrain", missing, "--depth-m", "5", "--materials", R"([{"id": 0, "model": "liang2017_dilatancy"}])",
+                      "-o", out.string()},
                      {"/source_polygon", "required with depth_m"}, out);
   expect_input_error({"site", "--dry-run", "--cell-size-m", "7", "-o", out.string()}, {"/cell_size_m", "does not divide"}, out);
   expect_input_error({"simulate", "--dry-run", "--particles", missing, "--end-time-s", "1", "--set",

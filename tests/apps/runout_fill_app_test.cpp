@@ -41,10 +41,13 @@ Scene scene(const std::string& name) {
   return s;
 }
 
+/// The paper's landfill material with Table 1's values (the dilatancy model's defaults).
+const char* const kTable1 = R"([{"id": 0, "model": "liang2017_dilatancy"}])";
+
 TEST(RunoutFillApp, FillsALayerAndWritesEverything) {
   const auto s = scene("fill_app_good");
   const auto result = run_runout({"fill", "--terrain", s.terrain.string(), "--thickness", s.thickness.string(), "--dx-m", "2",
-                                  "-o", (s.folder / "out").string()});
+                                  "--materials", kTable1, "-o", (s.folder / "out").string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = nlohmann::json::parse(std::ifstream(s.folder / "out" / "fill.json"));
   for (const auto& file : summary["files"]) EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
@@ -56,7 +59,7 @@ TEST(RunoutFillApp, FillsALayerAndWritesEverything) {
 TEST(RunoutFillApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   const auto s = scene("fill_app_bad");
   const auto out = s.folder / "out";
-  const std::vector<std::string> terrain = {"fill", "--terrain", s.terrain.string()};
+  const std::vector<std::string> terrain = {"fill", "--terrain", s.terrain.string(), "--materials", kTable1};
   const auto with = [&](std::vector<std::string> extra) {
     std::vector<std::string> arguments = terrain;
     arguments.insert(arguments.end(), extra.begin(), extra.end());
@@ -98,11 +101,21 @@ TEST(RunoutFillApp, BadInputsGiveOneLineErrorsAndNoOutput) {
       << R"({"type":"FeatureCollection","features":[{"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[[[600000,4000000],[600100,4000000],[600100,4000100],[600000,4000000]]]}}]})";
   expect_input_error(with({"--source-polygon", (s.folder / "no_crs.geojson").string(), "--depth-m", "5"}),
                      {"no_crs.geojson", "in degrees", "no longitude and latitude", "declare the file's CRS"}, out);
-  expect_input_error(with({"--thickness", s.thickness.string(), "--m0", "1.2"}), {"/m0", "must be > 0 and < 1"}, out);
-  expect_input_error(with({"--thickness", s.thickness.string(), "--m0", "0"}), {"/m0", "must be > 0 and < 1"}, out);
+  expect_input_error({"fill", "--terrain", s.terrain.string(), "--thickness", s.thickness.string(), "--materials",
+                      R"([{"id": 0, "model": "liang2017_dilatancy", "parameters": {"initial_solid_fraction": 1.2}}])", "-o", out.string()},
+                     {"/materials/0", "initial_solid_fraction"}, out);
+  expect_input_error({"fill", "--terrain", s.terrain.string(), "--thickness", s.thickness.string(), "--materials",
+                      R"([{"id": 1, "model": "liang2017_dilatancy"}])", "-o", out.string()},
+                     {"/materials", "needs material id 0"}, out);
+  // The options the material table replaced name their new home.
+  expect_input_error(with({"--thickness", s.thickness.string(), "--set", "m0=0.6"}),
+                     {"'m0' is no longer an option of fill", "initial_solid_fraction"}, out);
+  expect_input_error(with({"--thickness", s.thickness.string(), "--set", "friction_angle_deg=35"}),
+                     {"'friction_angle_deg' is no longer an option of fill", "friction_angle_deg in /materials"}, out);
   expect_input_error(with({"--thickness", s.thickness.string(), "--depth-m", "5"}), {"exactly one of"}, out);
   expect_input_error(with({}), {"exactly one of"}, out);
-  expect_input_error({"fill", "--terrain", (s.folder / "missing.h5").string(), "--thickness", s.thickness.string(), "-o", out.string()},
+  expect_input_error({"fill", "--terrain", (s.folder / "missing.h5").string(), "--thickness", s.thickness.string(), "--materials", kTable1,
+                      "-o", out.string()},
                      {"missing.h5", "file not found"}, out);
 }
 

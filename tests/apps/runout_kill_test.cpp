@@ -39,14 +39,14 @@ TEST(RunoutKill, KilledRunsOverTerrainResumeBitForBit) {
   };
   ASSERT_TRUE(run({"site", "--cell-size-m", "25", "-o", (folder / "site").string()}));
   ASSERT_TRUE(run({"terrain", "--dem", (folder / "site" / "bedrock.tif").string(), "--tolerance-m", "2", "-o", (folder / "terrain").string()}));
-  ASSERT_TRUE(run({"fill", "--terrain", (folder / "terrain" / "terrain.h5").string(), "--thickness",
-                   (folder / "site" / "fill_thickness.tif").string(), "--dx-m", "30", "--m0", "0.57", "-o", (folder / "fill").string()}));
   const json material = json::parse(std::ifstream(runout::test::source_path("data/materials/shenzhen_landfill.json")));
+  ASSERT_TRUE(run({"fill", "--terrain", (folder / "terrain" / "terrain.h5").string(), "--thickness",
+                   (folder / "site" / "fill_thickness.tif").string(), "--dx-m", "30", "--materials", json::array({material}).dump(), "-o",
+                   (folder / "fill").string()}));
   const auto config = [&](const std::string& output) {
     const json scene = {{"particles", (folder / "fill" / "particles.h5").string()},
                         {"terrain", (folder / "terrain" / "terrain.h5").string()},
                         {"output", (folder / output).string()},
-                        {"materials", {material}},
                         {"basal_friction_deg", 30.0},
                         {"basal_friction_weakened_deg", 25.0},
                         {"weakening_speed_m_s", 1.0},

@@ -67,13 +67,16 @@ json small_pipeline(const fs::path& folder) {
             {{"name", "terrain"}, {"stage", "terrain"}, {"options", {{"dem", "{site}/bedrock.tif"}, {"tolerance_m", 2.0}}}},
             {{"name", "fill"},
              {"stage", "fill"},
-             {"options", {{"terrain", "{terrain}/terrain.h5"}, {"thickness", "{site}/fill_thickness.tif"}, {"dx_m", 50}, {"m0", 0.57}}}},
+             {"options",
+              {{"terrain", "{terrain}/terrain.h5"},
+               {"thickness", "{site}/fill_thickness.tif"},
+               {"dx_m", 50},
+               {"materials", {{{"$include", material}, {"$patch", {{"parameters", {{"water_bulk_modulus_pa", 2.15e7}}}}}}}}}}},
             {{"name", "simulate"},
              {"stage", "simulate"},
              {"options",
               {{"particles", "{fill}/particles.h5"},
                {"terrain", "{terrain}/terrain.h5"},
-               {"materials", {{{"$include", material}, {"$patch", {{"parameters", {{"water_bulk_modulus_pa", 2.15e7}}}}}}}},
                {"basal_friction_deg", 30.0},
                {"end_time_s", 1.0},
                {"relaxation_time_s", 0.0}}}},
@@ -87,9 +90,10 @@ json small_pipeline(const fs::path& folder) {
              {"stage", "sweep"},
              {"options",
               {{"stages", {"fill", "simulate", "post"}},
-               {"parameter", "fill.m0"},
+               {"parameter", "fill.materials.0.parameters.initial_solid_fraction"},
+               {"label", "m0"},
                {"values", {0.57, 0.6}},
-               {"reference", "fill.m0=0.57"},
+               {"reference", "m0=0.57"},
                {"published", {{"label", "Liang et al. (2017)"}, {"values", {0.57, 0.64}}, {"L_M_m", {960.0, nullptr}}}}}}}}}};
 }
 
@@ -118,7 +122,7 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
   ASSERT_EQ(first.exit_code, 0) << first.errors;
   for (const char* name : {"pipeline.json", "pipeline.log", "report.md", "site/site.json", "terrain/terrain.json", "fill/fill.json",
                            "simulate/simulate.json", "post/post.json", "post/deposit_map.png", "sweep/sweep.csv", "sweep/sweep_L_M.png",
-                           "sweep/sweep_peak_kinetic_energy.png", "sweep/fill.m0=0.6/post/post.json"})
+                           "sweep/sweep_peak_kinetic_energy.png", "sweep/m0=0.6/post/post.json"})
     EXPECT_TRUE(fs::exists(folder / "run" / name)) << name;
   for (const auto& [name, status] : statuses(folder / "run")) EXPECT_EQ(status, "ran") << name;
   std::ifstream csv(folder / "run" / "sweep" / "sweep.csv");
@@ -126,8 +130,8 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
   std::getline(csv, header);
   std::getline(csv, row1);
   std::getline(csv, row2);
-  EXPECT_EQ(row1.rfind("fill.m0=0.57,0.57,", 0), 0u) << row1;
-  EXPECT_EQ(row2.rfind("fill.m0=0.6,0.6,", 0), 0u) << row2;
+  EXPECT_EQ(row1.rfind("m0=0.57,0.57,", 0), 0u) << row1;
+  EXPECT_EQ(row2.rfind("m0=0.6,0.6,", 0), 0u) << row2;
   EXPECT_FALSE(std::getline(csv, extra));
   // Against the reference case: itself has no error and the same deposit.
   const auto sweep = json::parse(std::ifstream(folder / "run" / "sweep" / "sweep.json"));
@@ -136,12 +140,12 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
   EXPECT_TRUE(sweep["rows"][1]["deposit_iou_with_reference"].is_number());
   EXPECT_TRUE(fs::exists(folder / "run" / "sweep" / "sweep_speed_error.png"));
   // The case m0 = 0.57 is the pipeline's own chain: its figures are those stages', not a second run.
-  EXPECT_FALSE(fs::exists(folder / "run" / "sweep" / "fill.m0=0.57")) << "the base case must not be simulated twice";
+  EXPECT_FALSE(fs::exists(folder / "run" / "sweep" / "m0=0.57")) << "the base case must not be simulated twice";
   const auto post = json::parse(std::ifstream(folder / "run" / "post" / "post.json"));
   EXPECT_EQ(sweep["rows"][0]["L_M"], post["figures"]["L_M_m"]);
   std::ifstream log_file(folder / "run" / "pipeline.log");
   const std::string log((std::istreambuf_iterator<char>(log_file)), std::istreambuf_iterator<char>());
-  EXPECT_NE(log.find("fill.m0=0.57]: the pipeline's own stages, not run again"), std::string::npos) << log;
+  EXPECT_NE(log.find("m0=0.57]: the pipeline's own stages, not run again"), std::string::npos) << log;
   std::ifstream report_file(folder / "run" / "report.md");
   const std::string report((std::istreambuf_iterator<char>(report_file)), std::istreambuf_iterator<char>());
   EXPECT_NE(report.find("![deposit_map.png](post/deposit_map.png)"), std::string::npos);
@@ -163,7 +167,7 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
       EXPECT_EQ(status, "reused") << name;
     }
   // An override of the fill reruns the fill and what reads it, not the site or the terrain.
-  const auto third = runout::test::run_runout({"pipeline", "run", file.string(), "--set", "fill.m0=0.6"});
+  const auto third = runout::test::run_runout({"pipeline", "run", file.string(), "--set", "fill.materials.0.parameters.initial_solid_fraction=0.6"});
   ASSERT_EQ(third.exit_code, 0) << third.errors;
   const auto after = statuses(folder / "run");
   EXPECT_EQ(after.at("site"), "reused");
@@ -171,7 +175,12 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
   EXPECT_EQ(after.at("fill"), "ran");
   EXPECT_EQ(after.at("simulate"), "ran");
   EXPECT_EQ(after.at("post"), "ran");
-  EXPECT_EQ(json::parse(std::ifstream(folder / "run" / "pipeline.json"))["stages"][2]["options"]["m0"], 0.6) << "the effective pipeline";
+  EXPECT_EQ(json::parse(std::ifstream(folder / "run" / "pipeline.json"))["stages"][2]["options"]["materials"][0]["parameters"]["initial_solid_fraction"],
+            0.6)
+      << "the effective pipeline";
+  // The retired fill option names the material's parameter that replaced it.
+  runout::test::expect_input_error({"pipeline", "run", file.string(), "--set", "fill.m0=0.6"},
+                                   {"/stages/2/options/m0", "is no longer an option of fill", "initial_solid_fraction"}, folder / "nothing");
 }
 
 // A pipeline killed (SIGKILL) while simulate runs: run again, the finished stages are reused
@@ -311,17 +320,18 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   expect("missing_input", p, {"/stages/2/options/thickness", "missing.tif", "does not exist"});
   p = small_pipeline(folder);
   p["stages"][5]["options"]["values"] = {0.57, "dense"};
-  expect("bad_sweep_value", p, {"/stages/5/options/values/1", "m0"});
+  expect("bad_sweep_value", p, {"/stages/5/options/values/1", "initial_solid_fraction"});
   // Two cases of one folder would overwrite each other's results and give two rows of one name.
   p = small_pipeline(folder);
   p["stages"][5]["options"]["values"] = {0.57, 0.6, 0.60};
-  expect("duplicate_sweep_label", p, {"/stages/5/options/values/2", "fill.m0=0.6", "same"});
+  expect("duplicate_sweep_label", p, {"/stages/5/options/values/2", "m0=0.6", "same"});
   p = small_pipeline(folder);
   p["stages"][5]["options"].erase("parameter");
   p["stages"][5]["options"].erase("values");
   p["stages"][5]["options"].erase("reference");
   p["stages"][5]["options"].erase("published");
-  p["stages"][5]["options"]["cases"] = {{{"label", "dense/1"}, {"set", {{"fill.m0", 0.63}}}}, {{"label", "dense:1"}, {"set", {{"fill.m0", 0.64}}}}};
+  p["stages"][5]["options"].erase("label");
+  p["stages"][5]["options"]["cases"] = {{{"label", "dense/1"}, {"set", {{"fill.materials.0.parameters.initial_solid_fraction", 0.63}}}}, {{"label", "dense:1"}, {"set", {{"fill.materials.0.parameters.initial_solid_fraction", 0.64}}}}};
   expect("same_case_folder", p, {"/stages/5/options/cases/1", "dense_1"});
   // Published values to plot beside the sweep: lists as long as their values, numbers or null.
   p = small_pipeline(folder);
@@ -330,14 +340,14 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   p["stages"][5]["options"]["published"]["L_M_m"] = {960.0, "114"};
   expect("published_text", p, {"/stages/5/options/published/L_M_m/1", "finite number"});
   expect("bad_set", small_pipeline(folder), {"--set", "no stage named 'fil'"}, {"--set", "fil.m0=0.6"});
-  // What only simulate knows (options that need each other, a material's parameters) is
-  // checked before the first stage runs too.
+  // What only simulate and fill know (options that need each other, a material's parameters)
+  // is checked before the first stage runs too.
   p = small_pipeline(folder);
   p["stages"][3]["options"]["basal_friction_weakened_deg"] = 25.0;
   expect("needs_weakening_speed", p, {"/stages/3/options/weakening_speed_m_s"});
   p = small_pipeline(folder);
-  p["stages"][3]["options"]["materials"][0]["$patch"]["parameters"]["friction_angle_deg"] = 95.0;
-  expect("bad_material", p, {"/stages/3/options", "friction_angle_deg"});
+  p["stages"][2]["options"]["materials"][0]["$patch"]["parameters"]["friction_angle_deg"] = 95.0;
+  expect("bad_material", p, {"/stages/2/options", "friction_angle_deg"});
   // So are the options of fill, terrain and site that need or exclude each other: a run stops
   // before the site is made, not after the terrain is built.
   p = small_pipeline(folder);

@@ -55,6 +55,10 @@ TEST(RunoutRealDem, AMassReleasedOnLaFrasseSlidesAndComesToRest) {
                      {"thickness", (folder / "dome.tif").string()},
                      {"dx_m", 5.0},
                      {"water_table", "dry"},
+                     {"materials",
+                      {{{"id", 0},
+                        {"model", "drucker_prager"},
+                        {"parameters", {{"young_modulus_pa", 10e6}, {"poisson_ratio", 0.3}, {"density_kg_m3", 1940.5}, {"friction_angle_deg", 30.0}}}}}},
                      {"output", (folder / "fill").string()}};
   run = runout::test::run_runout({"fill", "-c", write_json(folder / "fill.json", fill).string()});
   ASSERT_EQ(run.exit_code, 0) << run.errors;
@@ -64,10 +68,6 @@ TEST(RunoutRealDem, AMassReleasedOnLaFrasseSlidesAndComesToRest) {
       {"particles", (folder / "fill" / "particles.h5").string()},
       {"terrain", (folder / "terrain" / "terrain.h5").string()},
       {"output", (folder / "simulate").string()},
-      {"materials",
-       {{{"id", 0},
-         {"model", "drucker_prager"},
-         {"parameters", {{"young_modulus_pa", 10e6}, {"poisson_ratio", 0.3}, {"density_kg_m3", 1940.5}, {"friction_angle_deg", 30.0}}}}}},
       {"basal_friction_deg", 25.0},
       {"domain_min_m", {850, 1250, 1050}},
       {"domain_max_m", {1250, 1750, 1400}},

@@ -296,14 +296,15 @@ TEST(RunoutSimulateApp, RunsOnATerrainWithoutLeaks) {
   EXPECT_EQ(summary["figures"]["mass_kg"]["start"], summary["figures"]["mass_kg"]["end"]);
 }
 
-// The dilatancy model of Liang et al. (2017) in a scene: m0 comes from the particles, the
-// relaxation runs its drained variant, and the snapshots carry the quantities it derives.
+// The dilatancy model of Liang et al. (2017) in a scene of particles made without the fill stage
+// (no material table in the file, so the scene gives it): the relaxation runs its drained
+// variant, and the snapshots carry the quantities it derives.
 TEST(RunoutSimulateApp, RunsTheDilatancyModelAndWritesItsFields) {
   const auto folder = runout::test::temp_path("simulate_app_dilatancy");
   const double m0 = 0.6, density = 2650.0 * m0 + 1000.0 * (1.0 - m0);  // Eq. 11
   write_column(folder / "particles.h5", 6, 4, 8, 0, density, 1000.0);
   json config = scene_config(folder / "particles.h5", folder / "out", 0.004);
-  config["materials"] = {{{"id", 0}, {"model", "liang2017_dilatancy"}, {"parameters", json::object()}}};
+  config["materials"] = {{{"id", 0}, {"model", "liang2017_dilatancy"}, {"parameters", {{"initial_solid_fraction", m0}}}}};
   config["relaxation_time_s"] = 0.002;
   const auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
   ASSERT_EQ(result.exit_code, 0) << result.errors;
@@ -317,12 +318,21 @@ TEST(RunoutSimulateApp, RunsTheDilatancyModelAndWritesItsFields) {
   for (const double u : final_particles.pore_pressure) lowest = std::min(lowest, u);
   EXPECT_LT(lowest, -0.5 * 1000.0 * kGravity * 8 * kDx) << "the pore pressure is carried through";
 
-  // A scene m0 that contradicts the particles' is a configuration error.
+  // The table goes on with the particles: a continuation from final_particles.h5 runs with it,
+  // and a second table for them is refused (one home for each parameter).
+  EXPECT_EQ(json::parse(final_particles.material_table)[0]["parameters"]["initial_solid_fraction"], m0);
+  json continuation = config;
+  continuation["particles"] = (folder / "out" / "final_particles.h5").string();
+  continuation["output"] = (folder / "continued").string();
+  runout::test::expect_input_error({"simulate", "-c", write_config(folder, "again.json", continuation).string()},
+                                   {"/materials", "carry the material table", "give the materials to fill"}, folder / "continued");
+
+  // A material m0 that contradicts the particles' (their density and stress were made for it)
+  // is an input error naming both.
   config["materials"][0]["parameters"]["initial_solid_fraction"] = 0.57;
   config["output"] = (folder / "bad_out").string();
   const auto path = write_config(folder, "bad.json", config);
-  runout::test::expect_input_error({"simulate", "-c", path.string()}, {"/materials/0/parameters/initial_solid_fraction", "0.6"},
-                                   folder / "bad_out");
+  runout::test::expect_input_error({"simulate", "-c", path.string()}, {"carries m0 = 0.600000", "its model has 0.570000"}, folder / "bad_out");
 }
 
 /// A GeoJSON square [x0, x1] x [y0, y1] in UTM 33N (the test terrain's CRS).

@@ -62,7 +62,8 @@ TEST(FillInitialState, SaturatedLayerMatchesTheAnalyticColumn) {
       {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}}, layer.folder / "out");
   const auto& particles = run.particles;
   const double k0 = 1.0 - std::sin(30.0 * std::numbers::pi / 180.0);  // Jaky: 0.5
-  EXPECT_NEAR(run.summary["materials"][0]["mixture_density_kg_m3"].get<double>(), 1940.5, 1e-9);
+  EXPECT_NEAR(run.summary["materials"][0]["density_kg_m3"].get<double>(), 1940.5, 1e-9);
+  EXPECT_NEAR(run.summary["materials"][0]["k0"].get<double>(), k0, 1e-15);
   std::size_t checked = 0;
   for_each_interior(particles, [&](std::size_t i) {
     const double depth = kGround + kThickness - particles.position[i][2];
@@ -154,17 +155,18 @@ TEST(FillInitialState, GivenK0DryAndLoweredWaterTables) {
 
 TEST(FillInitialState, MaterialZonesCarryTheirOwnDensityAndK0) {
   const auto layer = flat_layer("fill_state_zones");
-  // East half (local x > 100): a dense zone, m0 = 0.64 (rho0 = 2650 0.64 + 1000 0.36 = 2056 kg/m^3),
-  // phi = 40 deg (K0 = 1 - sin 40 = 0.3572).
+  // East half (local x > 100): zone 0, material id 1, a dense fill of m0 = 0.64
+  // (rho0 = 2650 0.64 + 1000 0.36 = 2056 kg/m^3) and phi = 40 deg (K0 = 1 - sin 40 = 0.3572).
   std::ofstream(layer.folder / "zones.geojson")
       << R"({"type":"FeatureCollection","crs":{"type":"name","properties":{"name":"EPSG:32633"}},"features":[)"
-      << R"({"type":"Feature","properties":{"m0":0.64,"phi":40},"geometry":{"type":"Polygon","coordinates":[[[500100,4000000],[500300,4000000],[500300,4000200],[500100,4000200],[500100,4000000]]]}}]})";
+      << R"({"type":"Feature","properties":{},"geometry":{"type":"Polygon","coordinates":[[[500100,4000000],[500300,4000000],[500300,4000200],[500100,4000200],[500100,4000000]]]}}]})";
+  nlohmann::json materials = runout::test::table1_materials();
+  materials.push_back({{"id", 1}, {"model", "liang2017_dilatancy"}, {"parameters", {{"initial_solid_fraction", 0.64}, {"friction_angle_deg", 40.0}}}});
   const auto run = runout::test::run_fill({{"terrain", layer.terrain.string()},
                                            {"thickness", layer.thickness.string()},
                                            {"dx_m", 2.0},
                                            {"zones", (layer.folder / "zones.geojson").string()},
-                                           {"zone_m0_field", "m0"},
-                                           {"zone_friction_angle_field", "phi"}},
+                                           {"materials", materials}},
                                           layer.folder / "out");
   const double dense_rho0 = 2650.0 * 0.64 + 1000.0 * 0.36;
   const double dense_k0 = 1.0 - std::sin(40.0 * std::numbers::pi / 180.0);
@@ -182,20 +184,62 @@ TEST(FillInitialState, MaterialZonesCarryTheirOwnDensityAndK0) {
   });
   EXPECT_GT(loose, 1000u);
   EXPECT_GT(dense, 1000u);
-  const auto& materials = run.summary["materials"];
-  ASSERT_EQ(materials.size(), 2u);
-  EXPECT_NEAR(materials[1]["mixture_density_kg_m3"].get<double>(), dense_rho0, 1e-9);
-  EXPECT_EQ(materials[0]["particles"].get<std::size_t>() + materials[1]["particles"].get<std::size_t>(), run.particles.size());
-  // A zone with m0 outside (0, 1) is an input error.
-  std::ofstream(layer.folder / "bad_zones.geojson")
-      << R"({"type":"FeatureCollection","crs":{"type":"name","properties":{"name":"EPSG:32633"}},"features":[)"
-      << R"({"type":"Feature","properties":{"m0":1.3},"geometry":{"type":"Polygon","coordinates":[[[500100,4000000],[500300,4000000],[500300,4000200],[500100,4000000]]]}}]})";
-  EXPECT_THROW(runout::test::run_fill({{"terrain", layer.terrain.string()},
-                                       {"thickness", layer.thickness.string()},
-                                       {"zones", (layer.folder / "bad_zones.geojson").string()},
-                                       {"zone_m0_field", "m0"}},
-                                      layer.folder / "bad"),
-               runout::InputDataError);
+  const auto& summary_materials = run.summary["materials"];
+  ASSERT_EQ(summary_materials.size(), 2u);
+  EXPECT_NEAR(summary_materials[1]["density_kg_m3"].get<double>(), dense_rho0, 1e-9);
+  EXPECT_NEAR(summary_materials[1]["k0"].get<double>(), dense_k0, 1e-15);
+  EXPECT_EQ(summary_materials[0]["particles"].get<std::size_t>() + summary_materials[1]["particles"].get<std::size_t>(), run.particles.size());
+  // The table goes with the particles, for simulate.
+  const auto table = nlohmann::json::parse(run.particles.material_table);
+  ASSERT_EQ(table.size(), 2u);
+  EXPECT_EQ(table[1]["parameters"]["initial_solid_fraction"], 0.64);
+  // A zone whose material id the table lacks is an input error naming it.
+  try {
+    runout::test::run_fill({{"terrain", layer.terrain.string()},
+                            {"thickness", layer.thickness.string()},
+                            {"zones", (layer.folder / "zones.geojson").string()}},
+                           layer.folder / "bad");
+    ADD_FAILURE() << "a zone without its material was accepted";
+  } catch (const runout::InputDataError& e) {
+    EXPECT_NE(std::string(e.what()).find("material id 1, which /materials does not list"), std::string::npos) << e.what();
+  }
+}
+
+// The K0 each model gives when k0 is not set: Jaky's 1 - sin(phi) for Drucker-Prager, the
+// laterally confined elastic layer's nu / (1 - nu) for an elastic solid; the density is the
+// model's (dry here).
+TEST(FillInitialState, EachModelGivesItsOwnK0AndDensity) {
+  const auto layer = flat_layer("fill_state_models");
+  const nlohmann::json dp = {{{"id", 0},
+                              {"model", "drucker_prager"},
+                              {"parameters", {{"young_modulus_pa", 1e7}, {"poisson_ratio", 0.3}, {"density_kg_m3", 2000.0}, {"friction_angle_deg", 35.0}}}}};
+  const nlohmann::json elastic = {{{"id", 0},
+                                   {"model", "linear_elastic"},
+                                   {"parameters", {{"young_modulus_pa", 1e7}, {"poisson_ratio", 0.25}, {"density_kg_m3", 1800.0}}}}};
+  struct Case {
+    std::string name;
+    nlohmann::json materials;
+    double k0, rho0;
+  };
+  for (const Case& c : std::vector<Case>{{"dp", dp, 1.0 - std::sin(35.0 * std::numbers::pi / 180.0), 2000.0}, {"elastic", elastic, 0.25 / 0.75, 1800.0}}) {
+    const std::string& name = c.name;
+    const double k0 = c.k0, rho0 = c.rho0;
+    const auto run = runout::test::run_fill({{"terrain", layer.terrain.string()},
+                                             {"thickness", layer.thickness.string()},
+                                             {"dx_m", 2.0},
+                                             {"water_table", "dry"},
+                                             {"materials", c.materials}},
+                                            layer.folder / name);
+    std::size_t checked = 0;
+    for_each_interior(run.particles, [&](std::size_t i) {
+      const double depth = kGround + kThickness - run.particles.position[i][2];
+      EXPECT_NEAR(run.particles.stress[i][2], -rho0 * kG * depth, 1e-9 * rho0 * kG * depth + 1e-9) << name;
+      EXPECT_NEAR(run.particles.stress[i][0], k0 * run.particles.stress[i][2], 1e-9 * rho0 * kG * depth + 1e-9) << name;
+      EXPECT_EQ(run.particles.initial_solid_fraction[i], 0.0) << name << ": no m0 in the model";
+      ++checked;
+    });
+    EXPECT_GT(checked, 1000u) << name;
+  }
 }
 
 }  // namespace

@@ -32,10 +32,11 @@ TEST(ShenzhenBifurcation, TheDenseFillArrestsAndTheLooseOneRunsOut) {
   pipeline["output"] = (folder / "run").string();
   const std::string material = runout::test::data_path("materials/shenzhen_landfill.json").string();
   for (auto& stage : pipeline["stages"]) {
-    if (stage["name"] == "fill") stage["options"]["m0"] = 0.63;  // the base case is the loose one: run once
-    if (stage["name"] == "simulate")
-      stage["options"]["materials"] = {{{"$include", material},
-                                        {"$patch", {{"parameters", {{"water_bulk_modulus_pa", 2.15e7}, {"grain_bulk_modulus_pa", 2.15e9}}}}}}};
+    // The base case is the loose one (run once); the stiffness of the fluid and grains / 100.
+    if (stage["name"] == "fill")
+      stage["options"]["materials"] = {
+          {{"$include", material},
+           {"$patch", {{"parameters", {{"initial_solid_fraction", 0.63}, {"water_bulk_modulus_pa", 2.15e7}, {"grain_bulk_modulus_pa", 2.15e9}}}}}}};
     if (stage["stage"] == "sweep") {
       stage["options"]["values"] = {0.63, 0.65};
       stage["options"].erase("published");

@@ -45,7 +45,13 @@ struct FillRun {
   ParticleSet particles;
 };
 
+/// The material table of the paper's landfill with Table 1's values (the dilatancy model's
+/// defaults): m0 0.57, rho_s 2650 and rho_w 1000 kg/m^3 (rho0 = 1940.5 kg/m^3), phi 30 deg.
+inline nlohmann::json table1_materials() { return nlohmann::json::array({{{"id", 0}, {"model", "liang2017_dilatancy"}}}); }
+
+/// Runs the fill stage; a configuration without materials gets table1_materials().
 inline FillRun run_fill(nlohmann::json config, const std::filesystem::path& output) {
+  if (!config.contains("materials")) config["materials"] = table1_materials();
   FillRun run{run_stage("fill", std::move(config), output), {}};
   run.particles = io::read_particles_hdf5(output / "particles.h5");
   return run;

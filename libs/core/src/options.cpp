@@ -79,12 +79,22 @@ std::string bound_text(const OptionSpec& spec) {
 
 }  // namespace
 
+void OptionSet::retire(std::string name, std::string replacement) { retired_.emplace_back(std::move(name), std::move(replacement)); }
+
+const std::string* OptionSet::retirement(std::string_view name) const {
+  for (const auto& [retired, replacement] : retired_)
+    if (retired == name) return &replacement;
+  return nullptr;
+}
+
 nlohmann::json OptionSet::validate(const nlohmann::json& config, std::string_view source) const {
   const std::string where = std::string(source) + ": " + owner_;
   if (!config.is_object()) throw ConfigError(where + ": configuration must be a JSON object");
   nlohmann::json result = nlohmann::json::object();
   for (const auto& [key, value] : config.items()) {
     const OptionSpec* spec = find(key);
+    if (const std::string* replacement = spec == nullptr ? retirement(key) : nullptr)
+      throw ConfigError(where + ": /" + key + ": is no longer an option of " + owner_ + ": " + *replacement);
     if (spec == nullptr)
       throw ConfigError(where + ": /" + key + ": unknown option (known: " + known_keys(specs_) + ")");
     if (value.is_null()) continue;  // an explicit null means "not given"

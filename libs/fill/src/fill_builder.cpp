@@ -108,8 +108,8 @@ ParticleSet place_particles(const FillInput& input, const std::vector<Column>& c
   std::vector<double> heights;
   for (const auto& column : columns) {
     const FillMaterial& material = input.materials[column.material];
-    const double rho0 = material.mixture_density();
-    const double k0 = material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad);
+    const double rho0 = material.density;
+    const double k0 = material.k0;
     const double bottom = column.base, top = column.base + column.thickness;
     const double shift = column.raised ? 0.5 * dx : 0.0;
     // Lattice heights z_k = (k + 1/2) dx + shift inside [bottom, top].

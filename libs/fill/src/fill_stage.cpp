@@ -17,6 +17,7 @@
 #include "runout/io/terrain_file.hpp"
 #include "runout/io/vector.hpp"
 #include "runout/io/vtk_writer.hpp"
+#include "runout/material/material_table.hpp"
 #include "runout/terrain/polygon.hpp"
 
 namespace runout::fill {
@@ -46,25 +47,21 @@ core::OptionSet declare_options() {
       .set_default(4)
       .set_minimum(1)
       .set_maximum(32);
-  options.add("m0", OptionType::number, "Initial solid volume fraction m0 (Liang et al. Table 1: 0.57)")
-      .set_default(0.57)
-      .set_minimum(0.0, true)
-      .set_maximum(1.0, true);
-  options.add("solid_density_kg_m3", OptionType::number, "Grain density rho_s").set_default(2650.0).set_minimum(0.0, true);
-  options.add("water_density_kg_m3", OptionType::number, "Pore water density rho_w").set_default(1000.0).set_minimum(0.0, true);
-  options.add("friction_angle_deg", OptionType::number, "Friction angle phi, for K0 = 1 - sin(phi)")
-      .set_default(30.0)
-      .set_minimum(0.0)
-      .set_maximum(89.0);
-  options.add("k0", OptionType::number, "Earth pressure coefficient at rest; default 1 - sin(phi)").set_minimum(0.0, true);
+  options.add("materials", OptionType::array,
+              "The material table, the same entries as simulate's: {\"id\": 0, \"model\": ..., \"parameters\": {...}}; id 0 is "
+              "the fill outside every zone, zone k (file order) is id k + 1. Each model gives its density rho0, K0 and m0; the "
+              "table goes with the particles into particles.h5")
+      .set_required();
+  options.add("k0", OptionType::number,
+              "Earth pressure coefficient at rest for every material; default: each model's (1 - sin(phi) of a frictional soil, "
+              "nu / (1 - nu) of an elastic one, 1 of a fluid)")
+      .set_minimum(0.0, true);
   options.add("k0_on", OptionType::string, "Apply K0 to the effective stress (soil mechanics, docs/model.md) or to the total stress")
       .set_default("effective")
       .set_choices({"total", "effective"});
   options.add("zones", OptionType::path,
-              "Polygons of material zones (first match wins); particles outside every zone take the options above");
-  options.add("zone_m0_field", OptionType::string, "Numeric attribute of the zones holding their m0; default: m0 for all");
-  options.add("zone_friction_angle_field", OptionType::string,
-              "Numeric attribute of the zones holding their friction angle [deg] (for K0); default: friction_angle_deg");
+              "Polygons of material zones (first match wins): zone k in file order is material id k + 1 of materials; particles "
+              "outside every zone are material id 0");
   options.add("water_table", OptionType::string, "fill_surface, elevation, raster or dry")
       .set_default("fill_surface")
       .set_choices({"fill_surface", "elevation", "raster", "dry"});
@@ -72,6 +69,13 @@ core::OptionSet declare_options() {
   options.add("water_table_raster", OptionType::path, "Water-table raster for water_table = raster");
   options.add("gravity_m_s2", OptionType::number, "Gravitational acceleration |g|").set_default(9.81).set_minimum(0.0, true);
   options.add("write_vtk", OptionType::boolean, "Also write particles.vtp for ParaView").set_default(true);
+  // The material's parameters have one home, the material table (docs/stages/fill.md).
+  options.retire("m0", "give the material's initial_solid_fraction in /materials (a sweep sets fill.materials.0.parameters.initial_solid_fraction)");
+  options.retire("solid_density_kg_m3", "give the material's grain_density_kg_m3 (or density_kg_m3) in /materials");
+  options.retire("water_density_kg_m3", "give the material's water_density_kg_m3 in /materials");
+  options.retire("friction_angle_deg", "give the material's friction_angle_deg in /materials (K0 follows from it)");
+  options.retire("zone_m0_field", "give each zone its own material: zone k is material id k + 1 in /materials");
+  options.retire("zone_friction_angle_field", "give each zone its own material: zone k is material id k + 1 in /materials");
   return options;
 }
 
@@ -139,10 +143,11 @@ SourceOptions source_options(const json& config, const std::string& where) {
   if ((water_mode == "raster") != config.contains("water_table_raster"))
     throw ConfigError(where + ": /water_table_raster: needed exactly when water_table = raster");
   const auto zones_path = core::optional_text(config, "zones");
-  if (!zones_path && (config.contains("zone_m0_field") || config.contains("zone_friction_angle_field")))
-    throw ConfigError(where + ": /zone_m0_field, /zone_friction_angle_field: only with zones");
   return {top_path, base_path, thickness_path, polygon_path, failure_path, zones_path, has_depth, water_mode};
 }
+
+/// Pore water of a material whose model has none of its own [kg/m^3].
+constexpr double kWaterDensity = 1000.0;
 
 /// The source as read: the surfaces that bound it (FillInput points into them, so this stays
 /// where it is made), the way it was given and the volume to check the particles against.
@@ -182,20 +187,35 @@ class FillPlan final : public core::StagePlan {
   json summary(const SourceGeometry& source, const FillStatistics& stats, const ParticleSet& particles, const json& inputs,
                double difference_percent) const;
 
+  /// The fill's material of table entry `k`, as its model gives it.
+  FillMaterial fill_material(std::size_t k) const;
+
   json config_;
   SourceOptions options_;
   double dx_;
-  FillMaterial base_material_;
+  std::vector<material::MaterialEntry> materials_;
 };
 
 FillPlan::FillPlan(const json& config, const std::string& source)
-    : config_(config), options_(source_options(config, source + ": fill")), dx_(config.at("dx_m").get<double>()) {
-  base_material_.initial_solid_fraction = config.at("m0").get<double>();
-  base_material_.solid_density = config.at("solid_density_kg_m3").get<double>();
-  base_material_.water_density = config.at("water_density_kg_m3").get<double>();
-  base_material_.friction_angle_rad = units::deg_to_rad(config.at("friction_angle_deg").get<double>());
-  if (config.contains("k0")) base_material_.k0 = config.at("k0").get<double>();
-  base_material_.k0_on_effective_stress = config.at("k0_on") == "effective";
+    : config_(config),
+      options_(source_options(config, source + ": fill")),
+      dx_(config.at("dx_m").get<double>()),
+      materials_(material::parse_material_table(config.at("materials"), source + ": fill", source)) {
+  if (std::none_of(materials_.begin(), materials_.end(), [](const auto& m) { return m.id == 0; }))
+    throw ConfigError(source + ": fill: /materials: needs material id 0, the fill outside every zone");
+}
+
+FillMaterial FillPlan::fill_material(std::size_t k) const {
+  const material::MaterialEntry& entry = materials_[k];
+  const material::RestState rest = entry.model->rest_state();
+  FillMaterial material;
+  material.material_id = entry.id;
+  material.density = entry.model->reference_density();
+  material.initial_solid_fraction = rest.solid_fraction.value_or(0.0);
+  material.water_density = rest.water_density.value_or(kWaterDensity);
+  material.k0 = config_.contains("k0") ? config_.at("k0").get<double>() : rest.k0;
+  material.k0_on_effective_stress = config_.at("k0_on") == "effective";
+  return material;
 }
 
 void FillPlan::read_source_polygon(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
@@ -275,21 +295,21 @@ void FillPlan::read_surfaces(SourceGeometry& source, const TriangleMesh& terrain
 
 void FillPlan::read_zones(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
   FillInput& fill = source.fill;
-  fill.materials = {base_material_};
-  source.material_sources = {"default (outside every zone)"};
+  // The material of zone index z (0: outside every zone) is the table's id z.
+  const auto material_of_id = [&](std::int32_t id, const std::string& which) {
+    for (std::size_t k = 0; k < materials_.size(); ++k)
+      if (materials_[k].id == id) return fill_material(k);
+    throw InputDataError(which + " is material id " + std::to_string(id) + ", which /materials does not list");
+  };
+  fill.materials = {material_of_id(0, "the fill outside every zone")};
+  source.material_sources = {"outside every zone"};
   if (!options_.zones_path) return;
   const std::string& path = *options_.zones_path;
-  // Zone k (file order) is material k + 1, with its own m0 and friction angle if the fields say.
-  const auto read_field = [&](const char* key) {
-    io::VectorReadOptions read_options;
-    read_options.target_crs_wkt = terrain.crs_wkt;
-    read_options.value_field = config_.value(key, std::string());
-    return io::read_vector(path, "zones", read_options);
-  };
-  const io::VectorData by_m0 = read_field("zone_m0_field");
-  const io::VectorData by_friction = read_field("zone_friction_angle_field");
-  for (std::size_t k = 0; k < by_m0.features.size(); ++k) {
-    const auto& feature = by_m0.features[k];
+  io::VectorReadOptions read_options;
+  read_options.target_crs_wkt = terrain.crs_wkt;
+  const io::VectorData zones = io::read_vector(path, "zones", read_options);
+  for (std::size_t k = 0; k < zones.features.size(); ++k) {
+    const auto& feature = zones.features[k];
     const std::string which = "zones '" + path + "': feature " + std::to_string(feature.feature_id);
     if (feature.kind != io::GeometryKind::polygon) throw InputDataError(which + " is not a polygon");
     std::vector<terrain::Ring> rings;
@@ -299,19 +319,7 @@ void FillPlan::read_zones(SourceGeometry& source, const TriangleMesh& terrain, j
       rings.push_back(std::move(ring));
     }
     source.zones.emplace_back(std::move(rings));
-    FillMaterial material = base_material_;
-    material.material_id = static_cast<std::int32_t>(k + 1);
-    if (feature.value) {
-      if (!(*feature.value > 0.0 && *feature.value < 1.0))
-        throw InputDataError(which + ": m0 = " + std::to_string(*feature.value) + " is outside (0, 1)");
-      material.initial_solid_fraction = *feature.value;
-    }
-    if (const auto& angle = by_friction.features[k].value) {
-      if (!(*angle >= 0.0 && *angle <= 89.0))
-        throw InputDataError(which + ": friction angle " + std::to_string(*angle) + " deg is outside [0, 89]");
-      material.friction_angle_rad = units::deg_to_rad(*angle);
-    }
-    fill.materials.push_back(material);
+    fill.materials.push_back(material_of_id(static_cast<std::int32_t>(k + 1), which + " (zone " + std::to_string(k) + ")"));
     source.material_sources.push_back("zone feature " + std::to_string(feature.feature_id));
   }
   const std::vector<terrain::PolygonSet>* zone_shapes = &source.zones;
@@ -376,11 +384,15 @@ json FillPlan::summary(const SourceGeometry& source, const FillStatistics& stats
   json materials = json::array();
   for (std::size_t k = 0; k < source.fill.materials.size(); ++k) {
     const FillMaterial& material = source.fill.materials[k];
+    const material::MaterialEntry& entry = *std::find_if(materials_.begin(), materials_.end(), [&](const auto& m) { return m.id == material.material_id; });
     materials.push_back({{"id", material.material_id},
                          {"source", source.material_sources[k]},
+                         {"model", entry.model_name},
                          {"m0", material.initial_solid_fraction},
-                         {"mixture_density_kg_m3", material.mixture_density()},
-                         {"k0", material.k0 ? *material.k0 : 1.0 - std::sin(material.friction_angle_rad)},
+                         {"density_kg_m3", material.density},
+                         {"water_density_kg_m3", material.water_density},
+                         {"k0", material.k0},
+                         {"k0_rule", config_.contains("k0") ? std::string("given (k0)") : entry.model->rest_state().k0_rule},
                          {"particles", stats.particles_per_material[k]},
                          {"volume_m3", stats.volume_per_material_m3[k]}});
   }
@@ -423,6 +435,7 @@ json FillPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   ParticleSet particles = build_fill(source.fill, stats, log);
   particles.origin = terrain.origin;
   particles.crs_wkt = terrain.crs_wkt;
+  particles.material_table = material::material_table_json(materials_).dump();
   if (!source.reference_volume) source.reference_volume = quadrature_volume(source.fill, source.extent, dx_, source.reference_method);
   const double reference_volume = *source.reference_volume;
   const double difference_percent = 100.0 * (stats.volume_m3 - reference_volume) / reference_volume;

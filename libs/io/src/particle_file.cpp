@@ -19,6 +19,7 @@ void write_particles_hdf5(const fs::path& path, const ParticleSet& particles, co
   write_numeric_attribute(file.get(), "origin", H5T_NATIVE_DOUBLE, 3, particles.origin.data(), where);
   write_string_attribute(file.get(), "crs_wkt", particles.crs_wkt, where);
   write_numeric_attribute(file.get(), "lattice_spacing_m", H5T_NATIVE_DOUBLE, 1, &particles.lattice_spacing, where);
+  if (!particles.material_table.empty()) write_string_attribute(file.get(), "material_table", particles.material_table, where);
   const hsize_t count = particles.size();
   write_dataset(file.get(), "position", H5T_NATIVE_DOUBLE, {count, 3}, particles.position.data(), where);
   write_dataset(file.get(), "volume", H5T_NATIVE_DOUBLE, {count}, particles.volume.data(), where);
@@ -48,6 +49,7 @@ ParticleSet read_particles_hdf5(const fs::path& path) {
   particles.origin = {origin[0], origin[1], origin[2]};
   particles.crs_wkt = read_string_attribute(file.get(), "crs_wkt", where);
   particles.lattice_spacing = read_numeric_attribute<double>(file.get(), "lattice_spacing_m", H5T_NATIVE_DOUBLE, 1, where)[0];
+  if (H5Aexists(file.get(), "material_table") > 0) particles.material_table = read_string_attribute(file.get(), "material_table", where);
   std::vector<double> flat;
   const std::size_t count = read_dataset(file.get(), "position", H5T_NATIVE_DOUBLE, 3, flat, where);
   unflatten(flat, particles.position);

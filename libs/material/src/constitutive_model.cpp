@@ -1,5 +1,8 @@
 #include "runout/material/constitutive_model.hpp"
 
+#include <cmath>
+#include <cstdio>
+
 #include "runout/core/error.hpp"
 #include "runout/material/dilatancy_model.hpp"
 #include "runout/material/drucker_prager.hpp"
@@ -7,6 +10,15 @@
 #include "runout/material/newtonian_fluid.hpp"
 
 namespace runout::material {
+
+RestState jaky_rest_state(double friction_angle_rad) {
+  RestState state;
+  state.k0 = 1.0 - std::sin(friction_angle_rad);
+  char rule[96];
+  std::snprintf(rule, sizeof rule, "Jaky: 1 - sin(phi), phi = %.6g deg", friction_angle_rad * 180.0 / 3.14159265358979323846);
+  state.k0_rule = rule;
+  return state;
+}
 
 void ModelRegistry::add(const std::string& name, core::OptionSet parameters, Creator creator) {
   entries_.push_back({name, std::move(parameters), std::move(creator)});

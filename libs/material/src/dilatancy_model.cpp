@@ -110,6 +110,13 @@ DilatancyModel DilatancyModel::from_parameters(const nlohmann::json& j) {
   return DilatancyModel(p);
 }
 
+RestState DilatancyModel::rest_state() const {
+  RestState state = jaky_rest_state(parameters_.friction_angle);
+  state.solid_fraction = parameters_.initial_solid_fraction;
+  state.water_density = parameters_.water_density;
+  return state;
+}
+
 std::unique_ptr<ConstitutiveModel> DilatancyModel::for_relaxation() const {
   auto relaxed = std::make_unique<DilatancyModel>(*this);
   relaxed->relaxation_ = true;

@@ -10,7 +10,7 @@ namespace runout::material {
 
 DruckerPrager::DruckerPrager(double bulk_modulus, double shear_modulus, double density, double friction_angle_rad,
                              double cohesion, double dilatancy_angle_rad)
-    : bulk_modulus_(bulk_modulus), shear_modulus_(shear_modulus), density_(density) {
+    : bulk_modulus_(bulk_modulus), shear_modulus_(shear_modulus), density_(density), friction_angle_rad_(friction_angle_rad) {
   if (!(bulk_modulus > 0) || !(shear_modulus > 0) || !(density > 0))
     throw ConfigError("drucker_prager: moduli and density must be positive");
   if (!(friction_angle_rad >= 0) || !(friction_angle_rad < units::deg_to_rad(90.0)) || !(cohesion >= 0))

@@ -1,10 +1,22 @@
 #include "runout/material/linear_elastic.hpp"
 
+#include <cstdio>
+
 #include <cmath>
 
 #include "runout/core/error.hpp"
 
 namespace runout::material {
+
+RestState LinearElastic::rest_state() const {
+  const double poisson = (3.0 * bulk_modulus_ - 2.0 * shear_modulus_) / (2.0 * (3.0 * bulk_modulus_ + shear_modulus_));
+  RestState state;
+  state.k0 = poisson / (1.0 - poisson);
+  char rule[96];
+  std::snprintf(rule, sizeof rule, "elastic, laterally confined: nu / (1 - nu), nu = %.6g", poisson);
+  state.k0_rule = rule;
+  return state;
+}
 
 LinearElastic::LinearElastic(double bulk_modulus, double shear_modulus, double density)
     : bulk_modulus_(bulk_modulus), shear_modulus_(shear_modulus), density_(density) {

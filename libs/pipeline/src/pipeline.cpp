@@ -171,7 +171,8 @@ struct PlannedStage {
 struct PlannedSweep {
   std::string name;
   fs::path folder;
-  std::string parameter;                 ///< for numeric sweeps ("fill.m0"), else ""
+  std::string parameter;                 ///< for numeric sweeps ("fill.dx_m"), else ""
+  std::string parameter_label;           ///< its short name in labels, folders and plots ("m0"); default: the parameter
   std::vector<std::string> labels;
   std::vector<json> values;              ///< the parameter's value per case (null for named cases)
   std::optional<std::size_t> reference;  ///< the case the others' errors are measured against
@@ -273,7 +274,7 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
   check_keys(options, where,
              {{"stages", json::value_t::array}, {"parameter", json::value_t::string}, {"values", json::value_t::array},
               {"cases", json::value_t::array}, {"description", json::value_t::string}, {"reference", json::value_t::string},
-              {"published", json::value_t::object}},
+              {"published", json::value_t::object}, {"label", json::value_t::string}},
              {"stages"});
   if (options.contains("parameter") == options.contains("cases") || options.contains("parameter") != options.contains("values"))
     throw ConfigError(where + ": give either parameter with values, or cases");
@@ -283,13 +284,15 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
   std::vector<json> sets;
   if (options.contains("parameter")) {
     sweep.parameter = options.at("parameter").get<std::string>();
+    sweep.parameter_label = options.value("label", sweep.parameter);
     if (options.at("values").empty()) throw ConfigError(where + "/values: lists no value");
     for (const auto& value : options.at("values")) {
-      sweep.labels.push_back(sweep.parameter + "=" + (value.is_string() ? value.get<std::string>() : value.dump()));
+      sweep.labels.push_back(sweep.parameter_label + "=" + (value.is_string() ? value.get<std::string>() : value.dump()));
       sweep.values.push_back(value);
       sets.push_back(json{{sweep.parameter, value}});
     }
   } else {
+    if (options.contains("label")) throw ConfigError(where + "/label: names the parameter of a sweep over values; cases have their own labels");
     for (std::size_t c = 0; c < options.at("cases").size(); ++c) {
       const json& item = options.at("cases")[c];
       const std::string case_where = where + "/cases/" + std::to_string(c);
@@ -581,7 +584,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     return series;
   };
   if (!lm.x.empty() && finite(lm)) {
-    post::LinePlot plot{"L_M against " + sweep.parameter, sweep.parameter, "L_M [m]", {lm, lm_deposit}, {}, true};
+    post::LinePlot plot{"L_M against " + sweep.parameter_label, sweep.parameter_label, "L_M [m]", {lm, lm_deposit}, {}, true};
     if (auto s = published_series("L_M_m", "L_M")) plot.series.push_back(*s);
     if (auto s = published_series("L_M_deposit_m", "L_M of the deposit")) plot.series.push_back(*s);
     post::write_line_plot_png(sweep.folder / "sweep_L_M.png", plot);
@@ -590,7 +593,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
   if (!energy.x.empty() && finite(energy)) {
     // Logarithmic: a bifurcation puts the peak energies of two branches orders of magnitude apart.
     if (!sweep.published.is_null()) energy.label = "this run";
-    post::LinePlot plot{"Peak kinetic energy against " + sweep.parameter, sweep.parameter, "peak E_k [J]", {energy}, {}, false};
+    post::LinePlot plot{"Peak kinetic energy against " + sweep.parameter_label, sweep.parameter_label, "peak E_k [J]", {energy}, {}, false};
     plot.log_y = std::all_of(energy.y.begin(), energy.y.end(), [](double v) { return !std::isfinite(v) || v > 0.0; });
     if (auto s = published_series("peak_kinetic_energy_J", "peak E_k")) plot.series.push_back(*s);
     if (!plot.log_y) plot.y_from_zero = true;
@@ -644,7 +647,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     post::write_line_plot_png(sweep.folder / "sweep_speed_error.png", plot);
     plots.push_back((sweep.folder / "sweep_speed_error.png").string());
   }
-  const json summary = {{"stage", "sweep"}, {"name", sweep.name}, {"parameter", sweep.parameter}, {"rows", rows}, {"plots", plots},
+  const json summary = {{"stage", "sweep"}, {"name", sweep.name}, {"parameter", sweep.parameter}, {"label", sweep.parameter_label}, {"rows", rows}, {"plots", plots},
                         {"reference", sweep.reference ? json(sweep.labels[*sweep.reference]) : json(nullptr)}};
   core::write_json_file(sweep.folder / "sweep.json", summary);
   return summary;

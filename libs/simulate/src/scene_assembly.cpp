@@ -66,38 +66,40 @@ sph::FrictionZones friction_zones(const json& list, const sph::BasalFriction& ou
   return zones;
 }
 
-/// A model that declares `initial_solid_fraction` (m0) takes it from the particles: the fill
-/// stage made their density (Eq. 11 of Liang et al. 2017) and geostatic stress for their m0,
-/// so a scene value that differs would start every particle out of its state. Each material
-/// id must carry one m0 (the fill gives each zone its own id).
-void bind_solid_fractions(std::vector<SceneMaterial>& materials, const ParticleSet& input,
-                          const std::vector<std::uint16_t>& material_index, const std::string& where,
-                          const std::string& source, const std::string& in_file) {
-  material::ModelRegistry registry;
-  material::register_models(registry);
-  constexpr const char* kKey = "initial_solid_fraction";
-  for (std::size_t k = 0; k < materials.size(); ++k) {
-    SceneMaterial& m = materials[k];
-    if (registry.parameters(m.model_name).find(kKey) == nullptr) continue;
-    double low = std::numeric_limits<double>::infinity(), high = -low;
-    for (std::size_t n = 0; n < input.size(); ++n)
-      if (material_index[n] == k) {
-        low = std::min(low, input.initial_solid_fraction[n]);
-        high = std::max(high, input.initial_solid_fraction[n]);
-      }
-    if (!(low <= high)) continue;  // no particle of this material
-    const std::string at = where + ": /materials/" + std::to_string(k) + "/parameters/" + kKey;
-    if (high - low > 1e-9)
-      throw InputDataError(in_file + ": particles of material id " + std::to_string(m.id) + " carry m0 from " + std::to_string(low) +
-                           " to " + std::to_string(high) + "; " + m.model_name + " needs one m0 per material id");
-    if (m.parameters.contains(kKey)) {
-      if (std::abs(m.parameters[kKey].get<double>() - low) > 1e-9)
-        throw ConfigError(at + ": " + std::to_string(m.parameters[kKey].get<double>()) + " differs from the particles' m0 " +
-                          std::to_string(low) + " (their density and stress were filled for it: re-run fill, or leave it out)");
-      continue;
+/// The material table the particles run with: the one a fill recorded in the particle file,
+/// or, for particles made without one, the configuration's. A model that carries m0 must have
+/// the particles' m0 (the fill made their density and stress for it).
+void choose_material_table(Scene& scene, SceneSettings& settings, const std::string& where) {
+  const ParticleSet& input = scene.input;
+  if (!input.material_table.empty()) {
+    if (settings.materials)
+      throw InputDataError(where + ": /materials: " + scene.in_file +
+                           " carry the material table the fill made them with; give the materials to fill, not to simulate");
+    const nlohmann::json table = nlohmann::json::parse(input.material_table, nullptr, false);
+    try {
+      if (table.is_discarded()) throw ConfigError("not JSON");
+      scene.materials = material::parse_material_table(table, scene.in_file + ": its material table", scene.in_file);
+    } catch (const ConfigError& e) {
+      throw InputDataError(scene.in_file + ": its material table is not valid (" + std::string(e.what()) + ")");
     }
-    m.parameters[kKey] = low;
-    m.model = registry.create(m.model_name, m.parameters, source + ": /materials/" + std::to_string(k) + "/parameters");
+    return;
+  }
+  if (!settings.materials)
+    throw InputDataError(scene.in_file + ": carries no material table (not made by fill): give /materials to simulate");
+  scene.materials = std::move(*settings.materials);
+  settings.materials.reset();
+}
+
+/// Each model that carries m0 against the particles of its material.
+void check_solid_fractions(const Scene& scene) {
+  for (std::size_t k = 0; k < scene.materials.size(); ++k) {
+    const std::optional<double> m0 = scene.materials[k].model->rest_state().solid_fraction;
+    if (!m0) continue;
+    for (std::size_t n = 0; n < scene.input.size(); ++n)
+      if (scene.material_index[n] == k && std::abs(scene.input.initial_solid_fraction[n] - *m0) > 1e-9)
+        throw InputDataError(scene.in_file + ": particle " + std::to_string(n) + " of material id " + std::to_string(scene.materials[k].id) +
+                             " carries m0 = " + std::to_string(scene.input.initial_solid_fraction[n]) + " where its model has " +
+                             std::to_string(*m0) + " (its density and stress were made for that m0: fill the particles with this material)");
   }
 }
 
@@ -155,8 +157,8 @@ void read_particles(Scene& scene, const SceneSettings& settings, const std::opti
 }
 
 /// Each particle's material, the m0 of the models that need one, and the models.
-void assign_materials(Scene& scene, SceneSettings& settings, const std::string& where, const std::string& source) {
-  std::vector<SceneMaterial>& materials = settings.materials;
+void assign_materials(Scene& scene, const std::string& where) {
+  const std::vector<material::MaterialEntry>& materials = scene.materials;
   const ParticleSet& input = scene.input;
   scene.material_counts.assign(materials.size(), 0);
   scene.material_index.assign(input.size(), 0);
@@ -167,7 +169,7 @@ void assign_materials(Scene& scene, SceneSettings& settings, const std::string& 
     scene.material_index[n] = static_cast<std::uint16_t>(found - materials.begin());
     ++scene.material_counts[scene.material_index[n]];
   }
-  bind_solid_fractions(materials, input, scene.material_index, where, source, scene.in_file);
+  check_solid_fractions(scene);
   for (const auto& m : materials) scene.models.push_back(m.model.get());
 }
 
@@ -235,8 +237,8 @@ void attach_terrain(Scene& scene, const SceneSettings& settings, const TriangleM
 /// pore pressures a model does not evolve.
 void warn_about_initial_state(const Scene& scene, const SceneSettings& settings, core::Log& log) {
   const ParticleSet& input = scene.input;
-  for (std::size_t k = 0; k < settings.materials.size(); ++k) {
-    const SceneMaterial& material = settings.materials[k];
+  for (std::size_t k = 0; k < scene.materials.size(); ++k) {
+    const material::MaterialEntry& material = scene.materials[k];
     if (scene.material_counts[k] == 0) {
       log.warning("simulate: material id " + std::to_string(material.id) + " is used by no particle");
       continue;
@@ -334,7 +336,7 @@ void add_wall_particles(Scene& scene, const SceneSettings& settings, double mean
 /// option's xi or critically for the column's fundamental mode: 2 omega with omega = pi c / (2 H),
 /// H the column's height fixed at its base, c the fastest initial wave speed.
 void prepare_relaxation(Scene& scene, const SceneSettings& settings) {
-  for (const auto& m : settings.materials) {
+  for (const auto& m : scene.materials) {
     scene.relaxation_variants.push_back(m.model->for_relaxation());
     scene.relaxation_models.push_back(scene.relaxation_variants.back() ? scene.relaxation_variants.back().get() : m.model.get());
   }
@@ -360,11 +362,12 @@ void prepare_relaxation(Scene& scene, const SceneSettings& settings) {
 
 }  // namespace
 
-void assemble_scene(Scene& scene, SceneSettings& settings, core::Log& log, const std::string& where, const std::string& source) {
+void assemble_scene(Scene& scene, SceneSettings& settings, core::Log& log, const std::string& where) {
   std::optional<TriangleMesh> mesh;
   if (settings.terrain_path) mesh = io::read_terrain_hdf5(*settings.terrain_path);
   read_particles(scene, settings, mesh);
-  assign_materials(scene, settings, where, source);
+  choose_material_table(scene, settings, where);
+  assign_materials(scene, where);
   check_particles_in_domain(scene, settings);
   if (mesh) attach_terrain(scene, settings, *mesh, where);
   warn_about_initial_state(scene, settings, log);
@@ -373,7 +376,10 @@ void assemble_scene(Scene& scene, SceneSettings& settings, core::Log& log, const
   solver = settings.solver;
   solver.particle_spacing = scene.dx;
   solver.smoothing_length = settings.smoothing_ratio * scene.dx;
-  for (const auto& m : settings.materials) solver.viscosity = std::max(solver.viscosity, m.model->dynamic_viscosity());
+  for (const auto& m : scene.materials) {
+    solver.viscosity = std::max(solver.viscosity, m.model->dynamic_viscosity());
+    solver.material_density_floor_ratio.push_back(m.density_floor_ratio);
+  }
   scene.layers = settings.wall_layers ? *settings.wall_layers : static_cast<int>(std::ceil(2.0 * solver.smoothing_length / scene.dx - 1e-9));
 
   make_soil_particles(scene, settings);

@@ -29,6 +29,8 @@ struct Scene {
   std::string in_file;  ///< "particles 'PATH'", for messages
   double dx = 0.0;      ///< the fill's lattice spacing [m]
   sph::Box3 domain;     ///< local frame [m]
+  /// The material table the particles run with: the one they carry, or the configuration's.
+  std::vector<material::MaterialEntry> materials;
   std::vector<std::uint16_t> material_index;  ///< each input particle's index into the materials
   std::vector<std::size_t> material_counts;
   std::vector<const material::ConstitutiveModel*> models, relaxation_models;
@@ -48,8 +50,7 @@ struct Scene {
 };
 
 /// Reads the particles and the terrain of `settings`, checks them against each other and the
-/// configuration, and makes the scene. `settings.materials` take the particles' m0 where their
-/// model needs one. \throws InputDataError / ConfigError naming the file or key.
-void assemble_scene(Scene& scene, SceneSettings& settings, core::Log& log, const std::string& where, const std::string& source);
+/// configuration, and makes the scene. \throws InputDataError / ConfigError naming the file or key.
+void assemble_scene(Scene& scene, SceneSettings& settings, core::Log& log, const std::string& where);
 
 }  // namespace runout::simulate

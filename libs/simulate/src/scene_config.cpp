@@ -18,8 +18,8 @@ core::OptionSet declare_options() {
   options.add("output", OptionType::path, "Output folder (created if missing)").set_required();
   options.add("particles", OptionType::path, "particles.h5 written by `runout fill` (or a final_particles.h5)").set_required();
   options.add("materials", OptionType::array,
-              "One entry per material id of the particles: {\"id\": 0, \"model\": \"drucker_prager\", \"parameters\": {...}}")
-      .set_required();
+              "Only for particles that carry no material table (not made by fill): one entry per material id, {\"id\": 0, "
+              "\"model\": \"drucker_prager\", \"parameters\": {...}}; a fill's particles run with the table the fill recorded");
   options.add("walls", OptionType::array,
               "Rigid planes in the particles' local frame: {\"point\": [x, y, z], \"normal\": [nx, ny, nz], \"slip\": \"free\"|\"no_slip\"}; "
               "the normal points into the soil");
@@ -177,39 +177,6 @@ Vec3 vector_of(const json& value, const std::string& where) {
   return result;
 }
 
-std::vector<SceneMaterial> parse_materials(const json& list, const std::string& where, const std::string& source) {
-  material::ModelRegistry registry;
-  material::register_models(registry);
-  if (list.empty()) throw ConfigError(where + ": /materials: needs at least one entry");
-  std::vector<SceneMaterial> materials;
-  for (std::size_t k = 0; k < list.size(); ++k) {
-    const std::string at = where + ": /materials/" + std::to_string(k);
-    const json& entry = list[k];
-    check_keys(entry, {"id", "model", "parameters", "density_floor_ratio"}, at);
-    if (!entry.contains("id") || !entry["id"].is_number_integer())
-      throw ConfigError(at + "/id: required integer (the particles' material id)");
-    if (!entry.contains("model") || !entry["model"].is_string()) throw ConfigError(at + "/model: required string");
-    SceneMaterial material;
-    material.id = entry["id"].get<std::int32_t>();
-    for (const auto& other : materials)
-      if (other.id == material.id) throw ConfigError(at + "/id: material id " + std::to_string(material.id) + " given twice");
-    material.model_name = entry["model"].get<std::string>();
-    material.parameters = entry.value("parameters", json::object());
-    if (entry.contains("density_floor_ratio")) {
-      const json& floor = entry["density_floor_ratio"];
-      if (!floor.is_number() || !(floor.get<double>() > 0.0 && floor.get<double>() <= 1.0))
-        throw ConfigError(at + "/density_floor_ratio: must be a number in (0, 1] (got " + floor.dump() + ")");
-      material.density_floor_ratio = floor.get<double>();
-    }
-    try {
-      material.model = registry.create(material.model_name, material.parameters, source + ": /materials/" + std::to_string(k) + "/parameters");
-    } catch (const ConfigError& e) {
-      throw ConfigError(at + ": " + e.what());
-    }
-    materials.push_back(std::move(material));
-  }
-  return materials;
-}
 
 std::vector<sph::PlaneWall> parse_walls(const json& list, const std::string& where) {
   std::vector<sph::PlaneWall> walls;
@@ -239,7 +206,7 @@ SceneSettings scene_settings(const json& config, const std::string& where, const
   SceneSettings scene;
   scene.output = config.at("output").get<std::string>();
   scene.particles_path = config.at("particles").get<std::string>();
-  scene.materials = parse_materials(config.at("materials"), where, source);
+  if (config.contains("materials")) scene.materials = material::parse_material_table(config.at("materials"), where, source);
   scene.walls = parse_walls(config.value("walls", json::array()), where);
   scene.terrain_path = core::optional_text(config, "terrain");
   const auto& terrain_path = scene.terrain_path;
@@ -291,7 +258,6 @@ SceneSettings scene_settings(const json& config, const std::string& where, const
   solver.density_diffusion = config.at("density_diffusion").get<double>();
   solver.velocity_gradient_correction = config.at("velocity_gradient_correction").get<bool>();
   solver.density_floor_ratio = config.at("density_floor_ratio").get<double>();
-  for (const auto& m : scene.materials) solver.material_density_floor_ratio.push_back(m.density_floor_ratio);
   solver.density_ceiling_ratio = config.at("density_ceiling_ratio").get<double>();
   solver.gravity = {0.0, 0.0, -config.at("gravity_m_s2").get<double>()};
   if (config.contains("wall_layers")) scene.wall_layers = config.at("wall_layers").get<int>();

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "runout/core/options.hpp"
-#include "runout/material/constitutive_model.hpp"
+#include "runout/material/material_table.hpp"
 #include "runout/sph/solver.hpp"
 
 namespace runout::simulate {
@@ -26,20 +26,14 @@ constexpr double kBytesPerParticle = 1300.0;       ///< measured 1235 B a partic
 
 core::OptionSet declare_options();
 
-/// A material of the scene: its id in the particle file and its model.
-struct SceneMaterial {
-  std::int32_t id = 0;
-  std::string model_name;
-  nlohmann::json parameters;
-  std::unique_ptr<material::ConstitutiveModel> model;
-  double density_floor_ratio = std::numeric_limits<double>::quiet_NaN();  ///< NaN: the stage's density_floor_ratio
-};
 
 /// What the configuration alone fixes, checked as a whole before any input is read.
 struct SceneSettings {
   std::filesystem::path output;
   std::string particles_path;
-  std::vector<SceneMaterial> materials;
+  /// The material table given here, for particles that carry none (made without the fill
+  /// stage); a fill's particles carry theirs (material_table.hpp).
+  std::optional<std::vector<material::MaterialEntry>> materials;
   std::vector<sph::PlaneWall> walls;
   std::optional<std::string> terrain_path;
   sph::BasalFriction friction;

@@ -22,11 +22,11 @@ using nlohmann::json;
 class SimulatePlan final : public core::StagePlan {
  public:
   SimulatePlan(const json& config, const std::string& source)
-      : config_(config), source_(source), where_(source + ": simulate"), settings_(scene_settings(config, where_, source)) {}
+      : config_(config), where_(source + ": simulate"), settings_(scene_settings(config, where_, source)) {}
   fs::path output_folder() const override { return settings_.output; }
   json execute(core::RunContext& context, core::OutputFolder& folder) override {
     Scene scene;
-    assemble_scene(scene, settings_, context.log, where_, source_);
+    assemble_scene(scene, settings_, context.log, where_);
     // A checkpoint resumes only the run of the same options and the same particle file.
     json identity = config_;
     identity.erase("resume");
@@ -47,7 +47,7 @@ class SimulatePlan final : public core::StagePlan {
 
  private:
   json config_;
-  std::string source_, where_;
+  std::string where_;
   SceneSettings settings_;
 };
 

@@ -104,12 +104,12 @@ json mass_and_extent(const ParticleSet& final_particles, const Scene& scene, std
 
 /// Each material with who ends on its density floor: a share of a few percent marks a run
 /// whose thinning rims the floor shaped (docs/sph.md, "Density bounds").
-json material_figures(const sph::Solver& solver, const Scene& scene, const SceneSettings& settings, std::size_t& at_floor_total) {
+json material_figures(const sph::Solver& solver, const Scene& scene, std::size_t& at_floor_total) {
   const std::vector<std::size_t> at_floor = solver.particles_at_density_floor();
   at_floor_total = 0;
   json list = json::array();
-  for (std::size_t k = 0; k < settings.materials.size(); ++k) {
-    const SceneMaterial& material = settings.materials[k];
+  for (std::size_t k = 0; k < scene.materials.size(); ++k) {
+    const material::MaterialEntry& material = scene.materials[k];
     at_floor_total += at_floor[k];
     list.push_back({{"id", material.id}, {"model", material.model_name}, {"parameters", material.parameters},
                     {"particles", scene.material_counts[k]},
@@ -158,14 +158,16 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
     progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
   const auto [peak_energy, peak_speed] = write_energy_table(folder.stage("energy.csv"), progress.energy);
   write_solver_particles_vtu(folder.stage("walls.vtu"), solver.particles(), scene.input.origin, status.time, {}, true);
-  const ParticleSet final_particles = final_particle_set(solver.particles(), scene.input);
+  ParticleSet final_particles = final_particle_set(solver.particles(), scene.input);
+  // The table the particles ran with goes on with them (a continuation runs with it).
+  final_particles.material_table = material::material_table_json(scene.materials).dump();
   io::write_particles_hdf5(folder.stage("final_particles.h5"), final_particles, version_line());
 
   std::size_t outside = 0, at_floor_total = 0;
   json figures = mass_and_extent(final_particles, scene, outside);
   if (outside > 0)
     log.warning("simulate: " + std::to_string(outside) + " particles ended outside the domain, where no wall particles support them");
-  const json material_list = material_figures(solver, scene, settings, at_floor_total);
+  const json material_list = material_figures(solver, scene, at_floor_total);
   const std::size_t soil_count = scene.input.size();
   const double soil_particle_steps = static_cast<double>(status.steps) * static_cast<double>(soil_count);
   const bool near_flow = settings.terrain_walls_near_flow;

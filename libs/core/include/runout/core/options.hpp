@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace runout::core {
@@ -61,6 +62,12 @@ class OptionSet {
   /// Declares an option. \throws std::logic_error if `name` is declared twice.
   OptionSpec& add(std::string name, OptionType type, std::string description);
 
+  /// Marks `name` as an option no longer declared: a configuration that gives it is refused
+  /// with `replacement` (what to give instead) rather than "unknown option".
+  void retire(std::string name, std::string replacement);
+  /// What to give instead of the retired option `name`, or nullptr if it is not retired.
+  const std::string* retirement(std::string_view name) const;
+
   /// Checks `config` (a JSON object) against the declarations and returns it with defaults
   /// filled in. \param[in] source where the configuration came from, for messages (a file
   /// name or "command line"). \throws ConfigError naming `source` and the key.
@@ -82,6 +89,7 @@ class OptionSet {
  private:
   std::string owner_;
   std::vector<OptionSpec> specs_;
+  std::vector<std::pair<std::string, std::string>> retired_;  ///< name, what to give instead
 };
 
 /// The string value of `key` in a validated configuration, or nothing if absent.

@@ -19,7 +19,7 @@ struct ParticleSet {
   std::vector<double> volume;                   ///< [m^3]
   std::vector<double> mass;                     ///< [kg]
   std::vector<double> density;                  ///< [kg/m^3]
-  std::vector<double> initial_solid_fraction;   ///< m0 [-]
+  std::vector<double> initial_solid_fraction;   ///< m0 [-]; 0 for a material whose model has none
   std::vector<std::int32_t> material;           ///< material id (index into the material table)
   /// Total Cauchy stress, Voigt order xx, yy, zz, xy, yz, zx [Pa].
   std::vector<std::array<double, 6>> stress;
@@ -27,6 +27,9 @@ struct ParticleSet {
   std::array<double, 3> origin{0.0, 0.0, 0.0};  ///< world position of the local origin [m]
   std::string crs_wkt;
   double lattice_spacing = 0.0;                 ///< dx [m]
+  /// The material table the particles were made with, as JSON text (a list of {"id", "model",
+  /// "parameters"[, "density_floor_ratio"]}); empty for particles made without one.
+  std::string material_table;
 
   std::size_t size() const { return position.size(); }
   void reserve(std::size_t count) {

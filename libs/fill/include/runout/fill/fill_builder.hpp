@@ -35,20 +35,14 @@ enum class Lattice {
 /// Where the pore water stands.
 enum class WaterTable { fill_surface, elevation, raster, dry };
 
-/// Material of the fill (one zone).
+/// Material of the fill (one zone), as its model gives it (material::RestState).
 struct FillMaterial {
-  double initial_solid_fraction = 0.57;      ///< m0 [-], Liang et al. Table 1
-  double solid_density = 2650.0;             ///< rho_s [kg/m^3]
-  double water_density = 1000.0;             ///< rho_w [kg/m^3]
-  double friction_angle_rad = 0.5235987755982988;  ///< phi (30 deg), for K0 = 1 - sin(phi)
-  std::optional<double> k0;                  ///< earth pressure coefficient at rest, if given
-  bool k0_on_effective_stress = false;       ///< K0 on sigma' (soil mechanics) instead of on total stress (docs/model.md)
+  double density = 0.0;                 ///< rho0 [kg/m^3], the model's reference density (Eq. 11 for the dilatancy model)
+  double initial_solid_fraction = 0.0;  ///< m0 [-]; 0 for a model without one
+  double water_density = 1000.0;        ///< rho_w of the pore water [kg/m^3]
+  double k0 = 0.5;                      ///< earth pressure coefficient at rest [-]
+  bool k0_on_effective_stress = false;  ///< K0 on sigma' (soil mechanics) instead of on total stress (docs/model.md)
   std::int32_t material_id = 0;
-
-  /// Liang et al. (2017), Eq. 11 [kg/m^3].
-  double mixture_density() const {
-    return solid_density * initial_solid_fraction + water_density * (1.0 - initial_solid_fraction);
-  }
 };
 
 /// Everything the builder needs, in the local frame of the terrain.

@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,15 @@ struct MaterialPoint {
   Matrix3 stress = Matrix3::Zero();  ///< total Cauchy stress [Pa]
   double density = 0.0;              ///< current density [kg/m^3] (the solver integrates it)
   double pore_pressure = 0.0;        ///< u_f [Pa] (models without pore fluid leave it alone)
+};
+
+/// What the fill stage takes from a material for the geostatic state at rest (docs/model.md,
+/// "Initial state"); the density is the model's reference_density().
+struct RestState {
+  double k0 = 1.0;  ///< earth pressure coefficient at rest sigma'_h / sigma'_v [-]
+  std::string k0_rule = "isotropic: a fluid at rest";  ///< how k0 follows from the parameters, for fill.json
+  std::optional<double> solid_fraction;  ///< m0 [-], where the model carries one
+  std::optional<double> water_density;   ///< [kg/m^3] of the model's own pore water, where it has one
 };
 
 /// One constitutive law.
@@ -41,6 +51,8 @@ class ConstitutiveModel {
   /// Largest dynamic viscosity the model applies [Pa s], for the viscous time-step limit;
   /// 0 for rate-independent solids.
   virtual double dynamic_viscosity() const { return 0.0; }
+  /// K0, m0 and the pore water the fill stage builds the state at rest with.
+  virtual RestState rest_state() const { return {}; }
   /// True if update() advances `pore_pressure` (models without pore fluid leave it alone).
   virtual bool evolves_pore_pressure() const { return false; }
   /// The model dynamic relaxation uses before t = 0 (docs/model.md, "Initial state"), or nullptr
@@ -53,6 +65,9 @@ class ConstitutiveModel {
     return {};
   }
 };
+
+/// Jaky's K0 = 1 - sin(phi) for the friction angle `phi` [rad], with the rule for fill.json.
+RestState jaky_rest_state(double friction_angle_rad);
 
 /// Splits L into the strain rate D = sym(L) and the spin W = skew(L).
 inline void split_velocity_gradient(const Matrix3& velocity_gradient, Matrix3& strain_rate, Matrix3& spin) {

@@ -106,6 +106,8 @@ class DilatancyModel final : public ConstitutiveModel {
   double wave_speed(const MaterialPoint& point) const override;
   /// rho0 = rho_s m0 + rho_w (1 - m0) (Eq. 11).
   double reference_density() const override { return reference_density_; }
+  /// Jaky's K0 for phi, with m0 and rho_w of the parameters.
+  RestState rest_state() const override;
   double dynamic_viscosity() const override { return parameters_.fluid_viscosity; }
   bool evolves_pore_pressure() const override { return !relaxation_; }
   std::unique_ptr<ConstitutiveModel> for_relaxation() const override;

@@ -40,6 +40,7 @@ class DruckerPrager final : public ConstitutiveModel {
   void update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const override;
   double wave_speed(const MaterialPoint& point) const override;
   double reference_density() const override { return density_; }
+  RestState rest_state() const override { return jaky_rest_state(friction_angle_rad_); }
 
   /// f of a stress state (<= 0 inside the cone) [Pa].
   double yield_function(const Matrix3& stress) const;
@@ -50,6 +51,7 @@ class DruckerPrager final : public ConstitutiveModel {
 
  private:
   double bulk_modulus_, shear_modulus_, density_;
+  double friction_angle_rad_;
   double alpha_, k_c_;
   double alpha_psi_ = 0.0;  ///< of the plastic potential
 };

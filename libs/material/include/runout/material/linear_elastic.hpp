@@ -21,6 +21,8 @@ class LinearElastic final : public ConstitutiveModel {
   void update(MaterialPoint& point, const Matrix3& velocity_gradient, double dt) const override;
   double wave_speed(const MaterialPoint& point) const override;
   double reference_density() const override { return density_; }
+  /// K0 = nu / (1 - nu): an elastic layer under its own weight, laterally confined.
+  RestState rest_state() const override;
   double bulk_modulus() const { return bulk_modulus_; }
   double shear_modulus() const { return shear_modulus_; }
 
