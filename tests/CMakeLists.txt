@@ -58,7 +58,7 @@ add_dependencies(app_test runout)
 runout_add_test(shenzhen_bifurcation_test LABEL regression FILES regression/shenzhen_bifurcation_test.cpp LINK runout::io)
 add_dependencies(shenzhen_bifurcation_test runout)
 runout_add_test(fuzz_test LABEL fuzz FILES fuzz/fuzz_test.cpp
-  LINK runout::pipeline runout::terrain runout::fill runout::simulate runout::post runout::site)
+  LINK runout::pipeline runout::terrain)
 # The battery of bad, extreme and interrupted runs through the binary (tests/battery.sh).
 add_test(NAME battery COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/battery.sh $<TARGET_FILE:runout> ${CMAKE_CURRENT_BINARY_DIR}/battery-work)
 set_tests_properties(battery PROPERTIES LABELS app ENVIRONMENT OMP_NUM_THREADS=1)

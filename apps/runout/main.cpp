@@ -16,11 +16,7 @@
 #include "runout/core/stage.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/raster.hpp"
-#include "runout/fill/fill_stage.hpp"
 #include "runout/pipeline/pipeline.hpp"
-#include "runout/post/post_stage.hpp"
-#include "runout/simulate/simulate_stage.hpp"
-#include "runout/site/site_stage.hpp"
 #include "runout/terrain/terrain_stage.hpp"
 
 namespace {
@@ -112,11 +108,7 @@ int guarded(const std::string& prefix, const std::function<int()>& work) {
 
 int main(int argc, char** argv) {
   runout::core::StageRegistry registry;
-  runout::terrain::register_stages(registry);
-  runout::fill::register_stages(registry);
-  runout::simulate::register_stages(registry);
-  runout::post::register_stages(registry);
-  runout::site::register_stages(registry);
+  runout::pipeline::register_all_stages(registry);
   runout::io::initialise_gdal();
 
   CLI::App app{"runout: fluidized-landslide runout simulation over real terrain (SPH, Liang et al. 2017)", "runout"};

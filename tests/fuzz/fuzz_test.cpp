@@ -29,13 +29,9 @@
 #include "runout/core/error.hpp"
 #include "runout/core/log.hpp"
 #include "runout/core/stage.hpp"
-#include "runout/fill/fill_stage.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/pipeline/pipeline.hpp"
-#include "runout/post/post_stage.hpp"
-#include "runout/simulate/simulate_stage.hpp"
-#include "runout/site/site_stage.hpp"
 #include "runout/terrain/polygon.hpp"
 #include "runout/terrain/terrain_stage.hpp"
 #include "support.hpp"
@@ -127,11 +123,7 @@ class InSourceTree {
 
 TEST(Fuzz, PipelineValidation) {
   runout::core::StageRegistry registry;
-  runout::terrain::register_stages(registry);
-  runout::fill::register_stages(registry);
-  runout::simulate::register_stages(registry);
-  runout::post::register_stages(registry);
-  runout::site::register_stages(registry);
+  runout::pipeline::register_all_stages(registry);
   std::vector<std::string> seeds;
   for (const auto& entry : fs::directory_iterator(runout::test::source_path("pipelines"))) seeds.push_back(contents(entry.path()));
   const InSourceTree here;

@@ -22,10 +22,23 @@
 #include "runout/core/version.hpp"
 #include "runout/io/polygons.hpp"
 #include "runout/io/vector.hpp"
+#include "runout/fill/fill_stage.hpp"
 #include "runout/post/compare.hpp"
 #include "runout/post/figure.hpp"
+#include "runout/post/post_stage.hpp"
+#include "runout/simulate/simulate_stage.hpp"
+#include "runout/site/site_stage.hpp"
+#include "runout/terrain/terrain_stage.hpp"
 
 namespace runout::pipeline {
+
+void register_all_stages(core::StageRegistry& registry) {
+  terrain::register_stages(registry);
+  fill::register_stages(registry);
+  simulate::register_stages(registry);
+  post::register_stages(registry);
+  site::register_stages(registry);
+}
 
 namespace {
 

@@ -16,6 +16,10 @@
 
 namespace runout::pipeline {
 
+/// Registers every stage a pipeline can chain (site, terrain, fill, simulate, post) with
+/// `registry`, in that order (the order `--info` lists them in).
+void register_all_stages(core::StageRegistry& registry);
+
 /// How to run a pipeline file.
 struct PipelineRequest {
   std::filesystem::path file;
