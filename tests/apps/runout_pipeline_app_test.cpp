@@ -346,6 +346,9 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   p["stages"][3]["options"]["basal_friction_weakened_deg"] = 25.0;
   expect("needs_weakening_speed", p, {"/stages/3/options/weakening_speed_m_s"});
   p = small_pipeline(folder);
+  p["stages"][3]["options"]["materials"] = p["stages"][2]["options"]["materials"];
+  expect("materials_twice", p, {"/stages/3/options/materials", "carry the material table", "give the materials to fill"});
+  p = small_pipeline(folder);
   p["stages"][2]["options"]["materials"][0]["$patch"]["parameters"]["friction_angle_deg"] = 95.0;
   expect("bad_material", p, {"/stages/2/options", "friction_angle_deg"});
   // So are the options of fill, terrain and site that need or exclude each other: a run stops

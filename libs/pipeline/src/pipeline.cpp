@@ -368,6 +368,22 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
   return sweep;
 }
 
+/// A simulate stage that gives materials for the particles of an earlier fill stage: those
+/// carry the fill's material table, and simulate refuses a second one when it runs; say so
+/// before anything runs. \throws ConfigError naming the key.
+void check_one_material_table(const std::string& type, const json& options, const std::map<std::string, std::string>& types,
+                              const std::string& where) {
+  if (type != "simulate" || !options.contains("materials") || !options.value("particles", json()).is_string()) return;
+  static const std::regex placeholder(R"(^\{([a-z][a-z0-9_]*)\}/.*)");
+  std::smatch match;
+  const std::string particles = options.at("particles").get<std::string>();
+  if (!std::regex_match(particles, match, placeholder)) return;
+  const auto found = types.find(match[1].str());
+  if (found != types.end() && found->second == "fill")
+    throw ConfigError(where + "/materials: the particles of stage " + match[1].str() +
+                      " carry the material table that fill made them with; give the materials to " + match[1].str() + ", not here");
+}
+
 /// The pipeline file with its includes resolved, its keys and stage entries checked and the
 /// command line's overrides applied.
 json read_pipeline(const PipelineRequest& request, const core::StageRegistry& registry) {
@@ -418,6 +434,7 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     const std::string name = entry.at("name").get<std::string>(), type = entry.at("stage").get<std::string>();
     const fs::path folder = plan.run_folder / name;
     if (type != sweep_type) {
+      check_one_material_table(type, entry.at("options"), types, where);
       plan.steps.emplace_back(plan_stage(registry, name, type, entry.at("options"), folder, folders, where, run_folder));
     } else {
       plan.steps.emplace_back(plan_sweep(registry, name, entry.at("options"), folder, folders, raw_options, types, where, run_folder));
