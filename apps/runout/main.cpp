@@ -17,6 +17,7 @@
 #include "runout/core/version.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/pipeline/pipeline.hpp"
+#include "runout/simulate/simulate_stage.hpp"
 #include "runout/terrain/terrain_stage.hpp"
 
 namespace {
@@ -52,13 +53,19 @@ struct StageCommand {
 };
 
 nlohmann::json info_json(const runout::core::StageRegistry& registry) {
+  const runout::simulate::OpenMpInfo openmp = runout::simulate::openmp_info();
   nlohmann::json stages = nlohmann::json::array();
   for (const auto* stage : registry.stages())
     stages.push_back({{"name", stage->name()}, {"description", stage->description()}, {"options", stage->options().json_schema()}});
   return {{"runout", runout::version_line()},
           {"features",
            {{"gdal", runout::io::gdal_release_name()}, {"cgal", runout::terrain::cgal_version()}, {"vtk", RUNOUT_VTK_VERSION},
-            {"hdf5", RUNOUT_HDF5_VERSION}, {"openmp", false}, {"mpi", false}, {"gpu", false}}},
+            {"hdf5", RUNOUT_HDF5_VERSION},
+            {"openmp", openmp.enabled},
+            {"openmp_specification", openmp.enabled ? nlohmann::json(openmp.specification) : nlohmann::json(nullptr)},
+            {"default_threads", openmp.default_threads},
+            {"mpi", false},
+            {"gpu", false}}},
           {"stages", stages}};
 }
 

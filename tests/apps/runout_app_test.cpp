@@ -38,6 +38,10 @@ TEST(RunoutApp, VersionHelpAndInfoExitZero) {
   ASSERT_EQ(info.exit_code, 0);
   const auto parsed = nlohmann::json::parse(info.output);
   EXPECT_EQ(parsed["stages"][0]["name"], "terrain");
+  // The build is made with OpenMP (setup.sh, CMake's OpenMP REQUIRED), and --info says so.
+  EXPECT_TRUE(parsed["features"]["openmp"].get<bool>()) << parsed["features"].dump();
+  EXPECT_GE(parsed["features"]["openmp_specification"].get<int>(), 201107) << "OpenMP 3.1 at least";
+  EXPECT_GE(parsed["features"]["default_threads"].get<int>(), 1);
   const auto schema = run_runout({"terrain", "--schema"});
   ASSERT_EQ(schema.exit_code, 0);
   EXPECT_EQ(nlohmann::json::parse(schema.output)["properties"]["tolerance_m"]["default"], 0.5);

@@ -1,5 +1,7 @@
 #include "runout/simulate/simulate_stage.hpp"
 
+#include <omp.h>
+
 #include <filesystem>
 #include <memory>
 #include <system_error>
@@ -52,6 +54,16 @@ class SimulatePlan final : public core::StagePlan {
 };
 
 }  // namespace
+
+OpenMpInfo openmp_info() {
+  OpenMpInfo info;
+#ifdef _OPENMP
+  info.enabled = true;
+  info.specification = _OPENMP;
+  info.default_threads = omp_get_max_threads();
+#endif
+  return info;
+}
 
 void register_stages(core::StageRegistry& registry) {
   registry.add(std::make_unique<core::PlannedStage<SimulatePlan>>(
