@@ -6,6 +6,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -78,17 +79,31 @@ nlohmann::json build_config(const StageCommand& command, std::string& source) {
     config = runout::core::read_json_file(command.config_file);
     source = command.config_file;
     if (!config.is_object()) throw runout::ConfigError(command.config_file + ": must hold a JSON object");
+    // {"$include": ...} as in pipelines (a material table from data/materials, say).
+    config = runout::core::resolve_includes(config, command.config_file);
   }
   for (const auto& assignment : command.set_overrides) {
     const auto equals = assignment.find('=');
     if (equals == std::string::npos || equals == 0)
       throw runout::ConfigError("--set '" + assignment + "': expected key=value");
-    const std::string key = assignment.substr(0, equals);
-    const auto* spec = options.find(key);
-    if (const std::string* replacement = spec == nullptr ? options.retirement(key) : nullptr)
-      throw runout::ConfigError("--set: '" + key + "' is no longer an option of " + command.stage->name() + ": " + *replacement);
-    if (spec == nullptr) throw runout::ConfigError("--set: unknown option '" + key + "' for " + command.stage->name());
-    config[key] = options.parse_text(*spec, assignment.substr(equals + 1));
+    const std::string key = assignment.substr(0, equals), value_text = assignment.substr(equals + 1);
+    // A dotted key reaches into a structured option, as a pipeline's --set does:
+    // materials.0.parameters.density_kg_m3=2600.
+    const auto dot = key.find('.');
+    const std::string option = key.substr(0, dot);
+    const auto* spec = options.find(option);
+    if (const std::string* replacement = spec == nullptr ? options.retirement(option) : nullptr)
+      throw runout::ConfigError("--set: '" + option + "' is no longer an option of " + command.stage->name() + ": " + *replacement);
+    if (spec == nullptr) throw runout::ConfigError("--set: unknown option '" + option + "' for " + command.stage->name());
+    if (dot == std::string::npos) {
+      config[key] = options.parse_text(*spec, value_text);
+      continue;
+    }
+    if (!config.contains(option))
+      throw runout::ConfigError("--set '" + key + "': " + option + " is not given to reach into (give it whole, in --config or as --set " +
+                                option + "=JSON)");
+    const std::optional<nlohmann::json> parsed = runout::core::parse_json_text(value_text, "--set '" + key + "'");
+    runout::core::json_at_path(config[option], key.substr(dot + 1), "--set '" + key + "'") = parsed ? *parsed : nlohmann::json(value_text);
   }
   for (const auto& [key, text] : command.flag_values) config[key] = options.parse_text(*options.find(key), text);
   return config;

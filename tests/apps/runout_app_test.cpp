@@ -93,6 +93,29 @@ TEST(RunoutApp, DryRunChecksTheWholeConfigurationAndWritesNothing) {
                      {"/materials/0"}, out);
 }
 
+// A stage's --config takes {"$include": ...} and its --set reaches into structured options
+// with a dotted key, as a pipeline's do.
+TEST(RunoutApp, StageConfigsIncludeFilesAndSetDottedKeys) {
+  const auto folder = runout::test::temp_path("app_dotted_set");
+  const auto out = folder / "out";
+  const nlohmann::json fill = {{"terrain", (folder / "never_read.h5").string()},
+                               {"thickness", (folder / "never_read.tif").string()},
+                               {"materials", {{{"$include", runout::test::source_path("data/materials/shenzhen_landfill.json").string()}}}}};
+  const auto config = folder / "fill.json";
+  std::ofstream(config) << fill.dump();
+  const auto valid = run_runout({"fill", "--dry-run", "-c", config.string(), "--set", "materials.0.parameters.initial_solid_fraction=0.6",
+                                 "-o", out.string()});
+  EXPECT_EQ(valid.exit_code, 0) << valid.errors;
+  expect_input_error({"fill", "--dry-run", "-c", config.string(), "--set", "materials.0.parameters.initial_solid_fraction=1.5", "-o",
+                      out.string()},
+                     {"/materials/0", "initial_solid_fraction"}, out);
+  expect_input_error({"fill", "--dry-run", "-c", config.string(), "--set", "materials.3.parameters.initial_solid_fraction=0.6", "-o",
+                      out.string()},
+                     {"--set 'materials.3.parameters.initial_solid_fraction'", "index 3 is beyond"}, out);
+  expect_input_error({"fill", "--dry-run", "--terrain", "t.h5", "--thickness", "t.tif", "--set", "materials.0.id=0", "-o", out.string()},
+                     {"--set 'materials.0.id'", "materials is not given"}, out);
+}
+
 TEST(RunoutApp, TerrainRunsOnTheBundledDemAndWritesEverything) {
   const auto folder = runout::test::temp_path("app_frasse");
   const auto dem = runout::test::data_path("frasse-kotropi-landslides/Frasse_Landslide_data.tif");

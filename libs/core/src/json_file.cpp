@@ -1,6 +1,8 @@
 #include "runout/core/json_file.hpp"
 
 #include <fstream>
+#include <vector>
+#include <sstream>
 
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
@@ -59,6 +61,63 @@ std::optional<nlohmann::json> parse_json_text(const std::string& text, const std
 
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value) {
   write_file(path, value.dump(2) + "\n", "JSON file");
+}
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+json resolve_includes(const json& value, const std::string& where, int depth) {
+  if (depth > 8) throw ConfigError(where + ": $include nested deeper than 8 (a cycle?)");
+  if (value.is_object()) {
+    if (value.contains("$include")) {
+      // {"$include": "file.json", "$patch": {...}}: the file's content with an RFC 7386 merge
+      // patch applied (e.g. a material of Table 1 with reduced fluid stiffness).
+      if (!value.at("$include").is_string() || value.size() > 2 || (value.size() == 2 && !value.contains("$patch")))
+        throw ConfigError(where + ": {\"$include\": \"file.json\"} takes one file name and optionally \"$patch\"");
+      const std::string file = value.at("$include").get<std::string>();
+      if (!fs::exists(file)) throw InputDataError(where + "/$include: '" + file + "' does not exist");
+      json included = resolve_includes(core::read_json_file(file), file, depth + 1);
+      if (value.contains("$patch")) included.merge_patch(value.at("$patch"));
+      return included;
+    }
+    json out = json::object();
+    for (const auto& [key, item] : value.items()) out[key] = resolve_includes(item, where + "/" + key, depth);
+    return out;
+  }
+  if (value.is_array()) {
+    json out = json::array();
+    for (std::size_t k = 0; k < value.size(); ++k) out.push_back(resolve_includes(value[k], where + "/" + std::to_string(k), depth));
+    return out;
+  }
+  return value;
+}
+
+json& json_at_path(json& root, const std::string& path, const std::string& where) {
+  json* node = &root;
+  std::stringstream steps(path);
+  std::string step;
+  std::vector<std::string> parts;
+  while (std::getline(steps, step, '.')) parts.push_back(step);
+  if (parts.empty()) throw ConfigError(where + ": empty key");
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    const bool last = k + 1 == parts.size();
+    if (node->is_array()) {
+      std::size_t index = 0;
+      try {
+        index = std::stoul(parts[k]);
+      } catch (const std::exception&) {
+        throw ConfigError(where + ": '" + parts[k] + "' must index an array");
+      }
+      if (index >= node->size()) throw ConfigError(where + ": index " + parts[k] + " is beyond the array's " + std::to_string(node->size()));
+      node = &(*node)[index];
+    } else if (node->is_object()) {
+      if (!last && !node->contains(parts[k])) throw ConfigError(where + ": '" + parts[k] + "' does not exist");
+      node = &(*node)[parts[k]];
+    } else {
+      throw ConfigError(where + ": '" + parts[k] + "' goes into a value that is neither object nor array");
+    }
+  }
+  return *node;
 }
 
 }  // namespace runout::core

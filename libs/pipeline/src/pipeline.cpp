@@ -48,34 +48,6 @@ using Clock = std::chrono::steady_clock;
 
 const char* const sweep_type = "sweep";
 
-/// Replaces every {"$include": "file.json"} object by the file's content (recursively), so
-/// that one material table serves every pipeline.
-json resolve_includes(const json& value, const std::string& where, int depth = 0) {
-  if (depth > 8) throw ConfigError(where + ": $include nested deeper than 8 (a cycle?)");
-  if (value.is_object()) {
-    if (value.contains("$include")) {
-      // {"$include": "file.json", "$patch": {...}}: the file's content with an RFC 7386 merge
-      // patch applied (e.g. a material of Table 1 with reduced fluid stiffness).
-      if (!value.at("$include").is_string() || value.size() > 2 || (value.size() == 2 && !value.contains("$patch")))
-        throw ConfigError(where + ": {\"$include\": \"file.json\"} takes one file name and optionally \"$patch\"");
-      const std::string file = value.at("$include").get<std::string>();
-      if (!fs::exists(file)) throw InputDataError(where + "/$include: '" + file + "' does not exist");
-      json included = resolve_includes(core::read_json_file(file), file, depth + 1);
-      if (value.contains("$patch")) included.merge_patch(value.at("$patch"));
-      return included;
-    }
-    json out = json::object();
-    for (const auto& [key, item] : value.items()) out[key] = resolve_includes(item, where + "/" + key, depth);
-    return out;
-  }
-  if (value.is_array()) {
-    json out = json::array();
-    for (std::size_t k = 0; k < value.size(); ++k) out.push_back(resolve_includes(value[k], where + "/" + std::to_string(k), depth));
-    return out;
-  }
-  return value;
-}
-
 /// Checks that `object` has only `allowed` keys, `required` among them, of the JSON types given.
 void check_keys(const json& object, const std::string& where, const std::map<std::string, json::value_t>& allowed,
                 const std::set<std::string>& required) {
@@ -95,35 +67,6 @@ void check_keys(const json& object, const std::string& where, const std::map<std
     if (!object.contains(key)) throw ConfigError(where + "/" + key + ": required key is missing");
 }
 
-/// The value at a dotted path ("materials.0.parameters.dilatancy") inside `root`, created if
-/// the last step is missing. \throws ConfigError if an inner step does not exist.
-json& at_path(json& root, const std::string& path, const std::string& where) {
-  json* node = &root;
-  std::stringstream steps(path);
-  std::string step;
-  std::vector<std::string> parts;
-  while (std::getline(steps, step, '.')) parts.push_back(step);
-  if (parts.empty()) throw ConfigError(where + ": empty key");
-  for (std::size_t k = 0; k < parts.size(); ++k) {
-    const bool last = k + 1 == parts.size();
-    if (node->is_array()) {
-      std::size_t index = 0;
-      try {
-        index = std::stoul(parts[k]);
-      } catch (const std::exception&) {
-        throw ConfigError(where + ": '" + parts[k] + "' must index an array");
-      }
-      if (index >= node->size()) throw ConfigError(where + ": index " + parts[k] + " is beyond the array's " + std::to_string(node->size()));
-      node = &(*node)[index];
-    } else if (node->is_object()) {
-      if (!last && !node->contains(parts[k])) throw ConfigError(where + ": '" + parts[k] + "' does not exist");
-      node = &(*node)[parts[k]];
-    } else {
-      throw ConfigError(where + ": '" + parts[k] + "' goes into a value that is neither object nor array");
-    }
-  }
-  return *node;
-}
 
 /// "stage.key.path=value" -> (stage, key path, value); the value is JSON if it parses, else text.
 std::tuple<std::string, std::string, json> parse_override(const std::string& text) {
@@ -337,7 +280,7 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
       const std::string stage_name = target.substr(0, dot);
       if (dot == std::string::npos || !case_options.count(stage_name))
         throw ConfigError(case_where + ": '" + target + "' must be stage.key with the stage one of the sweep's stages");
-      at_path(case_options[stage_name], target.substr(dot + 1), case_where + ": '" + target + "'") = value;
+      core::json_at_path(case_options[stage_name], target.substr(dot + 1), case_where + ": '" + target + "'") = value;
     }
     bool unchanged = true;
     for (const auto& stage_name : chain) unchanged = unchanged && case_options.at(stage_name) == raw_options.at(stage_name);
@@ -389,7 +332,7 @@ void check_one_material_table(const std::string& type, const json& options, cons
 json read_pipeline(const PipelineRequest& request, const core::StageRegistry& registry) {
   const std::string file = request.file.string();
   if (!fs::exists(request.file)) throw InputDataError("pipeline '" + file + "': does not exist");
-  json pipeline = resolve_includes(core::read_json_file(request.file), file);
+  json pipeline = core::resolve_includes(core::read_json_file(request.file), file);
   check_keys(pipeline, file + ":",
              {{"name", json::value_t::string}, {"description", json::value_t::string}, {"output", json::value_t::string}, {"stages", json::value_t::array}},
              {"name", "stages"});
@@ -411,7 +354,7 @@ json read_pipeline(const PipelineRequest& request, const core::StageRegistry& re
     const auto [stage_name, key, value] = parse_override(text);
     auto found = std::find_if(pipeline["stages"].begin(), pipeline["stages"].end(), [&](const json& s) { return s.at("name") == stage_name; });
     if (found == pipeline["stages"].end()) throw ConfigError("--set '" + text + "': no stage named '" + stage_name + "'");
-    at_path((*found)["options"], key, "--set '" + text + "'") = value;
+    core::json_at_path((*found)["options"], key, "--set '" + text + "'") = value;
   }
 
   return pipeline;

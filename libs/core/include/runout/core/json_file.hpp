@@ -22,6 +22,18 @@ std::optional<nlohmann::json> parse_json_text(const std::string& text, const std
 /// that quotes what the user gave (a one-line error stays one line, not megabytes).
 std::string abbreviated(const std::string& text, std::size_t most = 160);
 
+/// Replaces every {"$include": "file.json"} object of `value` by the file's content
+/// (recursively, at most 8 deep), with an optional "$patch" (RFC 7386 merge patch) applied, so
+/// that one material table serves every configuration. File names are as given (relative to the
+/// working folder, as every path of a configuration).
+/// \throws ConfigError for a malformed include, InputDataError for a missing file.
+nlohmann::json resolve_includes(const nlohmann::json& value, const std::string& where, int depth = 0);
+
+/// The value at a dotted path ("materials.0.parameters.dilatancy") inside `root`, created if
+/// the last step is missing. \throws ConfigError naming `where` if an inner step does not
+/// exist or indexes past an array.
+nlohmann::json& json_at_path(nlohmann::json& root, const std::string& path, const std::string& where);
+
 /// Writes `value` as indented JSON to `path` (the caller stages it through an OutputFolder).
 /// \throws Error if the file cannot be written.
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value);
