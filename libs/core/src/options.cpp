@@ -1,5 +1,7 @@
 #include "runout/core/options.hpp"
 
+#include <algorithm>
+
 #include <charconv>
 #include <cmath>
 #include <sstream>
@@ -183,6 +185,16 @@ nlohmann::json OptionSet::json_schema() const {
   schema["properties"] = properties;
   if (!required.empty()) schema["required"] = required;
   return schema;
+}
+
+void check_object_keys(const nlohmann::json& entry, const std::vector<std::string>& allowed, const std::string& where) {
+  if (!entry.is_object()) throw ConfigError(where + ": must be an object (got " + abbreviated(entry.dump()) + ")");
+  for (const auto& [key, value] : entry.items()) {
+    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
+    std::string list;
+    for (const auto& name : allowed) list += (list.empty() ? "" : ", ") + name;
+    throw ConfigError(where + "/" + key + ": unknown key (known: " + list + ")");
+  }
 }
 
 }  // namespace runout::core

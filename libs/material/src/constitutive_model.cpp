@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "runout/core/error.hpp"
+#include "runout/core/units.hpp"
 #include "runout/material/dilatancy_model.hpp"
 #include "runout/material/drucker_prager.hpp"
 #include "runout/material/linear_elastic.hpp"
@@ -15,7 +16,7 @@ RestState jaky_rest_state(double friction_angle_rad) {
   RestState state;
   state.k0 = 1.0 - std::sin(friction_angle_rad);
   char rule[96];
-  std::snprintf(rule, sizeof rule, "Jaky: 1 - sin(phi), phi = %.6g deg", friction_angle_rad * 180.0 / 3.14159265358979323846);
+  std::snprintf(rule, sizeof rule, "Jaky: 1 - sin(phi), phi = %.6g deg", units::rad_to_deg(friction_angle_rad));
   state.k0_rule = rule;
   return state;
 }

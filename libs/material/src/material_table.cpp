@@ -4,26 +4,11 @@
 #include <cmath>
 
 #include "runout/core/error.hpp"
-#include "runout/core/json_file.hpp"
+#include "runout/core/options.hpp"
 
 namespace runout::material {
 
 using nlohmann::json;
-
-namespace {
-
-/// Checks that `entry` is an object with only `allowed` keys.
-void check_entry_keys(const json& entry, const std::vector<std::string>& allowed, const std::string& where) {
-  if (!entry.is_object()) throw ConfigError(where + ": must be an object (got " + core::abbreviated(entry.dump()) + ")");
-  for (const auto& [key, value] : entry.items()) {
-    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
-    std::string list;
-    for (const auto& name : allowed) list += (list.empty() ? "" : ", ") + name;
-    throw ConfigError(where + "/" + key + ": unknown key (known: " + list + ")");
-  }
-}
-
-}  // namespace
 
 std::vector<MaterialEntry> parse_material_table(const json& list, const std::string& where, const std::string& source) {
   ModelRegistry registry;
@@ -34,7 +19,7 @@ std::vector<MaterialEntry> parse_material_table(const json& list, const std::str
   for (std::size_t k = 0; k < list.size(); ++k) {
     const std::string at = where + ": /materials/" + std::to_string(k);
     const json& entry = list[k];
-    check_entry_keys(entry, {"id", "model", "parameters", "density_floor_ratio"}, at);
+    core::check_object_keys(entry, {"id", "model", "parameters", "density_floor_ratio"}, at);
     if (!entry.contains("id") || !entry["id"].is_number_integer())
       throw ConfigError(at + "/id: required integer (the particles' material id)");
     if (!entry.contains("model") || !entry["model"].is_string()) throw ConfigError(at + "/model: required string");

@@ -33,7 +33,7 @@ sph::FrictionZones friction_zones(const json& list, const sph::BasalFriction& ou
     const std::string at = where + ": /friction_zones/" + std::to_string(k);
     const json& entry = list[k];
     if (!entry.is_object()) throw ConfigError(at + ": must be an object");
-    check_keys(entry, {"polygons", "basal_friction_deg", "basal_friction_weakened_deg", "weakening_speed_m_s"}, at);
+    core::check_object_keys(entry, {"polygons", "basal_friction_deg", "basal_friction_weakened_deg", "weakening_speed_m_s"}, at);
     if (!entry.contains("polygons") || !entry["polygons"].is_string()) throw ConfigError(at + "/polygons: required path of a vector file");
     zones.laws.push_back(friction_law(entry, at));
     const std::string path = entry["polygons"].get<std::string>();

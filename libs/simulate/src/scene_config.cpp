@@ -126,16 +126,6 @@ std::string format_point(const Vec3& x) {
   return text;
 }
 
-void check_keys(const json& entry, const std::vector<std::string>& allowed, const std::string& where) {
-  if (!entry.is_object()) throw ConfigError(where + ": must be an object (got " + entry.dump() + ")");
-  for (const auto& [key, value] : entry.items()) {
-    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end()) continue;
-    std::string list;
-    for (const auto& name : allowed) list += (list.empty() ? "" : ", ") + name;
-    throw ConfigError(where + "/" + key + ": unknown key (known: " + list + ")");
-  }
-}
-
 sph::BasalFriction friction_law(const json& entry, const std::string& at) {
   const auto angle = [&](const char* key, bool required) -> std::optional<double> {
     if (!entry.contains(key)) {
@@ -183,7 +173,7 @@ std::vector<sph::PlaneWall> parse_walls(const json& list, const std::string& whe
   for (std::size_t k = 0; k < list.size(); ++k) {
     const std::string at = where + ": /walls/" + std::to_string(k);
     const json& entry = list[k];
-    check_keys(entry, {"point", "normal", "slip"}, at);
+    core::check_object_keys(entry, {"point", "normal", "slip"}, at);
     if (!entry.contains("point") || !entry.contains("normal")) throw ConfigError(at + ": needs point and normal");
     sph::PlaneWall wall;
     wall.point = vector_of(entry["point"], at + "/point");

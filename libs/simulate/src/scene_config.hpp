@@ -62,8 +62,6 @@ SceneSettings scene_settings(const nlohmann::json& config, const std::string& wh
 std::string format_number(double value);
 /// "(x, y, z)" to six significant digits.
 std::string format_point(const sph::Vec3& x);
-/// Checks that `entry` is an object with only `allowed` keys. \throws ConfigError.
-void check_keys(const nlohmann::json& entry, const std::vector<std::string>& allowed, const std::string& where);
 /// One basal friction law from a JSON object with basal_friction_deg and, for weakening,
 /// basal_friction_weakened_deg and weakening_speed_m_s (the keys of the scene itself).
 sph::BasalFriction friction_law(const nlohmann::json& entry, const std::string& at);

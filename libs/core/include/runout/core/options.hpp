@@ -92,6 +92,11 @@ class OptionSet {
   std::vector<std::pair<std::string, std::string>> retired_;  ///< name, what to give instead
 };
 
+/// Checks that `entry` (an item of a structured option: a material, a wall) is a JSON object
+/// with only `allowed` keys. \throws ConfigError "WHERE: must be an object" or
+/// "WHERE/KEY: unknown key (known: ...)".
+void check_object_keys(const nlohmann::json& entry, const std::vector<std::string>& allowed, const std::string& where);
+
 /// The string value of `key` in a validated configuration, or nothing if absent.
 inline std::optional<std::string> optional_text(const nlohmann::json& config, const char* key) {
   if (!config.contains(key)) return std::nullopt;
