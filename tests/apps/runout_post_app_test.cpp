@@ -182,6 +182,32 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   }
 }
 
+// The upper layer of the moved block left the simulated domain (flagged departed, frozen 1 km
+// away): it is in no raster and no figure, and post.json counts it.
+TEST(RunoutPostApp, LeavesOutParticlesThatLeftTheDomain) {
+  const auto folder = runout::test::temp_path("post_app_departed");
+  const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
+  auto end = runout::io::read_particles_hdf5(run / "final_particles.h5");
+  end.departed.assign(end.size(), 0);
+  for (std::size_t n = 80; n < end.size(); ++n) {
+    end.departed[n] = 1;
+    end.position[n][0] += 1000.0;
+  }
+  runout::io::write_particles_hdf5(run / "final_particles.h5", end, "test");
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(),
+                                                "--threshold-m", "1", "-o", (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto f = json::parse(std::ifstream(folder / "out" / "post.json"))["figures"];
+  EXPECT_EQ(f["departed"]["particles"], 80);
+  EXPECT_NEAR(f["departed"]["volume_m3"].get<double>(), 80.0 * kDx * kDx * kDx, 1e-9);
+  // What stayed: one layer of 10 x 8 particles moved by (60, 80, -20), 5 m thick.
+  EXPECT_NEAR(f["L_M_m"].get<double>(), std::sqrt(10400.0), 1e-9);
+  EXPECT_NEAR(f["deposit"]["volume_m3"].get<double>(), 80.0 * kDx * kDx * kDx, 1e-6);
+  EXPECT_NEAR(f["deposit"]["max_thickness_m"].get<double>(), kDx, 1e-9);
+  EXPECT_NEAR(f["volume_m3"]["particles"].get<double>(), 80.0 * kDx * kDx * kDx, 1e-9);
+  EXPECT_NE(result.errors.find("left the simulated domain"), std::string::npos) << result.errors;
+}
+
 // With the terrain stage's files given (terrain.h5, and terrain_tin.tif on a 12.5 m DEM
 // lattice), the rasters nest in the DEM's cells (12.5 / 3 m, the division closest to dx =
 // 5 m); the VTK image data holds the GeoTIFF's values; the XDMF, the map and the E_k plot exist.
@@ -290,7 +316,9 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
     for (std::size_t n = 0; n < start.size(); ++n) {
       runout::sph::Vec3 x = start.position[n];
       for (int d = 0; d < 3; ++d) x[d] += std::min(0.5 * k, 1.0) * shift[d];
-      particles.add_soil(x, start.mass[n], start.density[n], runout::material::Matrix3::Zero(), 0);
+      // Halfway the particles are thinned to 0.8 of their density (mass over density 1.25 times
+      // their volume): the rasters keep the fill's volumes, post.json reports the 25%.
+      particles.add_soil(x, start.mass[n], (k == 1 ? 0.8 : 1.0) * start.density[n], runout::material::Matrix3::Zero(), 0);
       if (k == 1) particles.velocity.back() = {6.0, 8.0, 0.0};
     }
     std::vector<runout::io::PointScalars> derived;
@@ -321,6 +349,10 @@ TEST(RunoutPostApp, MaximumOverTimeRastersFromTheSnapshots) {
   EXPECT_EQ(over["snapshots"], 3);
   EXPECT_NEAR(over["max_thickness_m"].get<double>(), 10.0, 1e-9);
   EXPECT_NEAR(over["max_cell_speed_m_s"].get<double>(), 10.0, 1e-9);
+  const auto& inflation = summary["figures"]["volume_m3"]["mass_over_density_inflation"];
+  EXPECT_NEAR(inflation["largest_over_snapshots"].get<double>(), 0.25, 1e-12);
+  EXPECT_NEAR(inflation["largest_at_time_s"].get<double>(), 5.0, 1e-12);
+  EXPECT_NEAR(inflation["end"].get<double>(), 0.0, 1e-12);
   GDALAllRegister();
   for (const char* name : {"max_thickness.tif", "max_speed.tif"}) {
     GDALDataset* raster = static_cast<GDALDataset*>(GDALOpen((folder / "out" / name).c_str(), GA_ReadOnly));

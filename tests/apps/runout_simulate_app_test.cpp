@@ -127,6 +127,49 @@ TEST(RunoutSimulateApp, CollapsesAColumnAndWritesEverything) {
   EXPECT_NE(text.find("steps/s"), std::string::npos);
 }
 
+// A collapsing column whose front runs past the domain's open face x = 0.07 m: the particles
+// that leave are frozen where they left, flagged in final_particles.h5 and counted in
+// simulate.json; a continuation from that file keeps them frozen, outside its domain.
+TEST(RunoutSimulateApp, ParticlesLeavingTheDomainAreFlaggedAndStayFrozen) {
+  const auto folder = runout::test::temp_path("simulate_app_departed");
+  write_column(folder / "particles.h5", 6, 4, 8);
+  json config = scene_config(folder / "particles.h5", folder / "out", 0.1);
+  config["walls"].erase(2);  // no wall at x = 0.3
+  config["domain_max_m"] = {0.07, 0.04, 0.1};
+  const auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto figures = json::parse(std::ifstream(folder / "out" / "simulate.json"))["figures"];
+  const auto end = runout::io::read_particles_hdf5(folder / "out" / "final_particles.h5");
+  ASSERT_EQ(end.departed.size(), end.size()) << "flags are written when any particle left";
+  std::size_t departed = 0;
+  for (std::size_t n = 0; n < end.size(); ++n) {
+    if (!end.has_departed(n)) continue;
+    ++departed;
+    EXPECT_GT(end.position[n][0], 0.07) << "frozen just past the open face";
+  }
+  EXPECT_GT(departed, 0u);
+  EXPECT_EQ(figures["departed"]["particles"].get<std::size_t>(), departed);
+  EXPECT_EQ(figures["departed_particles"].get<std::size_t>(), departed);
+  EXPECT_NEAR(figures["departed"]["volume_m3"].get<double>(), static_cast<double>(departed) * kDx * kDx * kDx, 1e-15);
+  EXPECT_EQ(figures["particles_outside_domain"], 0) << "the departed are counted apart";
+  EXPECT_NE(result.errors.find("left the domain"), std::string::npos) << result.errors;
+
+  json more = config;
+  more.erase("materials");  // final_particles.h5 carries its table
+  more["particles"] = (folder / "out" / "final_particles.h5").string();
+  more["output"] = (folder / "more").string();
+  more["end_time_s"] = 0.02;
+  more["snapshot_interval_s"] = 0.01;
+  const auto again = runout::test::run_runout({"simulate", "-c", write_config(folder, "more.json", more).string()});
+  ASSERT_EQ(again.exit_code, 0) << again.errors;
+  const auto later = runout::io::read_particles_hdf5(folder / "more" / "final_particles.h5");
+  for (std::size_t n = 0; n < end.size(); ++n)
+    if (end.has_departed(n)) {
+      EXPECT_TRUE(later.has_departed(n)) << n;
+      for (int d = 0; d < 3; ++d) EXPECT_EQ(later.position[n][d], end.position[n][d]) << n;
+    }
+}
+
 TEST(RunoutSimulateApp, ResumesAKilledRunBitIdentically) {
   const auto folder = runout::test::temp_path("simulate_app_resume");
   write_column(folder / "particles.h5", 6, 4, 8);

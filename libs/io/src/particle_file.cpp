@@ -29,6 +29,10 @@ void write_particles_hdf5(const fs::path& path, const ParticleSet& particles, co
   write_dataset(file.get(), "material", H5T_NATIVE_INT32, {count}, particles.material.data(), where);
   write_dataset(file.get(), "stress", H5T_NATIVE_DOUBLE, {count, 6}, particles.stress.data(), where);
   write_dataset(file.get(), "pore_pressure", H5T_NATIVE_DOUBLE, {count}, particles.pore_pressure.data(), where);
+  if (!particles.departed.empty()) {
+    if (particles.departed.size() != count) throw Error(where + ": departed flags for " + std::to_string(particles.departed.size()) + " of " + std::to_string(count) + " particles");
+    write_dataset(file.get(), "departed", H5T_NATIVE_UINT8, {count}, particles.departed.data(), where);
+  }
   finish_file(file, path, "particle file");
 }
 
@@ -61,7 +65,8 @@ ParticleSet read_particles_hdf5(const fs::path& path) {
   read_dataset(file.get(), "initial_solid_fraction", H5T_NATIVE_DOUBLE, 0, particles.initial_solid_fraction, where);
   read_dataset(file.get(), "material", H5T_NATIVE_INT32, 0, particles.material, where);
   read_dataset(file.get(), "pore_pressure", H5T_NATIVE_DOUBLE, 0, particles.pore_pressure, where);
-  const bool lengths_agree = particles.stress.size() == count && particles.volume.size() == count &&
+  if (H5Lexists(file.get(), "departed", H5P_DEFAULT) > 0) read_dataset(file.get(), "departed", H5T_NATIVE_UINT8, 0, particles.departed, where);
+  const bool lengths_agree = (particles.departed.empty() || particles.departed.size() == count) && particles.stress.size() == count && particles.volume.size() == count &&
                              particles.mass.size() == count && particles.density.size() == count &&
                              particles.initial_solid_fraction.size() == count && particles.material.size() == count &&
                              particles.pore_pressure.size() == count;

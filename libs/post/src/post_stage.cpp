@@ -205,6 +205,9 @@ struct Frame {
   std::vector<Point3> position;
   std::vector<double> volume, speed;
   std::vector<io::PointScalars> scalars;
+  /// Sum over the frame's particles of mass over density, against the sum of their start
+  /// volumes [-]: above 1 where the density floor or spreading thinned them (docs/stages/post.md).
+  double volume_inflation = 1.0;
 };
 
 std::vector<Frame> read_frames(const SimulatedRun& run, bool volume_from_start) {
@@ -212,6 +215,7 @@ std::vector<Frame> read_frames(const SimulatedRun& run, bool volume_from_start) 
   for (const auto& path : run.snapshot_paths) {
     const io::SolverSnapshot snapshot = io::read_solver_snapshot_vtu(path);
     Frame frame;
+    double mass_over_density = 0.0, start_volume = 0.0;
     for (std::size_t k = 0; k < snapshot.id.size(); ++k) {
       const std::uint32_t n = snapshot.id[k];
       if (n >= run.start.size() || !(snapshot.density[k] > 0) || !std::isfinite(snapshot.speed[k]))
@@ -220,7 +224,10 @@ std::vector<Frame> read_frames(const SimulatedRun& run, bool volume_from_start) 
                                 snapshot.position[k][2] + snapshot.origin[2]});
       frame.volume.push_back(volume_from_start ? run.start.volume[n] : run.start.mass[n] / snapshot.density[k]);
       frame.speed.push_back(snapshot.speed[k]);
+      mass_over_density += run.start.mass[n] / snapshot.density[k];
+      start_volume += run.start.volume[n];
     }
+    if (start_volume > 0) frame.volume_inflation = mass_over_density / start_volume;
     frame.time_s = snapshot.time_s;
     frame.scalars = snapshot.scalars;
     for (const auto& [name, values] : frame.scalars)
@@ -251,6 +258,8 @@ struct Deposit {
   std::vector<double> volume;  ///< what each particle places in the rasters [m^3]
   std::vector<double> thickness, start_thickness, max_thickness, max_speed;
   double beyond_raster = 0.0;  ///< particle volume off the grid [m^3]
+  std::size_t departed = 0;    ///< particles that left the simulated domain (in no raster or figure)
+  double departed_volume = 0.0;  ///< their volume [m^3]
 
   /// The cell a plan position stands on, or none off the grid.
   std::optional<std::size_t> cell_at(const Point3& p) const {
@@ -268,8 +277,19 @@ Deposit make_deposit(const SimulatedRun& run, const std::vector<Frame>& frames, 
   deposit.world_start = world_positions(run.start);
   deposit.world_end = world_positions(run.end);
   deposit.volume = volume_from_start ? run.start.volume : run.end.volume;
+  // What left the domain is no deposit: it places no volume and sets no figure.
+  std::vector<Point3> everywhere;
+  for (std::size_t n = 0; n < run.end.size(); ++n) {
+    if (!run.end.has_departed(n)) {
+      everywhere.push_back(deposit.world_end[n]);
+      continue;
+    }
+    ++deposit.departed;
+    deposit.departed_volume += deposit.volume[n];
+    deposit.volume[n] = 0.0;
+  }
+  if (everywhere.empty()) throw InputDataError(run.label + ": every particle left the simulated domain: there is no deposit");
   // The grid covers the end and every snapshot.
-  std::vector<Point3> everywhere = deposit.world_end;
   for (const Frame& frame : frames) everywhere.insert(everywhere.end(), frame.position.begin(), frame.position.end());
   const double anchor_x = run.dem_grid ? run.dem_grid->origin_x : 0.0, anchor_y = run.dem_grid ? run.dem_grid->origin_y : 0.0;
   deposit.grid = grid_around(everywhere, deposit.dx, cell, anchor_x, anchor_y);
@@ -354,13 +374,20 @@ DepositFigures deposit_figures(const Deposit& deposit, const SimulatedRun& run) 
     figures.fastest_cell = std::max(figures.fastest_cell, deposit.max_speed[k]);
   }
   // The toe is taken among particles standing on a cell above the threshold.
+  // Of the particles that stayed in the domain.
   const std::size_t count = run.end.size();
-  std::vector<char> in_deposit(count, 0);
+  std::vector<Point3> start, end;
+  std::vector<double> mass;
+  std::vector<char> in_deposit;
   for (std::size_t n = 0; n < count; ++n) {
+    if (run.end.has_departed(n)) continue;
     const auto k = deposit.cell_at(deposit.world_end[n]);
-    in_deposit[n] = k && deposit.thickness[*k] >= deposit.threshold;
+    in_deposit.push_back(k && deposit.thickness[*k] >= deposit.threshold);
+    start.push_back(deposit.world_start[n]);
+    end.push_back(deposit.world_end[n]);
+    mass.push_back(run.end.mass[n]);
   }
-  figures.metrics = runout_metrics(deposit.world_start, deposit.world_end, run.end.mass, in_deposit);
+  figures.metrics = runout_metrics(start, end, mass, in_deposit);
   // L_M over the particles of the main deposit only (the connected cells above the threshold
   // holding the most volume): a lone particle thrown far, which sets docs/model.md's L_M, is then
   // visible as the difference of the two.
@@ -369,7 +396,7 @@ DepositFigures deposit_figures(const Deposit& deposit, const SimulatedRun& run) 
   const int main_component = static_cast<int>(std::max_element(component_volume.begin(), component_volume.end()) - component_volume.begin());
   figures.main_deposit_share = component_volume[main_component] / figures.deposit_volume;
   for (std::size_t n = 0; n < count; ++n)
-    if (const auto k = deposit.cell_at(deposit.world_end[n]); k && component[*k] == main_component)
+    if (const auto k = deposit.cell_at(deposit.world_end[n]); k && component[*k] == main_component && !run.end.has_departed(n))
       figures.deposit_displacement = std::max(figures.deposit_displacement, distance(deposit.world_end[n], deposit.world_start[n]));
   for (const auto& sample : run.energy) {
     if (sample[1] > figures.peak_energy[1]) figures.peak_energy = sample;
@@ -608,6 +635,25 @@ void PostPlan::write_paraview(core::OutputFolder& folder, const Deposit& deposit
                                                            {run.end_time_s, relative(run.folder / "final_particles.h5"), run.end.size()}});
 }
 
+/// How much mass over density exceeds the start volume, at the end and at its largest over the
+/// snapshots: the volume the rasters would gain with particle_volume = end.
+json volume_inflation(const SimulatedRun& run, const std::vector<Frame>& frames) {
+  double start = 0.0, end = 0.0;
+  for (std::size_t n = 0; n < run.end.size(); ++n) {
+    if (run.end.has_departed(n)) continue;
+    start += run.start.volume[n];
+    end += run.end.volume[n];
+  }
+  double largest = end / start;
+  double when = run.end_time_s;
+  for (const Frame& frame : frames)
+    if (frame.volume_inflation > largest) {
+      largest = frame.volume_inflation;
+      when = frame.time_s;
+    }
+  return {{"end", end / start - 1.0}, {"largest_over_snapshots", largest - 1.0}, {"largest_at_time_s", when}};
+}
+
 json PostPlan::summary(const SimulatedRun& run, const Deposit& deposit, const DepositFigures& figures, const json& outputs) const {
   const auto point = [](const Point3& p) { return json::array({p[0], p[1], p[2]}); };
   const RunoutMetrics& metrics = figures.metrics;
@@ -647,7 +693,9 @@ json PostPlan::summary(const SimulatedRun& run, const Deposit& deposit, const De
               {"max_thickness_m", figures.thickest}}},
             {"volume_m3",
              {{"particles", particle_volume}, {"raster", figures.raster_volume}, {"beyond_raster", deposit.beyond_raster}, {"start", start_volume},
-              {"end_mass_over_density", end_volume}}},
+              {"end_mass_over_density", end_volume}, {"mass_over_density_inflation", outputs.at("inflation")},
+              {"in_rasters", volume_from_start_ ? "start: the fill's volumes, at every time" : "end: mass over density"}}},
+            {"departed", {{"particles", deposit.departed}, {"volume_m3", deposit.departed_volume}}},
             {"peak_kinetic_energy", {{"kinetic_energy_J", figures.peak_energy[1]}, {"time_s", figures.peak_energy[0]}}},
             {"peak_speed", {{"speed_m_s", figures.peak_speed[2]}, {"time_s", figures.peak_speed[0]}}},
             {"final_kinetic_energy_J", run.energy.back()[1]},
@@ -674,7 +722,11 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   const std::vector<float> band = as_float(deposit.thickness);
   io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, crs, {&band}, {"deposit thickness [m]"});
   json outputs = {{"final_field_bands", write_final_fields(folder.stage("final_fields.tif"), deposit, run, frames)},
-                  {"snapshots", frames.size()}};
+                  {"snapshots", frames.size()},
+                  {"inflation", volume_inflation(run, frames)}};
+  if (deposit.departed > 0)
+    log.warning("post: " + std::to_string(deposit.departed) + " particles (" + std::to_string(deposit.departed_volume) +
+                " m^3) left the simulated domain: they are in no raster and no figure");
   if (!frames.empty()) {
     const std::vector<float> thickest_band = as_float(deposit.max_thickness), speed_band = as_float(deposit.max_speed);
     io::write_geotiff(folder.stage("max_thickness.tif"), grid, crs, {&thickest_band}, {"largest thickness over the snapshots [m]"});

@@ -176,6 +176,7 @@ void assign_materials(Scene& scene, const std::string& where) {
 void check_particles_in_domain(const Scene& scene, const SceneSettings& settings) {
   const ParticleSet& input = scene.input;
   for (std::size_t n = 0; n < input.size(); ++n) {
+    if (input.has_departed(n)) continue;  // left an earlier run's domain: frozen where it left
     const Vec3& x = input.position[n];
     for (int d = 0; d < 3; ++d)
       if (x[d] < scene.domain.min[d] || x[d] > scene.domain.max[d])
@@ -206,6 +207,7 @@ void attach_terrain(Scene& scene, const SceneSettings& settings, const TriangleM
   std::size_t below = 0, outside = 0;
   std::optional<std::size_t> first_below, first_outside;
   for (std::size_t n = 0; n < input.size(); ++n) {
+    if (input.has_departed(n)) continue;
     sph::TerrainSurface::Sample surface;
     const Vec3& x = input.position[n];
     if (!scene.terrain->sample(x[0], x[1], surface)) {
@@ -287,6 +289,8 @@ void make_soil_particles(Scene& scene, const SceneSettings& settings) {
     if (perturbation > 0.0)
       for (int d = 0; d < 3; ++d) x[d] += next_offset();
     scene.particles.add_soil(x, input.mass[n], input.density[n], sigma, scene.material_index[n], input.pore_pressure[n]);
+    // What left an earlier run's domain stays frozen where it left, out of every sum.
+    if (input.has_departed(n)) scene.particles.kind.back() = sph::ParticleKind::departed;
     scene.start_position[n] = input.position[n];
     scene.total_mass += input.mass[n];
   }

@@ -27,6 +27,7 @@ ParticleSet final_particle_set(const sph::Particles& p, const ParticleSet& input
   for (std::size_t i = 0; i < p.size(); ++i)
     if (p.kind[i] != sph::ParticleKind::wall) by_id[p.id[i]] = i;
   result.reserve(input.size());
+  bool departed = false;
   for (std::size_t n = 0; n < input.size(); ++n) {
     const std::size_t i = by_id[n];
     const auto& sigma = p.stress[i];
@@ -38,6 +39,11 @@ ParticleSet final_particle_set(const sph::Particles& p, const ParticleSet& input
     result.material.push_back(input.material[n]);
     result.stress.push_back({sigma(0, 0), sigma(1, 1), sigma(2, 2), sigma(0, 1), sigma(1, 2), sigma(2, 0)});
     result.pore_pressure.push_back(p.pore_pressure[i]);
+    departed = departed || p.kind[i] == sph::ParticleKind::departed;
+  }
+  if (departed) {
+    result.departed.resize(input.size());
+    for (std::size_t n = 0; n < input.size(); ++n) result.departed[n] = p.kind[by_id[n]] == sph::ParticleKind::departed;
   }
   return result;
 }
@@ -75,7 +81,8 @@ std::pair<json, json> write_energy_table(const std::filesystem::path& path, cons
 }
 
 /// The soil's mass, centre of mass from start to end, bounds at the end, and how many
-/// particles ended outside the domain.
+/// particles ended outside the domain without having left it through its faces (the departed
+/// ones are counted apart).
 json mass_and_extent(const ParticleSet& final_particles, const Scene& scene, std::size_t& outside) {
   double final_mass = 0.0, com_start[3] = {0, 0, 0}, com_end[3] = {0, 0, 0};
   Vec3 lower = {INFINITY, INFINITY, INFINITY}, upper = {-INFINITY, -INFINITY, -INFINITY};
@@ -91,7 +98,7 @@ json mass_and_extent(const ParticleSet& final_particles, const Scene& scene, std
       upper[d] = std::max(upper[d], final_particles.position[n][d]);
       inside = inside && final_particles.position[n][d] >= scene.domain.min[d] && final_particles.position[n][d] <= scene.domain.max[d];
     }
-    outside += !inside;
+    outside += !inside && !final_particles.has_departed(n);
   }
   for (int d = 0; d < 3; ++d) {
     com_start[d] /= final_mass;
@@ -167,6 +174,22 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
   json figures = mass_and_extent(final_particles, scene, outside);
   if (outside > 0)
     log.warning("simulate: " + std::to_string(outside) + " particles ended outside the domain, where no wall particles support them");
+  double departed_volume = 0.0, volume = 0.0;
+  std::size_t departed = 0;
+  for (std::size_t n = 0; n < final_particles.size(); ++n) {
+    volume += scene.input.volume[n];
+    if (!final_particles.has_departed(n)) continue;
+    ++departed;
+    departed_volume += scene.input.volume[n];
+  }
+  if (departed > 0) {
+    char line[240];
+    std::snprintf(line, sizeof line,
+                  "simulate: %zu particles (%.4g m^3, %.3g%% of the volume) left the domain and are frozen where they left: post leaves "
+                  "them out of the deposit; widen domain_min_m / domain_max_m to keep them",
+                  departed, departed_volume, 100.0 * departed_volume / volume);
+    log.warning(line);
+  }
   const json material_list = material_figures(solver, scene, at_floor_total);
   const std::size_t soil_count = scene.input.size();
   const double soil_particle_steps = static_cast<double>(status.steps) * static_cast<double>(soil_count);
@@ -192,6 +215,7 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
                   {"terrain_violations", status.terrain_violations},
                   {"off_terrain_particle_steps", status.off_terrain},
                   {"departed_particles", status.departed},
+                  {"departed", {{"particles", departed}, {"volume_m3", departed_volume}, {"share_of_volume", departed_volume / volume}}},
                   {"final_kinetic_energy_J", status.kinetic_energy},
                   {"final_max_speed_m_s", status.max_speed},
                   {"displacement", displacement_figures(solver.particles(), scene.start_position)},

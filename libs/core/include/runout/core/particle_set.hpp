@@ -30,8 +30,12 @@ struct ParticleSet {
   /// The material table the particles were made with, as JSON text (a list of {"id", "model",
   /// "parameters"[, "density_floor_ratio"]}); empty for particles made without one.
   std::string material_table;
+  /// 1 for a particle that left the simulated domain (the solver froze it where it left: it is
+  /// no deposit); empty when none has, as in every file the fill writes.
+  std::vector<std::uint8_t> departed;
 
   std::size_t size() const { return position.size(); }
+  bool has_departed(std::size_t n) const { return !departed.empty() && departed[n] != 0; }
   void reserve(std::size_t count) {
     position.reserve(count);
     volume.reserve(count);
