@@ -259,6 +259,10 @@ TEST(RunoutSimulateApp, BadInputsGiveOneLineErrorsAndNoOutput) {
   config = good;
   config["materials"][0]["density_floor_ratio"] = 1.5;
   expect_error(config, {"/materials/0/density_floor_ratio", "(0, 1]"});
+  // Hand-made particles of 2650 kg/m^3 under a material of 2000: another soil, refused.
+  config = good;
+  config["materials"][0]["parameters"]["density_kg_m3"] = 2000.0;
+  expect_error(config, {"mean density of 2650 kg/m^3", "more than 2% from the 2000 kg/m^3", "drucker_prager"});
 }
 
 TEST(RunoutSimulateApp, RefusesToResumeAnotherConfiguration) {

@@ -48,6 +48,17 @@ TEST(ModelRegistry, CreatesByNameAndRejectsBadParameters) {
   auto bad = elastic;
   bad["poisson_ratio"] = 0.6;
   EXPECT_THROW(registry.create("linear_elastic", bad, "scene.json"), runout::ConfigError);
+  // Drucker-Prager's documented defaults E = 1e8 Pa, nu = 0.3: K = E / (3 (1 - 2 nu)) = 8.333e7,
+  // G = E / (2 (1 + nu)) = 3.846e7, P-wave speed sqrt((K + 4 G / 3) / rho) = 259.4 m/s at
+  // 2000 kg/m^3; a dry sand's bulk density rho_s m0 = 2650 x 0.6 = 1590 kg/m^3.
+  const auto soil = registry.create("drucker_prager", {{"density_kg_m3", 2000.0}, {"friction_angle_deg", 30.0}}, "scene.json");
+  MaterialPoint at_rest;
+  at_rest.density = 2000.0;
+  EXPECT_NEAR(soil->wave_speed(at_rest), std::sqrt((1e8 / 1.2 + 4.0 / 3.0 * 1e8 / 2.6) / 2000.0), 1e-9);
+  EXPECT_NEAR(soil->wave_speed(at_rest), 259.4, 0.05);
+  const auto sand =
+      registry.create("drucker_prager", {{"grain_density_kg_m3", 2650.0}, {"solid_fraction", 0.6}, {"friction_angle_deg", 32.0}}, "scene.json");
+  EXPECT_DOUBLE_EQ(sand->reference_density(), 1590.0);
 }
 
 TEST(LinearElastic, UniaxialStrainMatchesHookesLaw) {

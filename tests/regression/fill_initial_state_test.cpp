@@ -119,14 +119,43 @@ TEST(FillInitialState, VerticalStressGradientBalancesGravity) {
 TEST(FillInitialState, GivenK0DryAndLoweredWaterTables) {
   const auto layer = flat_layer("fill_state_options");
   const nlohmann::json base = {{"terrain", layer.terrain.string()}, {"thickness", layer.thickness.string()}, {"dx_m", 2.0}};
+  // A dry sand of grains of 2650 kg/m^3 at m0 = 0.6: bulk density 2650 x 0.6 = 1590 kg/m^3, by
+  // hand; the vertical stress is its weight alone and there is no pore pressure.
   auto given_k0 = base;
   given_k0["k0"] = 0.7;
   given_k0["water_table"] = "dry";
+  given_k0["materials"] = {{{"id", 0},
+                            {"model", "drucker_prager"},
+                            {"parameters", {{"grain_density_kg_m3", 2650.0}, {"solid_fraction", 0.6}, {"friction_angle_deg", 32.0}}}}};
   const auto dry = runout::test::run_fill(given_k0, layer.folder / "dry");
+  std::size_t dry_checked = 0;
   for_each_interior(dry.particles, [&](std::size_t i) {
+    EXPECT_EQ(dry.particles.density[i], 1590.0);
+    EXPECT_NEAR(dry.particles.stress[i][2], -1590.0 * kG * (kGround + kThickness - dry.particles.position[i][2]), 1e-6);
     EXPECT_EQ(dry.particles.pore_pressure[i], 0.0);
     EXPECT_NEAR(dry.particles.stress[i][0], 0.7 * dry.particles.stress[i][2], 1e-9 * std::abs(dry.particles.stress[i][2]) + 1e-9);
+    ++dry_checked;
   });
+  EXPECT_GT(dry_checked, 100u);
+  // The dilatancy model's voids hold water (Eq. 11): a dry fill of it is refused before any work.
+  auto dry_dilatant = given_k0;
+  dry_dilatant["materials"] = runout::test::table1_materials();
+  try {
+    runout::test::run_fill(dry_dilatant, layer.folder / "dry_dilatant");
+    ADD_FAILURE() << "a dry fill of a water-saturated material was accepted";
+  } catch (const runout::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/water_table: dry, but material id 0 (liang2017_dilatancy) has water-filled voids"),
+              std::string::npos)
+        << e.what();
+  }
+  // Both ways of giving a density at once, or neither, is an error naming the key.
+  for (const auto& parameters : {nlohmann::json{{"density_kg_m3", 1600.0}, {"grain_density_kg_m3", 2650.0}, {"solid_fraction", 0.6}},
+                                 nlohmann::json{{"grain_density_kg_m3", 2650.0}}}) {
+    auto twice = given_k0;
+    twice["materials"][0]["parameters"] = parameters;
+    twice["materials"][0]["parameters"]["friction_angle_deg"] = 32.0;
+    EXPECT_THROW(runout::test::run_fill(twice, layer.folder / "twice"), runout::ConfigError) << parameters.dump();
+  }
   auto lowered = base;
   lowered["water_table"] = "elevation";
   lowered["water_table_elevation_m"] = kGround + 8.0;

@@ -83,6 +83,56 @@ TEST(FillVolume, WedgeBetweenTwoInclinedPlanes) {
   EXPECT_LT(std::abs(errors.back()), std::abs(errors.front()));
 }
 
+// A cone of thickness 10 (1 - r / 40) m on a level terrain, at dx = 2 m: its feathered rim
+// makes columns of a few hundredths of dx^3. With the default bound (0.1 dx^3) each is merged
+// into its nearest larger neighbour: exactly the columns whose one particle is below the bound
+// without merging, the volume kept to round-off, and the whole within 1% of the raster's
+// integral and of the cone's pi R^2 h / 3.
+TEST(FillVolume, ThinRimColumnsMergeWithTheVolumeKept) {
+  const auto folder = runout::test::temp_path("fill_thin_rim");
+  const auto terrain = write_plane_terrain(folder, 0.0);
+  constexpr double R = 40.0, h = 10.0, dx = 2.0;
+  runout::io::GridGeometry grid;
+  grid.columns = 200;
+  grid.rows = 150;
+  grid.cell_width = grid.cell_height = 1.0;
+  grid.origin_x = kX0;
+  grid.origin_y = kY0 + 150.0;
+  runout::test::write_test_geotiff(folder / "cone.tif", grid, 32633, [&](double x, double y) {
+    const double r = std::hypot(x - kX0 - 100.0, y - kY0 - 75.0);
+    return std::max(0.0, h * (1.0 - r / R));
+  });
+  const nlohmann::json options = {{"terrain", terrain.string()}, {"thickness", (folder / "cone.tif").string()}, {"dx_m", dx}};
+  auto unmerged_options = options;
+  unmerged_options["min_column_volume_fraction"] = 0.0;
+  const auto merged = runout::test::run_fill(options, folder / "merged");
+  const auto unmerged = runout::test::run_fill(unmerged_options, folder / "unmerged");
+  const double bound = 0.1 * dx * dx * dx;
+  std::size_t light = 0;
+  double light_volume = 0.0;
+  for (const double v : unmerged.particles.volume)
+    if (v < bound) {
+      ++light;
+      light_volume += v;
+    }
+  ASSERT_GT(light, 10u) << "the rim makes light particles without merging";
+  const auto& report = merged.summary["figures"]["thin_columns_merged"];
+  EXPECT_EQ(report["columns"].get<std::size_t>(), light);
+  EXPECT_NEAR(report["volume_m3"].get<double>(), light_volume, 1e-9 * light_volume);
+  EXPECT_EQ(unmerged.summary["figures"]["thin_columns_merged"]["columns"], 0);
+  EXPECT_LE(report["farthest_m"].get<double>(), 2.0 * dx) << "into a column beside or across a corner";
+  EXPECT_EQ(merged.particles.size(), unmerged.particles.size() - light) << "merging adds no layer at dx = 2 m";
+  EXPECT_GE(*std::min_element(merged.particles.volume.begin(), merged.particles.volume.end()), bound);
+  const double volume = merged.summary["figures"]["volume_particles_m3"].get<double>();
+  EXPECT_NEAR(volume, unmerged.summary["figures"]["volume_particles_m3"].get<double>(), 1e-12 * volume);
+  const double integral = merged.summary["figures"]["volume_reference_m3"].get<double>();
+  const double cone = std::numbers::pi * R * R * h / 3.0;
+  EXPECT_LT(std::abs(volume - integral), 0.01 * integral);
+  EXPECT_LT(std::abs(integral - cone), 0.01 * cone);
+  std::cout << "cone at dx 2 m: " << light << " rim columns (" << light_volume << " m^3) merged; volume " << volume << " m^3, raster "
+            << integral << ", cone " << cone << "\n";
+}
+
 TEST(FillVolume, BowlFilledToItsRim) {
   const auto folder = runout::test::temp_path("fill_bowl");
   // Terrain: a paraboloid bowl z = 300 + H r^2 / R^2 (R = 60 m, H = 20 m), through the terrain

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <optional>
 #include <sstream>
+#include <unordered_map>
 
 #include "runout/core/error.hpp"
 #include "runout/core/progress.hpp"
@@ -15,6 +16,7 @@ namespace {
 
 /// One lattice column with fill.
 struct Column {
+  long long i, j;    ///< lattice indices
   double x, y;
   double base;       ///< base height at the column centre [m]
   double thickness;  ///< mean fill thickness over the cross-section [m]
@@ -90,7 +92,76 @@ std::optional<Column> sample_column(const FillInput& input, long long i, long lo
     throw InputDataError(message.str());
   }
   const std::size_t material = input.zone_at ? input.zone_at(px, py) : 0;
-  return Column{px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0, material};
+  return Column{i, j, px, py, base, thickness, water, input.lattice == Lattice::staggered && ((i + j) & 1) != 0, material};
+}
+
+/// Merges every column of less than min_column_volume_fraction dx^3 into the nearest column
+/// (by the distance between their particles' plan positions) that holds at least that much,
+/// searched ring by ring over the lattice; the receiver's thickness grows by the merged one's,
+/// so the volume is kept. A receiver whose water table is its surface keeps it there.
+void merge_thin_columns(const FillInput& input, std::vector<Column>& columns, FillStatistics& statistics) {
+  const double dx = input.spacing;
+  const double least_thickness = input.min_column_volume_fraction * dx;  // column volume / dx^2
+  if (!(least_thickness > 0.0)) return;
+  std::unordered_map<long long, std::size_t> receiver_at;  // key: i * stride + j
+  long long min_j = 0, max_j = 0;
+  for (const Column& c : columns) {
+    min_j = std::min(min_j, c.j);
+    max_j = std::max(max_j, c.j);
+  }
+  const long long stride = max_j - min_j + 3;
+  const auto key = [&](long long i, long long j) { return i * stride + (j - min_j + 1); };
+  std::vector<std::size_t> receivers;
+  for (std::size_t k = 0; k < columns.size(); ++k)
+    if (columns[k].thickness >= least_thickness) {
+      receiver_at.emplace(key(columns[k].i, columns[k].j), k);
+      receivers.push_back(k);
+    }
+  if (receivers.empty()) return;  // build_fill refuses a fill this thin
+  const auto squared_distance = [&](const Column& a, const Column& b) { return (a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y); };
+  std::vector<char> merged(columns.size(), 0);
+  for (std::size_t k = 0; k < columns.size(); ++k) {
+    const Column& thin = columns[k];
+    if (thin.thickness >= least_thickness) continue;
+    std::optional<std::size_t> best;
+    double best_distance = INFINITY;
+    // Ring r holds every lattice distance in [r, r + 1) dx along an axis; one ring past the
+    // first hit covers the receivers a diagonal leaves nearer.
+    constexpr long long kRings = 8;
+    for (long long r = 1, last = kRings; r <= last; ++r) {
+      for (long long a = -r; a <= r; ++a)
+        for (long long b = -r; b <= r; ++b) {
+          if (std::max(std::abs(a), std::abs(b)) != r) continue;
+          const auto found = receiver_at.find(key(thin.i + a, thin.j + b));
+          if (found == receiver_at.end()) continue;
+          const double d = squared_distance(thin, columns[found->second]);
+          if (d < best_distance) {
+            best_distance = d;
+            best = found->second;
+          }
+        }
+      if (best && last == kRings) last = std::min(kRings, r + 1);
+    }
+    if (!best)  // farther than the rings reach: the nearest of all
+      for (const std::size_t candidate : receivers) {
+        const double d = squared_distance(thin, columns[candidate]);
+        if (d < best_distance) {
+          best_distance = d;
+          best = candidate;
+        }
+      }
+    Column& receiver = columns[*best];
+    receiver.thickness += thin.thickness;
+    if (input.water_table == WaterTable::fill_surface) receiver.water = receiver.base + receiver.thickness;
+    merged[k] = 1;
+    ++statistics.merged_columns;
+    statistics.merged_volume_m3 += thin.thickness * dx * dx;
+    statistics.merge_distance_m = std::max(statistics.merge_distance_m, std::sqrt(best_distance));
+  }
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < columns.size(); ++k)
+    if (!merged[k]) columns[kept++] = columns[k];
+  columns.resize(kept);
 }
 
 /// The particles of `columns` with their volumes and the geostatic state.
@@ -200,6 +271,8 @@ ParticleSet build_fill(const FillInput& input, FillStatistics& statistics, core:
             << dx << " m cross-section, " << statistics.max_thickness_m << " m; use a spacing below the fill's thickness";
     throw InputDataError(message.str());
   }
+
+  merge_thin_columns(input, columns, statistics);
 
   // Pass 2: particles, their volumes and the geostatic state.
   ParticleSet particles = place_particles(input, columns, statistics);

@@ -47,6 +47,12 @@ core::OptionSet declare_options() {
       .set_default(4)
       .set_minimum(1)
       .set_maximum(32);
+  options.add("min_column_volume_fraction", OptionType::number,
+              "A lattice column holding less than this many dx^3 (a thin rim) is merged into the nearest column holding more, "
+              "the volume kept; 0: none merged")
+      .set_default(0.1)
+      .set_minimum(0.0)
+      .set_maximum(1.0);
   options.add("materials", OptionType::array,
               "The material table, the same entries as simulate's: {\"id\": 0, \"model\": ..., \"parameters\": {...}}; id 0 is "
               "the fill outside every zone, zone k (file order) is id k + 1. Each model gives its density rho0, K0 and m0; the "
@@ -203,6 +209,14 @@ FillPlan::FillPlan(const json& config, const std::string& source)
       materials_(material::parse_material_table(config.at("materials"), source + ": fill", source)) {
   if (std::none_of(materials_.begin(), materials_.end(), [](const auto& m) { return m.id == 0; }))
     throw ConfigError(source + ": fill: /materials: needs material id 0, the fill outside every zone");
+  // A dry fill must be of a dry material: a model with water-filled voids weighs them (the
+  // dilatancy model's rho0 = rho_s m0 + rho_w (1 - m0), Eq. 11) and would carry no pore pressure.
+  if (options_.water_mode == "dry")
+    for (const auto& m : materials_)
+      if (m.model->rest_state().water_density)
+        throw ConfigError(source + ": fill: /water_table: dry, but material id " + std::to_string(m.id) + " (" + m.model_name +
+                          ") has water-filled voids; a dry granular or rock mass is a drucker_prager material with its bulk "
+                          "density (density_kg_m3, or grain_density_kg_m3 and solid_fraction)");
 }
 
 FillMaterial FillPlan::fill_material(std::size_t k) const {
@@ -340,6 +354,7 @@ void FillPlan::set_lattice_and_water(SourceGeometry& source, const TriangleMesh&
   fill.spacing = dx_;
   fill.lattice = config_.at("lattice") == "staggered" ? Lattice::staggered : Lattice::cubic;
   fill.sub_samples = config_.at("sub_samples").get<int>();
+  fill.min_column_volume_fraction = config_.at("min_column_volume_fraction").get<double>();
   fill.gravity = config_.at("gravity_m_s2").get<double>();
   const std::string& water = options_.water_mode;
   fill.water_table = water == "fill_surface" ? WaterTable::fill_surface
@@ -406,6 +421,11 @@ json FillPlan::summary(const SourceGeometry& source, const FillStatistics& stats
             {"columns", stats.columns},
             {"max_layers", stats.max_layers},
             {"max_thickness_m", stats.max_thickness_m},
+            {"thin_columns_merged",
+             {{"columns", stats.merged_columns},
+              {"volume_m3", stats.merged_volume_m3},
+              {"farthest_m", stats.merge_distance_m},
+              {"below_m3", config_.at("min_column_volume_fraction").get<double>() * dx_ * dx_ * dx_}}},
             {"volume_particles_m3", stats.volume_m3},
             {"volume_reference_m3", *source.reference_volume},
             {"volume_reference_method", source.reference_method},
@@ -446,6 +466,13 @@ json FillPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   log.attach_file(folder.stage("fill.log").string());
   io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
   if (config_.at("write_vtk").get<bool>()) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
+  if (stats.merged_columns > 0) {
+    std::ostringstream merged;
+    merged << "fill: " << stats.merged_columns << " thin columns (" << stats.merged_volume_m3 << " m^3, below "
+           << config_.at("min_column_volume_fraction").get<double>() << " dx^3 each) merged into their nearest neighbours, at most "
+           << stats.merge_distance_m << " m away";
+    log.info(merged.str());
+  }
   std::ostringstream done;
   done << "fill: " << source.way << ", dx " << dx_ << " m: " << stats.particles << " particles, volume " << stats.volume_m3
        << " m^3 (reference " << reference_volume << ", " << difference_percent << "%), mass " << stats.mass_kg << " kg";

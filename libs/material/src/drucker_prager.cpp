@@ -27,9 +27,13 @@ DruckerPrager::DruckerPrager(double bulk_modulus, double shear_modulus, double d
 
 core::OptionSet DruckerPrager::declare_parameters() {
   core::OptionSet options(kMethodName);
-  options.add("young_modulus_pa", core::OptionType::number, "Young's modulus E").set_required().set_minimum(0.0, true);
-  options.add("poisson_ratio", core::OptionType::number, "Poisson's ratio nu").set_required().set_minimum(-1.0, true).set_maximum(0.5, true);
-  options.add("density_kg_m3", core::OptionType::number, "Reference density rho0").set_required().set_minimum(0.0, true);
+  // The default stiffness is the quasi-rigid limit of docs/stages/simulate.md ("Stiffness"):
+  // 1% elastic strain under 50 m of soil of 2000 kg/m^3 (rho g H / E), wave speed about 260 m/s.
+  options.add("young_modulus_pa", core::OptionType::number, "Young's modulus E (default: the quasi-rigid limit, docs/stages/simulate.md)")
+      .set_default(kDefaultYoungModulus)
+      .set_minimum(0.0, true);
+  options.add("poisson_ratio", core::OptionType::number, "Poisson's ratio nu").set_default(0.3).set_minimum(-1.0, true).set_maximum(0.5, true);
+  declare_bulk_density(options);
   options.add("friction_angle_deg", core::OptionType::number, "Friction angle phi").set_required().set_minimum(0.0).set_maximum(90.0, true);
   options.add("cohesion_pa", core::OptionType::number, "Cohesion c").set_default(0.0).set_minimum(0.0);
   options.add("dilatancy_angle_deg", core::OptionType::number, "Dilatancy angle psi of the plastic potential (0: no dilatancy; phi: associated)")
@@ -41,7 +45,7 @@ core::OptionSet DruckerPrager::declare_parameters() {
 
 DruckerPrager DruckerPrager::from_parameters(const nlohmann::json& p) {
   const double young = p.at("young_modulus_pa").get<double>(), poisson = p.at("poisson_ratio").get<double>();
-  return DruckerPrager(bulk_from_young(young, poisson), shear_from_young(young, poisson), p.at("density_kg_m3").get<double>(),
+  return DruckerPrager(bulk_from_young(young, poisson), shear_from_young(young, poisson), bulk_density_from(p, kMethodName),
                        units::deg_to_rad(p.at("friction_angle_deg").get<double>()), p.at("cohesion_pa").get<double>(),
                        units::deg_to_rad(p.at("dilatancy_angle_deg").get<double>()));
 }

@@ -234,9 +234,9 @@ void attach_terrain(Scene& scene, const SceneSettings& settings, const TriangleM
     scene.zones = friction_zones(settings.friction_zones, settings.friction, mesh, scene.domain, scene.dx, where, scene.zone_inputs);
 }
 
-/// The solver integrates the particles' density; a model whose reference density differs much
-/// from it starts out of equilibrium (e.g. a Tait fluid) -- say so; and say what becomes of
-/// pore pressures a model does not evolve.
+/// The solver integrates the particles' density; hand-made particles whose density is not their
+/// material's (its weight in the stress, its mass) are refused; and says what becomes of pore
+/// pressures a model does not evolve.
 void warn_about_initial_state(const Scene& scene, const SceneSettings& settings, core::Log& log) {
   const ParticleSet& input = scene.input;
   for (std::size_t k = 0; k < scene.materials.size(); ++k) {
@@ -250,9 +250,13 @@ void warn_about_initial_state(const Scene& scene, const SceneSettings& settings,
       if (scene.material_index[n] == k) sum += input.density[n];
     const double mean = sum / static_cast<double>(scene.material_counts[k]);
     const double reference = material.model->reference_density();
-    if (std::abs(mean - reference) > 0.02 * reference)
-      log.warning("simulate: material id " + std::to_string(material.id) + ": particles' mean density " + std::to_string(mean) +
-                  " kg/m^3 differs from the model's reference density " + std::to_string(reference) + " kg/m^3 by more than 2%");
+    // A fill's table made the particles' density (a later state of them has moved on from it);
+    // a table given here for hand-made particles must describe the same soil.
+    if (input.material_table.empty() && std::abs(mean - reference) > 0.02 * reference)
+      throw InputDataError(scene.in_file + ": its particles of material id " + std::to_string(material.id) + " have a mean density of " +
+                           format_number(mean) + " kg/m^3, more than 2% from the " + format_number(reference) +
+                           " kg/m^3 of their material in /materials (" + material.model_name +
+                           "): give the material the particles' density, or make the particles with fill");
   }
   bool has_static_pore_pressure = false;
   for (std::size_t n = 0; n < input.size(); ++n)
@@ -302,10 +306,15 @@ void make_soil_particles(Scene& scene, const SceneSettings& settings) {
 void check_projected_steps(const Scene& scene, const SceneSettings& settings, const std::string& where, core::Log& log) {
   const ParticleSet& input = scene.input;
   double fastest = 0.0;
+  std::size_t fastest_particle = 0;
   for (std::size_t n = 0; n < input.size(); ++n) {
     material::MaterialPoint point{scene.particles.stress[n], input.density[n], input.pore_pressure[n]};
     const Vec3& v = scene.particles.velocity[n];
-    fastest = std::max(fastest, scene.models[scene.material_index[n]]->wave_speed(point) + std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
+    const double speed = scene.models[scene.material_index[n]]->wave_speed(point) + std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (speed > fastest) {
+      fastest = speed;
+      fastest_particle = n;
+    }
   }
   const sph::SolverSettings& s = scene.settings;
   const double first_dt = std::min(s.max_dt, s.cfl * s.smoothing_length / fastest);
@@ -316,8 +325,10 @@ void check_projected_steps(const Scene& scene, const SceneSettings& settings, co
                       " s is " + (std::isfinite(projected) ? "at least " + format_number(projected) : std::string("countless")) +
                       " steps, more than " + format_number(kMostSteps) +
                       " can finish: shorten end_time_s, raise cfl or check the materials' moduli");
-  log.info("simulate: first time step " + format_number(first_dt) + " s (C_cfl h / the fastest wave), at least " +
-           format_number(projected) + " steps to " + format_number(settings.end_time) + " s");
+  log.info("simulate: first time step " + format_number(first_dt) + " s (C_cfl h / the fastest wave, " + format_number(fastest) +
+           " m/s in material id " + std::to_string(scene.materials[scene.material_index[fastest_particle]].id) + "), at least " +
+           format_number(projected) + " steps to " + format_number(settings.end_time) + " s, " +
+           format_number(projected * static_cast<double>(input.size())) + " particle-steps of the soil");
 }
 
 /// The plane walls' particles, and the terrain's lattice (its particles made up front unless

@@ -14,6 +14,11 @@
 /// the midpoints to its neighbours, the lowest reaching down to the base and the highest up to
 /// the top: the column's volume is shared out exactly and no particle lies outside [base, top].
 /// A column thinner than the lattice gap gets one particle at mid-height.
+///
+/// Thin rims: a column holding less than min_column_volume_fraction dx^3 (the feathered edge of
+/// a thickness raster) would make a particle of that volume, light against its neighbours.
+/// Its volume is merged into the nearest column holding at least that much (its thickness
+/// added to that column's), so the fill's volume is kept exactly (docs/stages/fill.md).
 
 #include <cstddef>
 #include <functional>
@@ -57,6 +62,8 @@ struct FillInput {
   double spacing = 5.0;                                ///< dx [m]
   Lattice lattice = Lattice::cubic;
   int sub_samples = 4;  ///< s: s x s thickness samples per column
+  /// Columns of less than this many dx^3 are merged into the nearest larger one; 0: none.
+  double min_column_volume_fraction = 0.1;
   /// Materials: index 0 outside every zone, then one per zone. At least one entry.
   std::vector<FillMaterial> materials{FillMaterial{}};
   /// Optional: the index into `materials` of the zone at (x, y); empty = material 0 everywhere.
@@ -79,6 +86,9 @@ struct FillStatistics {
   std::size_t max_layers = 0;
   double min_particle_volume_m3 = 0.0;
   double max_particle_volume_m3 = 0.0;
+  std::size_t merged_columns = 0;         ///< thin columns merged into a neighbour
+  double merged_volume_m3 = 0.0;          ///< the volume they held
+  double merge_distance_m = 0.0;          ///< the farthest a merged column's volume moved [m]
   std::size_t samples_beyond_base = 0;    ///< thickness samples claimed by the data where the base is undefined
   std::array<double, 2> first_beyond_base{};  ///< one such point (local) for messages
   double seconds = 0.0;

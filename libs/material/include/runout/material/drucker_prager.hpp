@@ -29,6 +29,8 @@ namespace runout::material {
 class DruckerPrager final : public ConstitutiveModel {
  public:
   static constexpr const char* kMethodName = "drucker_prager";
+  /// Young's modulus when none is given [Pa] (docs/stages/simulate.md, "Stiffness").
+  static constexpr double kDefaultYoungModulus = 1e8;
   /// \param[in] friction_angle_rad phi in [0, pi/2), \param[in] cohesion c [Pa] >= 0,
   /// \param[in] dilatancy_angle_rad psi in [0, phi].
   DruckerPrager(double bulk_modulus, double shear_modulus, double density, double friction_angle_rad, double cohesion,

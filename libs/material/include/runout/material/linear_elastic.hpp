@@ -30,6 +30,15 @@ class LinearElastic final : public ConstitutiveModel {
   double bulk_modulus_, shear_modulus_, density_;
 };
 
+/// The density parameters of a solid model without pore water: `density_kg_m3` (rho0 as
+/// measured), or `grain_density_kg_m3` and `solid_fraction` for a dry granular or rock mass,
+/// whose bulk density is rho_s m0 (the voids hold air of negligible weight;
+/// docs/stages/fill.md, "Dry materials").
+void declare_bulk_density(core::OptionSet& options);
+/// rho0 [kg/m^3] from the parameters declare_bulk_density() declares.
+/// \throws ConfigError naming `model` unless exactly one of the two ways is given.
+double bulk_density_from(const nlohmann::json& parameters, const char* model);
+
 /// Bulk and shear moduli from Young's modulus E and Poisson's ratio nu.
 inline double bulk_from_young(double young, double poisson) { return young / (3.0 * (1.0 - 2.0 * poisson)); }
 inline double shear_from_young(double young, double poisson) { return young / (2.0 * (1.0 + poisson)); }
