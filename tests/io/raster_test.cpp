@@ -69,6 +69,55 @@ TEST(RasterReader, ReprojectsDegreesToTheUtmZoneOfTheCentre) {
   EXPECT_GT(valid, raster.values.size() / 2);
 }
 
+/// An ESRI ASCII grid of 4 x 3 cells of 20 m with no .prj, lower-left corner at (x0, y0).
+std::filesystem::path write_ascii_grid(const std::filesystem::path& path, double x0, double y0) {
+  std::ofstream(path) << "ncols 4\nnrows 3\nxllcorner " << x0 << "\nyllcorner " << y0
+                      << "\ncellsize 20\nNODATA_value -9999\n1 2 3 4\n5 6 7 8\n9 10 11 12\n";
+  return path;
+}
+
+// A grid in local coordinates without a CRS: refused with the option to give it, then read
+// with the CRS assigned (the file itself untouched), and its eastings of 20-100 m, which lie
+// at about 4.5 deg E, named as outside UTM 32N's area of use (6-12 deg E); a grid at eastings
+// of 500 km is inside it and draws no warning.
+TEST(RasterReader, AssignsACrsToAGridWithoutOneAndWarnsOutsideItsAreaOfUse) {
+  const auto folder = runout::test::temp_path("raster_assign_crs");
+  const auto local = write_ascii_grid(folder / "local.asc", 20.0, 20.0);
+  try {
+    runout::io::read_elevation_raster(local, "dem", {});
+    ADD_FAILURE() << "a grid without a CRS was read";
+  } catch (const runout::InputDataError& e) {
+    EXPECT_NE(std::string(e.what()).find("has no coordinate reference system (give the stage's assign_crs"), std::string::npos) << e.what();
+  }
+  runout::io::RasterReadOptions options;
+  options.assign_crs_wkt = runout::io::crs_wkt_from_user_input("EPSG:32632", "test");
+  runout::io::RasterProvenance report;
+  const auto raster = runout::io::read_elevation_raster(local, "dem", options, &report);
+  EXPECT_TRUE(report.crs_assigned);
+  EXPECT_FALSE(report.reprojected);
+  EXPECT_EQ(report.epsg, 32632);
+  EXPECT_TRUE(runout::io::same_crs(raster.crs_wkt, runout::io::crs_wkt_from_epsg(32632)));
+  EXPECT_DOUBLE_EQ(raster.grid.origin_x, 20.0);
+  EXPECT_DOUBLE_EQ(raster.grid.origin_y, 80.0);
+  EXPECT_EQ(raster.at(3, 0), 4.0f);
+  EXPECT_NE(report.area_of_use_warning.find("outside the area of use of 'WGS 84 / UTM zone 32N'"), std::string::npos)
+      << report.area_of_use_warning;
+  for (const auto& entry : std::filesystem::directory_iterator(folder))
+    EXPECT_EQ(entry.path().filename(), "local.asc") << "nothing written beside the user's file";
+
+  runout::io::RasterProvenance inside;
+  runout::io::read_elevation_raster(write_ascii_grid(folder / "utm.asc", 500000.0, 5100000.0), "dem", options, &inside);
+  EXPECT_TRUE(inside.area_of_use_warning.empty()) << inside.area_of_use_warning;
+  // A grid that states its CRS keeps it: the GeoTIFF in UTM 33N stays in 33N.
+  const auto grid = small_grid();
+  runout::test::write_test_geotiff(folder / "dem.tif", grid, 32633, [](double, double) { return 1.0; });
+  runout::io::RasterProvenance kept;
+  runout::io::read_elevation_raster(folder / "dem.tif", "dem", options, &kept);
+  EXPECT_FALSE(kept.crs_assigned);
+  EXPECT_EQ(kept.epsg, 32633);
+  EXPECT_THROW(runout::io::crs_wkt_from_user_input("EPSG:99999999", "assign_crs"), runout::ConfigError);
+}
+
 TEST(RasterReader, ClearErrorsForBadFiles) {
   const auto folder = runout::test::temp_path("raster_bad");
   std::ofstream(folder / "text.tif") << "this is not a raster\n";

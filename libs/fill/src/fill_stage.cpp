@@ -39,6 +39,9 @@ core::OptionSet declare_options() {
               "Way 3: polygon(s) of the source (with depth_m or failure_surface); with ways 1-2 it clips the fill");
   options.add("depth_m", OptionType::number, "Way 3: constant vertical depth of the source below the terrain [m]").set_minimum(0.0, true);
   options.add("failure_surface", OptionType::path, "Way 3: raster of the failure surface below the source");
+  options.add("assign_crs", OptionType::string,
+              "CRS of the rasters that state none (top_surface, base_surface, thickness, failure_surface, water_table_raster), "
+              "as gdal_translate -a_srs takes it: \"EPSG:32632\", WKT or PROJ; a raster that states its own keeps it");
   options.add("dx_m", OptionType::number, "Particle spacing dx [m] (Liang et al. 2017: 5 m)").set_default(5.0).set_minimum(0.0, true);
   options.add("lattice", OptionType::string, "cubic, or staggered (every other column raised by dx/2)")
       .set_default("cubic")
@@ -102,18 +105,21 @@ Box box_of(const io::GridGeometry& grid) {
 
 /// Reads a raster onto the terrain's CRS and local frame. \throws InputDataError if it
 /// cannot be reprojected or does not overlap the terrain.
+/// \param[in] assign_crs_wkt the CRS of a raster that states none (empty: none assigned).
 RasterHeightField read_surface(const std::string& path, const std::string& role, const TriangleMesh& terrain,
-                               const Box& terrain_box, json& inputs) {
+                               const Box& terrain_box, const std::string& assign_crs_wkt, json& inputs, core::Log& log) {
   io::RasterReadOptions options;
   options.target_crs_wkt = terrain.crs_wkt;
+  options.assign_crs_wkt = assign_crs_wkt;
   io::RasterProvenance report;
   io::Raster raster = io::read_elevation_raster(path, role, options, &report);
+  if (!report.area_of_use_warning.empty()) log.warning("fill: " + report.area_of_use_warning);
   raster.grid.origin_x -= terrain.origin[0];
   raster.grid.origin_y -= terrain.origin[1];
   Box box = box_of(raster.grid);
   box.intersect(terrain_box);
   if (box.empty()) throw InputDataError(role + " '" + path + "': does not overlap the terrain");
-  inputs[role] = {{"path", path}, {"source_crs", report.source_crs_name}, {"reprojected", report.reprojected},
+  inputs[role] = {{"path", path}, {"source_crs", report.source_crs_name}, {"crs_assigned", report.crs_assigned}, {"reprojected", report.reprojected},
                   {"size", {raster.grid.columns, raster.grid.rows}}, {"nodata_cells", report.nodata_cells}};
   return RasterHeightField(std::move(raster));
 }
@@ -186,7 +192,7 @@ class FillPlan final : public core::StagePlan {
   void read_source_polygon(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
   /// The top and base of the source by the way the options give them, and the water table's
   /// raster.
-  void read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
+  void read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs, core::Log& log) const;
   /// The fill's materials: the options' one, and one per zone with the zone's m0 and angle.
   void read_zones(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
   void set_lattice_and_water(SourceGeometry& source, const TriangleMesh& terrain) const;
@@ -200,6 +206,7 @@ class FillPlan final : public core::StagePlan {
   SourceOptions options_;
   double dx_;
   std::vector<material::MaterialEntry> materials_;
+  std::string assign_crs_wkt_;  ///< the CRS assign_crs names, as WKT; empty when not given
 };
 
 FillPlan::FillPlan(const json& config, const std::string& source)
@@ -207,6 +214,8 @@ FillPlan::FillPlan(const json& config, const std::string& source)
       options_(source_options(config, source + ": fill")),
       dx_(config.at("dx_m").get<double>()),
       materials_(material::parse_material_table(config.at("materials"), source + ": fill", source)) {
+  if (config.contains("assign_crs"))
+    assign_crs_wkt_ = io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), source + ": fill: /assign_crs");
   if (std::none_of(materials_.begin(), materials_.end(), [](const auto& m) { return m.id == 0; }))
     throw ConfigError(source + ": fill: /materials: needs material id 0, the fill outside every zone");
   // A dry fill must be of a dry material: a model with water-filled voids weighs them (the
@@ -252,20 +261,20 @@ void FillPlan::read_source_polygon(SourceGeometry& source, const TriangleMesh& t
   inputs["source_polygon"] = {{"path", path}, {"rings", source.polygon->rings().size()}, {"area_m2", source.polygon->area()}};
 }
 
-void FillPlan::read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
+void FillPlan::read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs, core::Log& log) const {
   const TinHeightField& ground = *source.ground;
   const Box terrain_box{ground.min_x(), ground.min_y(), ground.max_x(), ground.max_y()};
   FillInput& fill = source.fill;
   if (options_.top_path) {
     source.way = "top and base surfaces";
-    source.top_raster.emplace(read_surface(*options_.top_path, "top_surface", terrain, terrain_box, inputs));
-    if (options_.base_path) source.base_raster.emplace(read_surface(*options_.base_path, "base_surface", terrain, terrain_box, inputs));
+    source.top_raster.emplace(read_surface(*options_.top_path, "top_surface", terrain, terrain_box, assign_crs_wkt_, inputs, log));
+    if (options_.base_path) source.base_raster.emplace(read_surface(*options_.base_path, "base_surface", terrain, terrain_box, assign_crs_wkt_, inputs, log));
     fill.top = &*source.top_raster;
     fill.base = source.base_raster ? static_cast<const HeightField*>(&*source.base_raster) : &ground;
     source.extent.intersect(box_of(source.top_raster->raster().grid));
   } else if (options_.thickness_path) {
     source.way = "thickness raster";
-    source.thickness_raster.emplace(read_surface(*options_.thickness_path, "thickness", terrain, terrain_box, inputs));
+    source.thickness_raster.emplace(read_surface(*options_.thickness_path, "thickness", terrain, terrain_box, assign_crs_wkt_, inputs, log));
     std::size_t negative = 0;
     for (const float value : source.thickness_raster->raster().values) negative += value < 0.0f;
     if (negative > 0)
@@ -290,7 +299,7 @@ void FillPlan::read_surfaces(SourceGeometry& source, const TriangleMesh& terrain
     source.reference_method = "depth_m times the polygon's area";
   } else {
     source.way = "source polygon over a failure surface";
-    source.failure_raster.emplace(read_surface(*options_.failure_path, "failure_surface", terrain, terrain_box, inputs));
+    source.failure_raster.emplace(read_surface(*options_.failure_path, "failure_surface", terrain, terrain_box, assign_crs_wkt_, inputs, log));
     fill.base = &*source.failure_raster;
     fill.top = &ground;
   }
@@ -301,7 +310,7 @@ void FillPlan::read_surfaces(SourceGeometry& source, const TriangleMesh& terrain
   }
   if (options_.water_mode == "raster") {
     source.water_raster.emplace(read_surface(config_.at("water_table_raster").get<std::string>(), "water_table_raster", terrain,
-                                             terrain_box, inputs));
+                                             terrain_box, assign_crs_wkt_, inputs, log));
     fill.water_surface = &*source.water_raster;
   }
   if (source.extent.empty()) throw InputDataError("fill: the source does not overlap the terrain");
@@ -446,7 +455,7 @@ json FillPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   source.ground.emplace(terrain);
   source.extent = {source.ground->min_x(), source.ground->min_y(), source.ground->max_x(), source.ground->max_y()};
   read_source_polygon(source, terrain, inputs);
-  read_surfaces(source, terrain, inputs);
+  read_surfaces(source, terrain, inputs, log);
   read_zones(source, terrain, inputs);
   set_lattice_and_water(source, terrain);
 

@@ -3,6 +3,8 @@
 #include <ogr_spatialref.h>
 
 #include <cmath>
+#include <cstdio>
+#include <memory>
 
 #include "runout/core/error.hpp"
 
@@ -49,6 +51,47 @@ std::string crs_wkt_from_epsg(int epsg) {
   if (reference.importFromEPSG(epsg) != OGRERR_NONE)
     throw ConfigError("crs: EPSG:" + std::to_string(epsg) + " is not a CRS GDAL knows");
   return to_wkt2(reference);
+}
+
+std::string crs_wkt_from_user_input(const std::string& text, const std::string& where) {
+  OGRSpatialReference reference;
+  if (text.empty() || reference.SetFromUserInput(text.c_str()) != OGRERR_NONE || reference.IsEmpty())
+    throw ConfigError(where + ": '" + text + "' is not a coordinate reference system GDAL knows (EPSG:code, WKT or PROJ)");
+  return to_wkt2(reference);
+}
+
+std::string outside_area_of_use(const std::string& wkt, const std::vector<std::array<double, 2>>& points) {
+  const OGRSpatialReference reference = spatial_reference(wkt);
+  double west = 0, south = 0, east = 0, north = 0;
+  const char* area_name = nullptr;
+  if (!reference.GetAreaOfUse(&west, &south, &east, &north, &area_name) || west == -1000.0) return "";
+  OGRSpatialReference geographic;
+  geographic.SetWellKnownGeogCS("WGS84");
+  geographic.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  const std::unique_ptr<OGRCoordinateTransformation> to_degrees(OGRCreateCoordinateTransformation(&reference, &geographic));
+  if (!to_degrees) return "";
+  // An area of use may cross the antimeridian (west > east).
+  const auto inside_longitude = [&](double lon) { return west <= east ? lon >= west && lon <= east : lon >= west || lon <= east; };
+  std::size_t outside = 0;
+  std::array<double, 2> first{};
+  std::array<double, 2> first_degrees{};
+  for (const auto& point : points) {
+    double x = point[0], y = point[1];
+    const bool transformed = to_degrees->Transform(1, &x, &y) != 0 && std::isfinite(x) && std::isfinite(y);
+    if (transformed && inside_longitude(x) && y >= south && y <= north) continue;
+    if (outside++ == 0) {
+      first = point;
+      first_degrees = transformed ? std::array<double, 2>{x, y} : std::array<double, 2>{NAN, NAN};
+    }
+  }
+  if (outside == 0) return "";
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "%zu of %zu corner points lie outside the area of use of '%s' (%s: longitude %.6g to %.6g, latitude %.6g to %.6g); "
+                "e.g. (%.10g, %.10g), at longitude %.6g, latitude %.6g: are these the CRS's coordinates?",
+                outside, points.size(), reference.GetName() != nullptr ? reference.GetName() : "unnamed", area_name != nullptr ? area_name : "",
+                west, east, south, north, first[0], first[1], first_degrees[0], first_degrees[1]);
+  return text;
 }
 
 int utm_epsg_for(double longitude_deg, double latitude_deg) {

@@ -155,20 +155,26 @@ std::vector<std::array<double, 2>> reprojected_footprint(GDALDataset& dataset, c
   return footprint;
 }
 
+/// gdal_translate with `arguments` into a dataset in memory. \throws InputDataError
+/// "FAILURE (GDAL's message)".
+DatasetPtr translate_in_memory(GDALDataset* source, std::vector<std::string> arguments, const std::string& failure) {
+  arguments.insert(arguments.begin(), {"-of", "MEM"});
+  std::vector<char*> argv;
+  for (auto& argument : arguments) argv.push_back(argument.data());
+  argv.push_back(nullptr);
+  GDALTranslateOptions* options = GDALTranslateOptionsNew(argv.data(), nullptr);
+  GDALDatasetH result = GDALTranslate("", GDALDataset::ToHandle(source), options, nullptr);
+  GDALTranslateOptionsFree(options);
+  if (result == nullptr) throw InputDataError(failure + last_gdal_message());
+  return DatasetPtr(GDALDataset::FromHandle(result));
+}
+
 /// The requested band warped to `target_wkt` into memory.
 DatasetPtr warp_band(GDALDataset* dataset, const RasterReadOptions& options, const std::string& target_wkt, const std::string& where) {
   DatasetPtr warped;
   if (options.band != 1 || dataset->GetRasterCount() != 1) {
     // Warp only the requested band.
-    std::vector<std::string> arguments = {"-of", "MEM", "-b", std::to_string(options.band)};
-    std::vector<char*> argv;
-    for (auto& argument : arguments) argv.push_back(argument.data());
-    argv.push_back(nullptr);
-    GDALTranslateOptions* translate_options = GDALTranslateOptionsNew(argv.data(), nullptr);
-    GDALDatasetH single = GDALTranslate("", GDALDataset::ToHandle(dataset), translate_options, nullptr);
-    GDALTranslateOptionsFree(translate_options);
-    if (single == nullptr) throw InputDataError(where + ": cannot extract band" + last_gdal_message());
-    DatasetPtr single_band(GDALDataset::FromHandle(single));
+    const DatasetPtr single_band = translate_in_memory(dataset, {"-b", std::to_string(options.band)}, where + ": cannot extract band");
     warped = warp(single_band.get(), target_wkt, options.target_cell_size_m, where);
   } else {
     warped = warp(dataset, target_wkt, options.target_cell_size_m, where);
@@ -225,17 +231,25 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
     throw InputDataError(where + ": has " + std::to_string(dataset->GetRasterCount()) + " band(s), band " +
                          std::to_string(options.band) + " requested");
   const OGRSpatialReference* reference = dataset->GetSpatialRef();
-  if (reference == nullptr || reference->IsEmpty())
-    throw InputDataError(where + ": has no coordinate reference system (assign one, e.g. gdal_edit.py -a_srs EPSG:...)");
+  const bool has_crs = reference != nullptr && !reference->IsEmpty();
+  if (!has_crs && options.assign_crs_wkt.empty())
+    throw InputDataError(where + ": has no coordinate reference system (give the stage's assign_crs, e.g. \"EPSG:32632\")");
   double transform[6];
   if (dataset->GetGeoTransform(transform) != CE_None)
     throw InputDataError(where + ": has no georeferencing (geotransform)");
 
-  char* wkt_text = nullptr;
-  const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
-  reference->exportToWkt(&wkt_text, wkt_options);
-  const std::string source_wkt = wkt_text != nullptr ? wkt_text : "";
-  CPLFree(wkt_text);
+  std::string source_wkt = options.assign_crs_wkt;
+  if (has_crs) {
+    char* wkt_text = nullptr;
+    const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
+    reference->exportToWkt(&wkt_text, wkt_options);
+    source_wkt = wkt_text != nullptr ? wkt_text : "";
+    CPLFree(wkt_text);
+  } else {
+    // Assigned as gdal_translate -a_srs does, on a copy in memory: setting it on the dataset
+    // itself could leave an .aux.xml beside the user's file.
+    dataset = translate_in_memory(dataset.get(), {"-a_srs", source_wkt}, where + ": cannot assign it a CRS");
+  }
   const CrsInfo source_crs = describe_crs(source_wkt);
   if (!source_crs.geographic && !source_crs.projected)
     throw InputDataError(where + ": CRS '" + source_crs.name + "' is neither projected nor geographic");
@@ -253,6 +267,14 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   report.source_rows = dataset->GetRasterYSize();
   report.vertical_unit = source_band->GetUnitType();
   report.vertical_scale_to_m = *scale;
+  report.crs_assigned = !has_crs;
+  {
+    const double x0 = transform[0], y0 = transform[3];
+    const double x1 = x0 + dataset->GetRasterXSize() * transform[1] + dataset->GetRasterYSize() * transform[2];
+    const double y1 = y0 + dataset->GetRasterXSize() * transform[4] + dataset->GetRasterYSize() * transform[5];
+    report.area_of_use_warning = outside_area_of_use(source_wkt, {{x0, y0}, {x1, y0}, {x0, y1}, {x1, y1}});
+    if (!report.area_of_use_warning.empty()) report.area_of_use_warning = where + ": " + report.area_of_use_warning;
+  }
 
   std::string target_wkt = working_crs(*dataset, transform, source_wkt, source_crs, options, where);
   if (!target_wkt.empty()) report.footprint = reprojected_footprint(*dataset, transform, source_wkt, target_wkt, where);

@@ -34,6 +34,9 @@ core::OptionSet declare_options() {
   options.add("output", OptionType::path, "Output folder (created if missing)").set_required();
   options.add("dem", OptionType::path, "Elevation raster, any format GDAL reads (GeoTIFF, ESRI ASCII grid, ...)");
   options.add("dem_band", OptionType::integer, "Band of the DEM to read (1-based)").set_default(1).set_minimum(1);
+  options.add("assign_crs", OptionType::string,
+              "CRS of a DEM that states none (an ESRI ASCII grid without .prj, say), as gdal_translate -a_srs takes it: "
+              "\"EPSG:32632\", WKT or PROJ; a DEM that states its own keeps it");
   options.add("target_epsg", OptionType::integer,
               "Metric CRS to work in; default: the DEM's own if projected, the UTM zone of its centre if in degrees")
       .set_minimum(1024);
@@ -123,6 +126,7 @@ class TerrainPlan final : public core::StagePlan {
   json config_;
   std::optional<std::string> dem_path_, contours_path_, refine_path_;
   double tolerance_m_ = 0.0, refine_tolerance_m_ = 0.0;
+  std::string assign_crs_wkt_;  ///< the CRS assign_crs names, as WKT; empty when not given
 };
 
 TerrainPlan::TerrainPlan(const json& config, const std::string& source)
@@ -134,6 +138,10 @@ TerrainPlan::TerrainPlan(const json& config, const std::string& source)
       refine_tolerance_m_(config.value("refine_tolerance_m", tolerance_m_)) {
   const std::string where = source + ": terrain";
   if (!dem_path_ && !contours_path_) throw ConfigError(where + ": give a dem, contours, or both");
+  if (config.contains("assign_crs")) {
+    if (!dem_path_) throw ConfigError(where + ": /assign_crs: needs a dem");
+    assign_crs_wkt_ = io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), where + ": /assign_crs");
+  }
   if (contours_path_ && !config.contains("contour_elevation_field"))
     throw ConfigError(where + ": /contour_elevation_field: required with contours");
   if (refine_path_ && !config.contains("refine_tolerance_m"))
@@ -161,8 +169,10 @@ void TerrainPlan::read_dem(TerrainInputs& inputs, core::Log& log) const {
   read_options.band = config_.at("dem_band").get<int>();
   if (config_.contains("target_epsg")) read_options.target_epsg = config_.at("target_epsg").get<int>();
   if (config_.contains("cell_size_m")) read_options.target_cell_size_m = config_.at("cell_size_m").get<double>();
+  read_options.assign_crs_wkt = assign_crs_wkt_;
   io::RasterProvenance& report = inputs.dem_report;
   inputs.dem = io::read_elevation_raster(*dem_path_, "dem", read_options, &report);
+  if (!report.area_of_use_warning.empty()) log.warning("terrain: " + report.area_of_use_warning);
   const io::Raster& dem = *inputs.dem;
   if (dem.grid.cell_count() >= std::numeric_limits<std::uint32_t>::max())
     throw InputDataError("dem '" + *dem_path_ + "': more than 4.29e9 cells");
@@ -172,6 +182,8 @@ void TerrainPlan::read_dem(TerrainInputs& inputs, core::Log& log) const {
                            {"driver", report.driver},
                            {"band", read_options.band},
                            {"source_crs", report.source_crs_name},
+                           {"crs_assigned", report.crs_assigned},
+                           {"outside_area_of_use", report.area_of_use_warning.empty() ? json(nullptr) : json(report.area_of_use_warning)},
                            {"source_size", {report.source_columns, report.source_rows}},
                            {"reprojected", report.reprojected},
                            {"size", {dem.grid.columns, dem.grid.rows}},

@@ -28,6 +28,15 @@ CrsInfo describe_crs(const std::string& wkt);
 /// WKT2 of an EPSG code. \throws ConfigError if GDAL does not know the code.
 std::string crs_wkt_from_epsg(int epsg);
 
+/// WKT2 of a CRS as a user writes it: "EPSG:32632", a PROJ string, WKT, or anything else
+/// gdal_translate's -a_srs takes. \throws ConfigError naming `where` if GDAL cannot read it.
+std::string crs_wkt_from_user_input(const std::string& text, const std::string& where);
+
+/// Where the points (x, y in `wkt`'s CRS) lie outside the CRS's area of use: a sentence that
+/// says how far, for a warning (UTM eastings of a local grid, say), or empty when they lie
+/// inside, or the CRS states no area of use.
+std::string outside_area_of_use(const std::string& wkt, const std::vector<std::array<double, 2>>& points);
+
 /// EPSG code of the WGS 84 UTM zone containing a longitude/latitude [deg]
 /// (326zz north, 327zz south; the Norway and Svalbard exceptions are not applied).
 int utm_epsg_for(double longitude_deg, double latitude_deg);

@@ -48,6 +48,9 @@ struct RasterReadOptions {
   std::optional<int> target_epsg;   ///< reproject to this CRS; default: UTM for degrees, else keep
   std::string target_crs_wkt;       ///< reproject to this CRS unless the raster is in it already (wins over target_epsg)
   std::optional<double> target_cell_size_m;  ///< cell size after reprojection; default: GDAL's choice
+  /// CRS (WKT) to take a raster without one to be in, as gdal_translate's -a_srs would assign
+  /// it; a raster that states its own keeps it. Empty: a raster without a CRS is an error.
+  std::string assign_crs_wkt;
 };
 
 /// What happened while reading, for the stage summary.
@@ -66,6 +69,9 @@ struct RasterProvenance {
   /// centres of the source's second-outermost cells, 8 points a side), in the target CRS.
   /// Outside it the warped grid holds NoData margins that are not holes. Empty if not warped.
   std::vector<std::array<double, 2>> footprint;
+  bool crs_assigned = false;         ///< the raster had no CRS and took RasterReadOptions::assign_crs_wkt
+  /// A warning when the raster's corners lie outside its CRS's area of use (empty when not).
+  std::string area_of_use_warning;
 };
 
 /// Registers GDAL's drivers and routes GDAL's own messages away from the terminal (the
