@@ -182,6 +182,47 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   }
 }
 
+// Against a reference raster on another grid (2.5 m cells): the moved block's deposit (50 x 40
+// m, 10 m thick on 5 m cells) and a reference block 8 m thick shifted one cell (5 m) east. By
+// hand: intersection 45 x 40 = 1800 m^2, union 55 x 40 = 2200, IoU 9/11; over the union the
+// differences are 2 m (1800 m^2), 10 m (200) and -8 m (200): bias 4000 / 2200 = 1.818 m,
+// RMSE sqrt(40000 / 2200) = 4.264 m.
+TEST(RunoutPostApp, ComparesWithAReferenceRasterOnAnotherGrid) {
+  const auto folder = runout::test::temp_path("post_app_reference");
+  const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
+  runout::io::GridGeometry grid;
+  grid.columns = 100;
+  grid.rows = 80;
+  grid.cell_width = grid.cell_height = 2.5;
+  grid.origin_x = 500100.0;
+  grid.origin_y = 4000400.0;
+  runout::test::write_test_geotiff(folder / "reference.tif", grid, 32633, [](double x, double y) {
+    return (x > 500165.0 && x < 500215.0 && y > 4000280.0 && y < 4000320.0) ? 8.0 : 0.0;
+  });
+  const auto result = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(),
+                                                "--threshold-m", "1", "--reference-raster", (folder / "reference.tif").string(),
+                                                "--reference-label", "model B", "-o", (folder / "out").string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto c = json::parse(std::ifstream(folder / "out" / "post.json"))["figures"]["raster_comparison"];
+  EXPECT_EQ(c["reference"]["label"], "model B");
+  const auto& f = c["final"];
+  EXPECT_NEAR(f["true_positive_m2"].get<double>(), 1800.0, 1e-6);
+  EXPECT_NEAR(f["intersection_over_union"].get<double>(), 9.0 / 11.0, 1e-9);
+  EXPECT_NEAR(f["critical_success_index"].get<double>(), 9.0 / 11.0, 1e-9);
+  EXPECT_NEAR(f["thickness_bias_m"].get<double>(), 4000.0 / 2200.0, 1e-6);
+  EXPECT_NEAR(f["thickness_rmse_m"].get<double>(), std::sqrt(40000.0 / 2200.0), 1e-6);
+  EXPECT_NEAR(f["reference_volume_m3"].get<double>(), 2000.0 * 8.0, 1e-3);
+  EXPECT_TRUE(c["max_over_time"].is_null()) << "the run left no snapshots";
+  std::ifstream metrics(folder / "out" / "metrics.csv");
+  const std::string table((std::istreambuf_iterator<char>(metrics)), std::istreambuf_iterator<char>());
+  EXPECT_NE(table.find("reference_final_intersection_over_union,0.818"), std::string::npos) << table;
+  // The reference's options without a reference are refused.
+  const auto orphan = runout::test::run_runout({"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(),
+                                                "--reference-label", "model B", "-o", (folder / "orphan").string()});
+  EXPECT_EQ(orphan.exit_code, 2);
+  EXPECT_NE(orphan.errors.find("/reference_label: given without reference_raster"), std::string::npos) << orphan.errors;
+}
+
 // The upper layer of the moved block left the simulated domain (flagged departed, frozen 1 km
 // away): it is in no raster and no figure, and post.json counts it.
 TEST(RunoutPostApp, LeavesOutParticlesThatLeftTheDomain) {

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "runout/io/polygons.hpp"
 #include "runout/post/compare.hpp"
@@ -58,6 +59,41 @@ TEST(OutlineComparison, RingsWithAHoleFollowTheEvenOddRule) {
   const auto c = runout::post::compare_outlines(runout::io::polygon_wkt_of_rings(rings), square(0, 0, 10), 0.0, 1.0);
   EXPECT_NEAR(c.simulated_area, 96.0, 1e-9);
   EXPECT_NEAR(c.recall, 0.96, 1e-12);
+}
+
+// Two 3 x 3 thickness grids of 10 m cells (100 m^2), by hand, threshold 0.5 m each:
+//   simulated  2  1  0        reference  1  0  0   (NaN: beyond the reference)
+//              0  3  0.2                 0  2  1
+//              0  0  4                   0  0  NaN
+// Footprints: simulated {(0,0), (0,1), (1,1)} plus (2,2) beyond the reference; reference
+// {(0,0), (1,1), (1,2)}. TP = (0,0), (1,1): 200 m^2; FP = (0,1): 100; FN = (1,2): 100.
+// IoU = 200 / 400 = 0.5, hit rate 2/3, false alarms 1/3. Over the union of 4 cells the
+// differences are 1, 1, 1, -0.8: bias 2.2 / 4 = 0.55 m, RMSE sqrt(3.64 / 4) = 0.9539 m, MAE
+// 3.8 / 4 = 0.95 m; the 4 m cell beyond the reference (400 m^3) is counted apart.
+TEST(RasterComparison, HandComputedGrids) {
+  const double nan = std::nan("");
+  const std::vector<double> simulated = {2, 1, 0, 0, 3, 0.2, 0, 0, 4};
+  const std::vector<float> reference = {1, 0, 0, 0, 2, 1, 0, 0, static_cast<float>(nan)};
+  const auto c = runout::post::compare_rasters(simulated, reference, 100.0, 0.5, 0.5);
+  EXPECT_EQ(c.compared_cells, 8u);
+  EXPECT_EQ(c.outside_reference, 1u);
+  EXPECT_NEAR(c.simulated_volume_outside_reference, 400.0, 1e-12);
+  EXPECT_NEAR(c.true_positive, 200.0, 1e-12);
+  EXPECT_NEAR(c.false_positive, 100.0, 1e-12);
+  EXPECT_NEAR(c.false_negative, 100.0, 1e-12);
+  EXPECT_NEAR(c.intersection_over_union, 0.5, 1e-12);
+  EXPECT_NEAR(c.hit_rate, 2.0 / 3.0, 1e-12);
+  EXPECT_NEAR(c.false_alarm_ratio, 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR(c.thickness_bias, 0.55, 1e-7);
+  EXPECT_NEAR(c.thickness_rmse, std::sqrt(3.64 / 4.0), 1e-7);
+  EXPECT_NEAR(c.thickness_mae, 0.95, 1e-7);
+  EXPECT_NEAR(c.simulated_volume, 620.0, 1e-5);
+  EXPECT_NEAR(c.reference_volume, 400.0, 1e-5);
+  // A different threshold for the reference moves only its footprint: at 1.5 m it is (1,1) alone.
+  const auto strict = runout::post::compare_rasters(simulated, reference, 100.0, 0.5, 1.5);
+  EXPECT_NEAR(strict.intersection_over_union, 1.0 / 3.0, 1e-12);
+  EXPECT_THROW(runout::post::compare_rasters(simulated, std::vector<float>(9, static_cast<float>(nan)), 100.0, 0.5, 0.5),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -346,4 +346,51 @@ void write_geotiff(const fs::path& path, const GridGeometry& grid, const std::st
   memory.publish(path, "geotiff");
 }
 
+namespace {
+
+/// A Float32 dataset in memory holding `values` on `grid` in `crs_wkt`, NaN as NoData.
+DatasetPtr memory_dataset(const GridGeometry& grid, const std::string& crs_wkt, const float* values, const std::string& where) {
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("MEM");
+  if (driver == nullptr) throw Error(where + ": GDAL has no MEM driver");
+  DatasetPtr dataset(driver->Create("", grid.columns, grid.rows, 1, GDT_Float32, nullptr));
+  if (!dataset) throw InputDataError(where + ": cannot make a dataset in memory" + last_gdal_message());
+  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
+  dataset->SetGeoTransform(transform);
+  OGRSpatialReference reference;
+  reference.importFromWkt(crs_wkt.c_str());
+  dataset->SetSpatialRef(&reference);
+  GDALRasterBand* band = dataset->GetRasterBand(1);
+  band->SetNoDataValue(std::numeric_limits<double>::quiet_NaN());
+  if (values != nullptr &&
+      band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, const_cast<float*>(values), grid.columns, grid.rows, GDT_Float32, 0, 0) !=
+          CE_None)
+    throw InputDataError(where + ": cannot fill a dataset in memory" + last_gdal_message());
+  return dataset;
+}
+
+}  // namespace
+
+std::vector<float> resample_onto_grid(const Raster& source, const GridGeometry& grid) {
+  initialise_gdal();
+  const std::string where = "resampling";
+  const DatasetPtr from = memory_dataset(source.grid, source.crs_wkt, source.values.data(), where);
+  DatasetPtr onto = memory_dataset(grid, source.crs_wkt, nullptr, where);
+  GDALRasterBand* band = onto->GetRasterBand(1);
+  band->Fill(std::numeric_limits<double>::quiet_NaN());
+  std::vector<std::string> arguments = {"-r", "average", "-srcnodata", "nan", "-dstnodata", "nan"};
+  std::vector<char*> argv;
+  for (auto& argument : arguments) argv.push_back(argument.data());
+  argv.push_back(nullptr);
+  GDALWarpAppOptions* options = GDALWarpAppOptionsNew(argv.data(), nullptr);
+  GDALDatasetH sources[] = {GDALDataset::ToHandle(from.get())};
+  int usage_error = 0;
+  GDALDatasetH result = GDALWarp(nullptr, GDALDataset::ToHandle(onto.get()), 1, sources, options, &usage_error);
+  GDALWarpAppOptionsFree(options);
+  if (result == nullptr) throw InputDataError(where + ": GDAL's warp failed" + last_gdal_message());
+  std::vector<float> values(grid.cell_count());
+  if (band->RasterIO(GF_Read, 0, 0, grid.columns, grid.rows, values.data(), grid.columns, grid.rows, GDT_Float32, 0, 0) != CE_None)
+    throw InputDataError(where + ": cannot read the resampled grid" + last_gdal_message());
+  return values;
+}
+
 }  // namespace runout::io

@@ -40,3 +40,47 @@ OutlineComparison compare_outlines(const std::string& simulated_wkt, const std::
 }
 
 }  // namespace runout::post
+
+namespace runout::post {
+
+RasterComparison compare_rasters(const std::vector<double>& simulated, const std::vector<float>& reference, double cell_area,
+                                 double simulated_threshold, double reference_threshold) {
+  if (simulated.size() != reference.size()) throw std::invalid_argument("raster comparison: the two grids differ in size");
+  RasterComparison c;
+  double union_cells = 0, sum = 0, sum_squares = 0, sum_absolute = 0;
+  for (std::size_t k = 0; k < simulated.size(); ++k) {
+    const double s = std::isnan(simulated[k]) ? 0.0 : simulated[k];
+    if (std::isnan(reference[k])) {
+      ++c.outside_reference;
+      c.simulated_volume_outside_reference += s * cell_area;
+      continue;
+    }
+    const double r = reference[k];
+    ++c.compared_cells;
+    c.simulated_volume += s * cell_area;
+    c.reference_volume += r * cell_area;
+    const bool in_simulated = s >= simulated_threshold, in_reference = r >= reference_threshold;
+    if (!in_simulated && !in_reference) continue;
+    c.true_positive += in_simulated && in_reference ? cell_area : 0.0;
+    c.false_positive += in_simulated && !in_reference ? cell_area : 0.0;
+    c.false_negative += !in_simulated && in_reference ? cell_area : 0.0;
+    ++union_cells;
+    sum += s - r;
+    sum_squares += (s - r) * (s - r);
+    sum_absolute += std::abs(s - r);
+  }
+  if (c.compared_cells == 0) throw std::invalid_argument("raster comparison: the reference covers no cell of the deposit's grid");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  c.simulated_area = c.true_positive + c.false_positive;
+  c.reference_area = c.true_positive + c.false_negative;
+  const double united = c.true_positive + c.false_positive + c.false_negative;
+  c.intersection_over_union = united > 0 ? c.true_positive / united : nan;
+  c.hit_rate = c.reference_area > 0 ? c.true_positive / c.reference_area : nan;
+  c.false_alarm_ratio = c.simulated_area > 0 ? c.false_positive / c.simulated_area : nan;
+  c.thickness_bias = union_cells > 0 ? sum / union_cells : nan;
+  c.thickness_rmse = union_cells > 0 ? std::sqrt(sum_squares / union_cells) : nan;
+  c.thickness_mae = union_cells > 0 ? sum_absolute / union_cells : nan;
+  return c;
+}
+
+}  // namespace runout::post

@@ -55,6 +55,15 @@ core::OptionSet declare_options() {
       .set_minimum(0.0, true);
   options.add("surveyed_outline", OptionType::path,
               "Vector file of the surveyed deposit (any OGR format, any CRS: reprojected) to compare the outline with");
+  options.add("reference_raster", OptionType::path,
+              "Raster to compare the deposit with (another model's deposit or maximum thickness, a DEM of difference) [m]; any "
+              "CRS (reprojected) and grid (GDAL's warp, area-weighted, onto the deposit's); NoData is no deposit");
+  options.add("reference_band", OptionType::integer, "Band of reference_raster (1-based)").set_default(1).set_minimum(1);
+  options.add("reference_threshold_m", OptionType::number, "Thickness bounding the reference's footprint [m]; default: threshold_m")
+      .set_minimum(0.0, true);
+  options.add("reference_label", OptionType::string, "What the reference is, for the report and the map; default: its file name");
+  options.add("assign_crs", OptionType::string,
+              "CRS of a reference_raster that states none, as gdal_translate -a_srs takes it: \"EPSG:32632\", WKT or PROJ");
   options.add("cell_size_m", OptionType::number,
               "Cell size of the deposit rasters [m]; default: raster_grid's cell divided into as many parts as come closest to "
               "the particle spacing dx (dx without raster_grid)")
@@ -436,6 +445,86 @@ std::vector<std::string> write_final_fields(const fs::path& path, const Deposit&
   return field_names;
 }
 
+/// The reference raster on the run's CRS, its NoData as no deposit, and what it is.
+struct ReferenceRaster {
+  io::Raster raster;
+  json input;
+  std::string label;
+  double threshold = 0.0;
+};
+
+ReferenceRaster read_reference_raster(const std::string& path, const json& config, const SimulatedRun& run, core::Log& log) {
+  io::RasterReadOptions options;
+  options.band = config.at("reference_band").get<int>();
+  options.target_crs_wkt = run.end.crs_wkt;
+  if (config.contains("assign_crs"))
+    options.assign_crs_wkt = io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), "post: /assign_crs");
+  io::RasterProvenance report;
+  ReferenceRaster reference;
+  reference.raster = io::read_elevation_raster(path, "reference_raster", options, &report);
+  if (!report.area_of_use_warning.empty()) log.warning("post: " + report.area_of_use_warning);
+  // NoData inside the reference's extent is no deposit; beyond its extent nothing is compared.
+  std::size_t nodata = 0;
+  for (float& value : reference.raster.values)
+    if (std::isnan(value)) {
+      value = 0.0f;
+      ++nodata;
+    }
+  reference.label = core::optional_text(config, "reference_label").value_or(fs::path(path).filename().string());
+  reference.threshold = config.value("reference_threshold_m", config.at("threshold_m").get<double>());
+  reference.input = {{"path", path},         {"band", options.band},           {"label", reference.label},
+                     {"source_crs", report.source_crs_name}, {"crs_assigned", report.crs_assigned}, {"reprojected", report.reprojected},
+                     {"cell_size_m", {reference.raster.grid.cell_width, reference.raster.grid.cell_height}},
+                     {"nodata_cells_taken_as_zero", nodata}, {"threshold_m", reference.threshold}};
+  return reference;
+}
+
+json raster_comparison_json(const RasterComparison& c) {
+  const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  return {{"compared_cells", c.compared_cells},
+          {"cells_beyond_reference", c.outside_reference},
+          {"simulated_volume_beyond_reference_m3", c.simulated_volume_outside_reference},
+          {"simulated_area_m2", c.simulated_area},
+          {"reference_area_m2", c.reference_area},
+          {"true_positive_m2", c.true_positive},
+          {"false_positive_m2", c.false_positive},
+          {"false_negative_m2", c.false_negative},
+          {"intersection_over_union", number(c.intersection_over_union)},
+          {"critical_success_index", number(c.intersection_over_union)},
+          {"hit_rate", number(c.hit_rate)},
+          {"false_alarm_ratio", number(c.false_alarm_ratio)},
+          {"thickness_bias_m", number(c.thickness_bias)},
+          {"thickness_rmse_m", number(c.thickness_rmse)},
+          {"thickness_mae_m", number(c.thickness_mae)},
+          {"simulated_volume_m3", c.simulated_volume},
+          {"reference_volume_m3", c.reference_volume}};
+}
+
+/// The final deposit and, with snapshots, the maximum thickness over time against the
+/// reference on the deposit's grid.
+json compare_with_reference(const ReferenceRaster& reference, const Deposit& deposit, bool with_frames, core::Log& log) {
+  const std::vector<float> aligned = io::resample_onto_grid(reference.raster, deposit.grid);
+  const double cell_area = deposit.grid.cell_width * deposit.grid.cell_height;
+  const auto compare = [&](const std::vector<double>& simulated) {
+    try {
+      return compare_rasters(simulated, aligned, cell_area, deposit.threshold, reference.threshold);
+    } catch (const std::invalid_argument& e) {
+      throw InputDataError("reference_raster '" + reference.input.at("path").get<std::string>() + "': " + e.what());
+    }
+  };
+  const RasterComparison final_deposit = compare(deposit.thickness);
+  json result = {{"reference", reference.input}, {"final", raster_comparison_json(final_deposit)}, {"max_over_time", nullptr}};
+  if (with_frames) result["max_over_time"] = raster_comparison_json(compare(deposit.max_thickness));
+  char line[200];
+  std::snprintf(line, sizeof line, "post: against %s: IoU %.4g, thickness bias %+.3g m, RMSE %.3g m over the union (final deposit)",
+                reference.label.c_str(), final_deposit.intersection_over_union, final_deposit.thickness_bias, final_deposit.thickness_rmse);
+  log.info(line);
+  if (final_deposit.simulated_volume_outside_reference > 0.0)
+    log.warning("post: " + std::to_string(final_deposit.simulated_volume_outside_reference) +
+                " m^3 of the deposit lie beyond reference_raster's extent and are not compared");
+  return result;
+}
+
 json comparison_summary(const OutlineComparison& c, const SurveyedOutline& surveyed) {
   const auto number = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   return {{"surveyed_outline", surveyed.input},
@@ -512,7 +601,7 @@ void write_energy_plot(const fs::path& path, const SimulatedRun& run, const Depo
   write_line_plot_png(path, plot);
 }
 
-std::string metrics_csv(const DepositFigures& figures, const json& comparison) {
+std::string metrics_csv(const DepositFigures& figures, const json& comparison, const json& raster_comparison) {
   std::ostringstream csv;
   csv.precision(10);
   csv << "name,value,unit\n"
@@ -530,6 +619,18 @@ std::string metrics_csv(const DepositFigures& figures, const json& comparison) {
         << "critical_success_index," << comparison["critical_success_index"].get<double>() << ",-\n"
         << "hausdorff_distance," << comparison["hausdorff_distance_m"].get<double>() << ",m\n"
         << "mean_distance," << comparison["mean_distance_m"].get<double>() << ",m\n";
+  if (!raster_comparison.is_null())
+    for (const char* which : {"final", "max_over_time"}) {
+      const json& c = raster_comparison[which];
+      if (c.is_null()) continue;
+      const std::string prefix = std::string("reference_") + which + "_";
+      const auto value = [](const json& v) { return v.is_null() ? std::string("") : v.dump(); };
+      csv << prefix << "intersection_over_union," << value(c["intersection_over_union"]) << ",-\n"
+          << prefix << "hit_rate," << value(c["hit_rate"]) << ",-\n"
+          << prefix << "false_alarm_ratio," << value(c["false_alarm_ratio"]) << ",-\n"
+          << prefix << "thickness_bias," << value(c["thickness_bias_m"]) << ",m\n"
+          << prefix << "thickness_rmse," << value(c["thickness_rmse_m"]) << ",m\n";
+    }
   return csv.str();
 }
 
@@ -580,7 +681,7 @@ json rest_summary(const SimulatedRun& run, const DepositFigures& figures, core::
 /// The options of post, parsed.
 class PostPlan final : public core::StagePlan {
  public:
-  PostPlan(const json& config, const std::string& /*source: post has no option that needs another*/)
+  PostPlan(const json& config, const std::string& source)
       : config_(config),
         run_files_{config.at("simulate").get<std::string>(), config.at("particles").get<std::string>(), core::optional_text(config, "terrain"),
                    core::optional_text(config, "raster_grid")},
@@ -588,7 +689,13 @@ class PostPlan final : public core::StagePlan {
         output_(config.at("output").get<std::string>()),
         threshold_(config.at("threshold_m").get<double>()),
         volume_from_start_(config.at("particle_volume").get<std::string>() == "start"),
-        surveyed_path_(core::optional_text(config, "surveyed_outline")) {}
+        surveyed_path_(core::optional_text(config, "surveyed_outline")),
+        reference_path_(core::optional_text(config, "reference_raster")) {
+    if (config.contains("assign_crs")) io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), source + ": post: /assign_crs");
+    for (const char* key : {"reference_threshold_m", "reference_label", "assign_crs"})
+      if (config.contains(key) && !reference_path_)
+        throw ConfigError(source + ": post: /" + key + ": given without reference_raster");
+  }
   fs::path output_folder() const override { return output_; }
   json execute(core::RunContext& context, core::OutputFolder& folder) override;
 
@@ -616,7 +723,7 @@ class PostPlan final : public core::StagePlan {
   fs::path run_folder_, output_;
   double threshold_;
   bool volume_from_start_;
-  std::optional<std::string> surveyed_path_;
+  std::optional<std::string> surveyed_path_, reference_path_;
 };
 
 void PostPlan::write_paraview(core::OutputFolder& folder, const Deposit& deposit, const SimulatedRun& run, bool with_frames) const {
@@ -703,7 +810,8 @@ json PostPlan::summary(const SimulatedRun& run, const Deposit& deposit, const De
             {"final_field_bands", outputs.at("final_field_bands")},
             {"over_time",
              {{"snapshots", outputs.at("snapshots")}, {"max_thickness_m", figures.thickest_ever}, {"max_cell_speed_m_s", figures.fastest_cell}}},
-            {"comparison", outputs.at("comparison")}}}};
+            {"comparison", outputs.at("comparison")},
+            {"raster_comparison", outputs.at("raster_comparison")}}}};
 }
 
 json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
@@ -736,6 +844,9 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   std::string simulated_wkt;
   outputs["outline_polygons"] =
       io::write_threshold_outline(folder.stage("deposit_outline.gpkg"), "GPKG", grid, crs, deposit.thickness, threshold_, &simulated_wkt);
+  outputs["raster_comparison"] = nullptr;
+  if (reference_path_)
+    outputs["raster_comparison"] = compare_with_reference(read_reference_raster(*reference_path_, config_, run, log), deposit, !frames.empty(), log);
   outputs["comparison"] = nullptr;
   if (surveyed) {
     const OutlineComparison c = compare_outlines(simulated_wkt, surveyed->wkt, surveyed->study_area, deposit.cell / 4.0);
@@ -747,7 +858,7 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   write_map(folder.stage("deposit_map.png"), map_title(), deposit, run, simulated_wkt, surveyed);
   write_energy_plot(folder.stage("kinetic_energy.png"), run, figures);
   write_paraview(folder, deposit, run, !frames.empty());
-  core::write_file(folder.stage("metrics.csv"), metrics_csv(figures, outputs["comparison"]), "post: table");
+  core::write_file(folder.stage("metrics.csv"), metrics_csv(figures, outputs["comparison"], outputs["raster_comparison"]), "post: table");
   if (!frames.empty()) core::write_file(folder.stage("field_statistics.csv"), field_statistics_csv(frames), "post: table");
   outputs["rest"] = rest_summary(run, figures, log);
   std::ostringstream done;

@@ -110,6 +110,11 @@ class MemoryFile {
 Raster read_elevation_raster(const std::filesystem::path& path, const std::string& role,
                              const RasterReadOptions& options, RasterProvenance* provenance = nullptr);
 
+/// `source` on `grid` (both in the same CRS) by GDAL's warp with area-weighted averaging
+/// (-r average: each target cell the mean of the source cells it overlaps, weighted by the
+/// overlap), NaN where no source cell lies. \throws InputDataError if GDAL fails.
+std::vector<float> resample_onto_grid(const Raster& source, const GridGeometry& grid);
+
 /// Writes bands of the same grid as a Float32 GeoTIFF (NaN written as NoData -9999, DEFLATE).
 /// \throws Error if GDAL cannot write the file.
 void write_geotiff(const std::filesystem::path& path, const GridGeometry& grid, const std::string& crs_wkt,

@@ -36,4 +36,30 @@ struct OutlineComparison {
 /// \throws std::invalid_argument for WKT that is not a valid polygon or multipolygon.
 OutlineComparison compare_outlines(const std::string& simulated_wkt, const std::string& surveyed_wkt, double study_area, double step);
 
+/// Comparison of a simulated thickness raster with a reference raster on the same grid (another
+/// model's deposit or maximum thickness, or a DEM of difference): the footprints at a
+/// threshold each, as in OutlineComparison but by cells, and the thickness differences
+/// simulated - reference over the union of the footprints.
+struct RasterComparison {
+  std::size_t compared_cells = 0;     ///< cells where the reference has a value
+  std::size_t outside_reference = 0;  ///< cells beyond the reference's extent (not compared)
+  double simulated_volume_outside_reference = 0;  ///< [m^3] of the simulation in those cells
+  double simulated_area = 0, reference_area = 0;  ///< footprints [m^2]
+  double true_positive = 0, false_positive = 0, false_negative = 0;  ///< areas [m^2]
+  double intersection_over_union = 0;  ///< TP / (TP + FP + FN); the CSI of a binary map is the same number
+  double hit_rate = 0;                 ///< TP / (TP + FN) (recall, probability of detection)
+  double false_alarm_ratio = 0;        ///< FP / (TP + FP)
+  double thickness_bias = 0;           ///< mean of simulated - reference over the union [m]
+  double thickness_rmse = 0;           ///< root mean square of the same [m]
+  double thickness_mae = 0;            ///< mean absolute difference over the union [m]
+  double simulated_volume = 0, reference_volume = 0;  ///< over the compared cells [m^3]
+};
+
+/// \param[in] simulated, reference thickness per cell [m] of the same grid; NaN in `reference`
+/// marks a cell beyond its extent (left out and counted), NaN in `simulated` is no deposit.
+/// \param[in] cell_area [m^2]. A cell is in a footprint at or above its threshold [m].
+/// \throws std::invalid_argument if the sizes differ or no cell is compared.
+RasterComparison compare_rasters(const std::vector<double>& simulated, const std::vector<float>& reference, double cell_area,
+                                 double simulated_threshold, double reference_threshold);
+
 }  // namespace runout::post
