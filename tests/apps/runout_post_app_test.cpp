@@ -250,8 +250,8 @@ TEST(RunoutPostApp, LeavesOutParticlesThatLeftTheDomain) {
 }
 
 // With the terrain stage's files given (terrain.h5, and terrain_tin.tif on a 12.5 m DEM
-// lattice), the rasters nest in the DEM's cells (12.5 / 3 m, the division closest to dx =
-// 5 m); the VTK image data holds the GeoTIFF's values; the XDMF, the map and the E_k plot exist.
+// lattice), the rasters nest in the DEM's cells (12.5 / 2 m, the smallest division at least
+// dx = 5 m); the VTK image data holds the GeoTIFF's values; the XDMF, the map and the E_k plot exist.
 TEST(RunoutPostApp, RastersNestInTheDemGridAndParaViewFilesMatchThem) {
   const auto folder = runout::test::temp_path("post_app_dem_grid");
   const fs::path run = write_run(folder, {60.0, 80.0, -20.0});
@@ -278,7 +278,7 @@ TEST(RunoutPostApp, RastersNestInTheDemGridAndParaViewFilesMatchThem) {
   ASSERT_EQ(result.exit_code, 0) << result.errors;
   const auto summary = json::parse(std::ifstream(folder / "out" / "post.json"));
   const double cell = summary["grid"]["cell_m"].get<double>();
-  EXPECT_NEAR(cell, 12.5 / 3.0, 1e-12);
+  EXPECT_NEAR(cell, 12.5 / 2.0, 1e-12);
   const double columns_off = (summary["grid"]["west_m"].get<double>() - dem.origin_x) / cell;
   const double rows_off = (dem.origin_y - summary["grid"]["north_m"].get<double>()) / cell;
   EXPECT_NEAR(columns_off, std::round(columns_off), 1e-6) << "the west edge is on the DEM's lattice";

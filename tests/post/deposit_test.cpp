@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <numbers>
 #include <random>
 
@@ -90,6 +91,54 @@ TEST(DepositThickness, FieldRasterIsTheVolumeWeightedMean) {
 //   Crown: the first highest start particle, (0.5, 0.5, 1.5). Toe: the end particle farthest in
 //   plan from it, (32.5, 42.5, -11.5): plan distance sqrt(32^2 + 42^2) = 52.8015 m, drop
 //   1.5 + 11.5 = 13 m, H/L = 0.246205.
+/// Coefficient of variation of the thickness of a uniform layer of particles at spacing dx
+/// (each of volume dx^3: thickness dx), every particle moved by up to `jitter` dx along x and y
+/// (a deposit's disorder), on square cells of `cell` [m], over the cells at least 3 dx inside.
+double layer_speckle(double dx, double cell, double jitter, unsigned seed) {
+  std::mt19937 generator(seed);
+  std::uniform_real_distribution<double> offset(-jitter * dx, jitter * dx);
+  const int count = static_cast<int>(840.0 / dx);
+  std::vector<runout::post::Point3> positions;
+  for (int j = 0; j < count; ++j)
+    for (int i = 0; i < count; ++i) positions.push_back({(i + 0.5) * dx + offset(generator), (j + 0.5) * dx + offset(generator), 0.0});
+  const std::vector<double> volume(positions.size(), dx * dx * dx);
+  const auto grid = runout::post::grid_around(positions, dx, cell);
+  const auto thickness = runout::post::deposit_thickness(positions, volume, dx, grid);
+  double sum = 0.0, squares = 0.0;
+  int cells = 0;
+  for (int r = 0; r < grid.rows; ++r)
+    for (int c = 0; c < grid.columns; ++c) {
+      const double x = grid.centre_x(c), y = grid.centre_y(r);
+      if (x < 3 * dx || y < 3 * dx || x > count * dx - 3 * dx || y > count * dx - 3 * dx) continue;
+      const double t = thickness[grid.index(c, r)];
+      sum += t;
+      squares += t * t;
+      ++cells;
+    }
+  const double mean = sum / cells;
+  return std::sqrt(std::max(0.0, squares / cells - mean * mean)) / mean;
+}
+
+// The speckle a raster cell finer than the particle spacing shows: particles at dx = 14 m on a
+// 20 m DEM (the user's case), disordered by up to 0.25 dx. A cell at or above dx averages a
+// footprint's worth of particles; below it, single footprints and the gaps between them show.
+TEST(DepositThickness, CellsFinerThanTheParticleSpacingSpeckle) {
+  constexpr double dx = 14.0;
+  const double at_dem = layer_speckle(dx, 20.0, 0.25, 1), half_dem = layer_speckle(dx, 10.0, 0.25, 1),
+               third_dem = layer_speckle(dx, 20.0 / 3.0, 0.25, 1), at_dx = layer_speckle(dx, dx, 0.25, 1);
+  std::cout << "speckle (coefficient of variation) of a layer at dx 14 m, jitter 0.25 dx: cells 20 m " << at_dem << ", 14 m " << at_dx
+            << ", 10 m " << half_dem << ", 6.67 m " << third_dem << "\n";
+  EXPECT_LT(at_dem, half_dem);
+  EXPECT_LT(half_dem, third_dem);
+  // The rule the rasters use picks the smallest nesting cell at least dx: 20 m here.
+  EXPECT_DOUBLE_EQ(runout::post::deposit_cell_size(20.0, dx), 20.0);
+  EXPECT_DOUBLE_EQ(runout::post::deposit_cell_size(10.0, 20.0), 20.0) << "two DEM cells a side";
+  EXPECT_DOUBLE_EQ(runout::post::deposit_cell_size(12.5, 5.0), 6.25);
+  EXPECT_DOUBLE_EQ(runout::post::deposit_cell_size(24.53, 5.0), 24.53 / 4.0);
+  EXPECT_DOUBLE_EQ(runout::post::deposit_cell_size(20.0, 5.0), 5.0) << "a DEM cell of exactly 4 dx";
+  EXPECT_DOUBLE_EQ(runout::post::deposit_cell_size(5.0, 20.0), 20.0);
+}
+
 TEST(RunoutMetrics, BlockMovedByAKnownVector) {
   const Point3 shift = {30.0, 40.0, -12.0};
   std::vector<Point3> start, end;

@@ -376,14 +376,17 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     const std::string where = file + ": /stages/" + std::to_string(k) + "/options";
     const std::string name = entry.at("name").get<std::string>(), type = entry.at("stage").get<std::string>();
     const fs::path folder = plan.run_folder / name;
+    json options = entry.at("options");
+    // A map is titled with what the run is, not where it lies.
+    if (type == "post" && !options.contains("title")) options["title"] = pipeline.at("name");
     if (type != sweep_type) {
-      check_one_material_table(type, entry.at("options"), types, where);
-      plan.steps.emplace_back(plan_stage(registry, name, type, entry.at("options"), folder, folders, where, run_folder));
+      check_one_material_table(type, options, types, where);
+      plan.steps.emplace_back(plan_stage(registry, name, type, options, folder, folders, where, run_folder));
     } else {
-      plan.steps.emplace_back(plan_sweep(registry, name, entry.at("options"), folder, folders, raw_options, types, where, run_folder));
+      plan.steps.emplace_back(plan_sweep(registry, name, options, folder, folders, raw_options, types, where, run_folder));
     }
     folders[name] = folder.lexically_normal().string();
-    raw_options[name] = entry.at("options");
+    raw_options[name] = options;
     types[name] = type;
   }
   return plan;

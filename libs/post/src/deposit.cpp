@@ -45,6 +45,13 @@ void check(const std::vector<Point3>& positions, const std::vector<double>& volu
 
 }  // namespace
 
+double deposit_cell_size(double dem_cell, double dx) {
+  if (!(dem_cell > 0) || !(dx > 0)) throw std::invalid_argument("deposit: cell sizes must be positive");
+  // A relative slack of 1e-9 keeps a DEM cell of exactly k dx at k parts despite round-off.
+  if (dem_cell >= dx) return dem_cell / std::max(1.0, std::floor(dem_cell / dx * (1.0 + 1e-9)));
+  return dem_cell * std::ceil(dx / dem_cell * (1.0 - 1e-9));
+}
+
 std::vector<double> deposit_thickness(const std::vector<Point3>& positions, const std::vector<double>& volume, double footprint,
                                       const io::GridGeometry& grid, double* outside_volume) {
   check(positions, volume, footprint, grid);

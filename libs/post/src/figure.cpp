@@ -175,6 +175,7 @@ struct LineStyle {
 const LineStyle simulated_style{{0.0, 0.0, 0.0}, 2.2, {}};
 const LineStyle surveyed_style{{0.85, 0.10, 0.10}, 2.4, {9.0, 5.0}};
 const LineStyle source_style{{0.10, 0.35, 0.90}, 2.0, {2.5, 3.5}};
+const LineStyle reference_style{{0.95, 0.55, 0.05}, 2.2, {10.0, 3.5, 2.5, 3.5}};
 
 void use(cairo_t* cr, const LineStyle& style) {
   cairo_set_source_rgb(cr, style.colour.r, style.colour.g, style.colour.b);
@@ -244,10 +245,41 @@ struct MapLayout {
   double map_width = 0, map_height = 0;
 };
 
+/// Labels each contour level with its elevation where a piece of it (`pieces`: level index,
+/// map-pixel midpoint) lies at least kLabelSpacing pixels from every label placed so far, at
+/// most three a level, on a pale box so the hillshade does not swallow it.
+void label_contours(cairo_t* cr, const std::vector<double>& levels, const std::vector<std::pair<std::size_t, std::array<double, 2>>>& pieces) {
+  constexpr double kLabelSpacing = 170.0;  // [px]
+  constexpr int kLabelsPerLevel = 3;
+  const TickLabels names = tick_labels(levels);
+  std::vector<std::array<double, 2>> placed;
+  std::vector<int> per_level(levels.size(), 0);
+  // Every 37th piece first, so labels spread over the map instead of gathering where the scan starts.
+  for (std::size_t start = 0; start < 37; ++start)
+    for (std::size_t k = start; k < pieces.size(); k += 37) {
+      const auto& [level, at] = pieces[k];
+      if (per_level[level] >= kLabelsPerLevel) continue;
+      const bool clear = std::all_of(placed.begin(), placed.end(), [&](const auto& p) { return std::hypot(p[0] - at[0], p[1] - at[1]) > kLabelSpacing; });
+      if (!clear) continue;
+      placed.push_back(at);
+      ++per_level[level];
+      cairo_select_font_face(cr, font_family, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+      cairo_set_font_size(cr, 10);
+      cairo_text_extents_t extents;
+      cairo_text_extents(cr, names.labels[level].c_str(), &extents);
+      cairo_set_source_rgba(cr, 1.0, 1.0, 0.96, 0.75);
+      cairo_rectangle(cr, at[0] - 0.5 * extents.x_advance - 2, at[1] - 7, extents.x_advance + 4, 13);
+      cairo_fill(cr);
+      cairo_set_source_rgb(cr, 0.3, 0.22, 0.1);
+      text(cr, at[0], at[1] + 3.5, names.labels[level], 10, Align::centre);
+    }
+}
+
 /// Elevation contours at `lines` nice levels, drawn cell by cell (marching squares on the cell
-/// centres); returns the contour interval [m] (0 for none).
+/// centres) and labelled with their elevations; returns the contour interval [m] (0 for none).
 double draw_contours(cairo_t* cr, const MapFrame& frame, const io::GridGeometry& area, const std::vector<double>& elevation, int lines) {
   double contour_step = 0.0;
+  std::vector<std::pair<std::size_t, std::array<double, 2>>> pieces;
   if (lines > 0) {
     double low = INFINITY, high = -INFINITY;
     for (const double z : elevation)
@@ -268,7 +300,8 @@ double draw_contours(cairo_t* cr, const MapFrame& frame, const io::GridGeometry&
         const std::array<double, 4> cx{area.centre_x(column), area.centre_x(column + 1), area.centre_x(column + 1), area.centre_x(column)};
         const std::array<double, 4> cy{area.centre_y(row), area.centre_y(row), area.centre_y(row + 1), area.centre_y(row + 1)};
         const double cell_low = std::min({z[0], z[1], z[2], z[3]}), cell_high = std::max({z[0], z[1], z[2], z[3]});
-        for (const double level : levels) {
+        for (std::size_t n = 0; n < levels.size(); ++n) {
+          const double level = levels[n];
           if (level < cell_low || level >= cell_high) continue;
           // Points where the level crosses the cell's edges; two (or four at a saddle).
           std::vector<std::array<double, 2>> crossings;
@@ -282,10 +315,12 @@ double draw_contours(cairo_t* cr, const MapFrame& frame, const io::GridGeometry&
           for (std::size_t k = 0; k + 1 < crossings.size(); k += 2) {
             cairo_move_to(cr, frame.x(crossings[k][0]), frame.y(crossings[k][1]));
             cairo_line_to(cr, frame.x(crossings[k + 1][0]), frame.y(crossings[k + 1][1]));
+            pieces.push_back({n, {frame.x(0.5 * (crossings[k][0] + crossings[k + 1][0])), frame.y(0.5 * (crossings[k][1] + crossings[k + 1][1]))}});
           }
         }
       }
     cairo_stroke(cr);
+    label_contours(cr, levels, pieces);
   }
   return contour_step;
 }
@@ -371,7 +406,7 @@ void draw_colour_bar_and_legend(cairo_t* cr, const MapLayout& layout, const Depo
   const double left = layout.left, top = layout.top, map_width = layout.map_width, map_height = layout.map_height;
   const double range = std::max(thickest - map.threshold_m, 1e-9);
   const double bar_left = left + map_width + 30, bar_top = top + 30, bar_height = std::min(300.0, 0.55 * map_height), bar_width = 22;
-  text(cr, bar_left, top + 14, "deposit thickness [m]", 13, Align::left, true);
+  text(cr, bar_left, top + 14, map.thickness_label, 13, Align::left, true);
   for (int k = 0; k < 200; ++k) {
     const Colour c = viridis(1.0 - k / 199.0);
     cairo_set_source_rgb(cr, c.r, c.g, c.b);
@@ -404,8 +439,9 @@ void draw_colour_bar_and_legend(cairo_t* cr, const MapLayout& layout, const Depo
     text(cr, bar_left + 42, legend_y, label, 12);
     legend_y += 24;
   };
-  legend_line(simulated_style, "simulated deposit");
+  legend_line(simulated_style, map.outline_label);
   if (!map.surveyed_outline.empty()) legend_line(surveyed_style, map.surveyed_label);
+  if (!map.reference_outline.empty()) legend_line(reference_style, map.reference_label);
   if (!map.source_outline.empty()) legend_line(source_style, "source (start)");
   if (contour_step > 0) {
     char note[64];
@@ -472,6 +508,9 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   cairo_stroke(cr);
   trace_rings(cr, frame, map.surveyed_outline);
   use(cr, surveyed_style);
+  cairo_stroke(cr);
+  trace_rings(cr, frame, map.reference_outline);
+  use(cr, reference_style);
   cairo_stroke(cr);
   trace_rings(cr, frame, map.simulated_outline);
   use(cr, simulated_style);

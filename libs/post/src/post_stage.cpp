@@ -65,15 +65,20 @@ core::OptionSet declare_options() {
   options.add("assign_crs", OptionType::string,
               "CRS of a reference_raster that states none, as gdal_translate -a_srs takes it: \"EPSG:32632\", WKT or PROJ");
   options.add("cell_size_m", OptionType::number,
-              "Cell size of the deposit rasters [m]; default: raster_grid's cell divided into as many parts as come closest to "
-              "the particle spacing dx (dx without raster_grid)")
+              "Cell size of the deposit rasters [m]; default: the smallest whole division or multiple of raster_grid's cell that "
+              "is at least the particle spacing dx (dx without raster_grid)")
       .set_minimum(0.0, true);
   options.add("particle_volume", OptionType::string,
               "Volume each particle places in the rasters: start (the fill's volume: mass at its initial density) or end "
               "(mass over the density the solver ends with)")
       .set_default("start")
       .set_choices({"start", "end"});
-  options.add("title", OptionType::string, "Title of the deposit map; default: the simulate run's folder");
+  options.add("surveyed_label", OptionType::string, "What the surveyed outline is, for the map's legend; default: its layer's name");
+  options.add("energy_axis", OptionType::string,
+              "The E_k(t) plot's energy axis: linear, or log (powers of ten), which shows the approach to rest")
+      .set_default("linear")
+      .set_choices({"linear", "log"});
+  options.add("title", OptionType::string, "Title of the maps; default: the pipeline's name in a pipeline, the simulate run's folder alone");
   return options;
 }
 
@@ -172,11 +177,12 @@ SimulatedRun read_simulated_run(const RunFiles& files) {
 /// extent) in which the true negatives of the comparison are counted.
 struct SurveyedOutline {
   std::string wkt;
+  std::string label;  ///< for the map's legend
   json input;
   double study_area = 0.0;
 };
 
-SurveyedOutline read_surveyed_outline(const std::string& path, const SimulatedRun& run) {
+SurveyedOutline read_surveyed_outline(const std::string& path, const std::optional<std::string>& label, const SimulatedRun& run) {
   io::VectorReadOptions read_options;
   read_options.target_crs_wkt = run.end.crs_wkt;
   const io::VectorData surveyed = io::read_vector(path, "surveyed outline", read_options);
@@ -194,7 +200,8 @@ SurveyedOutline read_surveyed_outline(const std::string& path, const SimulatedRu
   } catch (const std::invalid_argument& e) {
     throw InputDataError("surveyed outline '" + path + "': " + e.what());
   }
-  outline.input = {{"path", path}, {"layer", surveyed.layer_name}, {"rings", rings.size()}};
+  outline.label = label.value_or(surveyed.layer_name.empty() ? std::string("surveyed outline") : surveyed.layer_name);
+  outline.input = {{"path", path}, {"layer", surveyed.layer_name}, {"label", outline.label}, {"rings", rings.size()}};
   if (run.terrain) {
     double min_x = INFINITY, max_x = -INFINITY, min_y = INFINITY, max_y = -INFINITY;
     for (const auto& v : run.terrain->vertices) {
@@ -502,8 +509,13 @@ json raster_comparison_json(const RasterComparison& c) {
 
 /// The final deposit and, with snapshots, the maximum thickness over time against the
 /// reference on the deposit's grid.
-json compare_with_reference(const ReferenceRaster& reference, const Deposit& deposit, bool with_frames, core::Log& log) {
+json compare_with_reference(const ReferenceRaster& reference, const Deposit& deposit, bool with_frames, core::Log& log,
+                            std::vector<Ring>& footprint) {
   const std::vector<float> aligned = io::resample_onto_grid(reference.raster, deposit.grid);
+  const std::vector<double> aligned_values(aligned.begin(), aligned.end());
+  std::string footprint_wkt;
+  io::write_threshold_outline("", "Memory", deposit.grid, reference.raster.crs_wkt, aligned_values, reference.threshold, &footprint_wkt);
+  footprint = io::rings_of_polygon_wkt(footprint_wkt);
   const double cell_area = deposit.grid.cell_width * deposit.grid.cell_height;
   const auto compare = [&](const std::vector<double>& simulated) {
     try {
@@ -546,22 +558,40 @@ json comparison_summary(const OutlineComparison& c, const SurveyedOutline& surve
           {"mean_distance_m", c.mean_distance}};
 }
 
-/// deposit_map.png: the deposit, its outline, the source's and the surveyed one over the
-/// terrain hillshaded beneath, on cells of about 1/900 of the width.
-void write_map(const fs::path& path, const std::string& title, const Deposit& deposit, const SimulatedRun& run,
-               const std::string& simulated_wkt, const std::optional<SurveyedOutline>& surveyed) {
+/// What the maps draw over the deposit besides its own outlines.
+struct MapOverlays {
+  std::optional<SurveyedOutline> surveyed;
+  std::vector<Ring> reference;  ///< the reference raster's footprint
+  std::string reference_label;
+};
+
+/// A map of `thickness` (the deposit's, or the largest over time), its outline at the
+/// threshold, the source's and the overlays over the terrain hillshaded beneath, on cells of
+/// about 1/900 of the width.
+void write_map(const fs::path& path, const std::string& title, const std::string& thickness_label, const std::string& outline_label,
+               const std::vector<double>& thickness, const Deposit& deposit, const SimulatedRun& run, const MapOverlays& overlays) {
   const io::GridGeometry& grid = deposit.grid;
+  const std::optional<SurveyedOutline>& surveyed = overlays.surveyed;
   DepositMap map;
   map.title = title;
   map.crs_name = io::describe_crs(run.end.crs_wkt).name + " (grid north up)";
   map.thickness_grid = grid;
-  map.thickness = deposit.thickness;
+  map.thickness = thickness;
+  map.thickness_label = thickness_label;
+  map.outline_label = outline_label;
   map.threshold_m = deposit.threshold;
-  map.simulated_outline = io::rings_of_polygon_wkt(simulated_wkt);
+  std::string outline_wkt;
+  io::write_threshold_outline("", "Memory", grid, run.end.crs_wkt, thickness, deposit.threshold, &outline_wkt);
+  map.simulated_outline = io::rings_of_polygon_wkt(outline_wkt);
+  map.reference_outline = overlays.reference;
+  map.reference_label = overlays.reference_label;
   std::string source_wkt;
   io::write_threshold_outline("", "Memory", grid, run.end.crs_wkt, deposit.start_thickness, deposit.threshold, &source_wkt);
   map.source_outline = io::rings_of_polygon_wkt(source_wkt);
-  if (surveyed) map.surveyed_outline = io::rings_of_polygon_wkt(surveyed->wkt);
+  if (surveyed) {
+    map.surveyed_outline = io::rings_of_polygon_wkt(surveyed->wkt);
+    map.surveyed_label = surveyed->label;
+  }
   // The deposit grid and the surveyed outline with a margin.
   double west = grid.origin_x, east = grid.origin_x + grid.columns * grid.cell_width;
   double north = grid.origin_y, south = grid.origin_y - grid.rows * grid.cell_height;
@@ -584,8 +614,10 @@ void write_map(const fs::path& path, const std::string& title, const Deposit& de
   write_deposit_map_png(path, map);
 }
 
-void write_energy_plot(const fs::path& path, const SimulatedRun& run, const DepositFigures& figures) {
+void write_energy_plot(const fs::path& path, const SimulatedRun& run, const DepositFigures& figures, bool log_axis) {
   LinePlot plot;
+  plot.log_y = log_axis;
+  plot.y_from_zero = !log_axis;
   plot.title = "Kinetic energy of the soil";
   plot.x_label = "time [s]";
   plot.y_label = "kinetic energy E_k [J]";
@@ -700,14 +732,11 @@ class PostPlan final : public core::StagePlan {
   json execute(core::RunContext& context, core::OutputFolder& folder) override;
 
  private:
-  /// The raster cell: the option, else the DEM's cell divided into as many parts as come
-  /// closest to dx, else dx.
+  /// The raster cell: the option, else the smallest whole division or multiple of the DEM's
+  /// cell that is at least dx, else dx.
   double cell_size(const SimulatedRun& run) const {
     double cell = run.end.lattice_spacing;
-    if (run.dem_grid) {
-      const double dem_cell = std::min(run.dem_grid->cell_width, run.dem_grid->cell_height);
-      cell = dem_cell / std::max(1.0, std::round(dem_cell / cell));
-    }
+    if (run.dem_grid) cell = deposit_cell_size(std::min(run.dem_grid->cell_width, run.dem_grid->cell_height), cell);
     return config_.value("cell_size_m", cell);
   }
   std::string map_title() const {
@@ -819,7 +848,7 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   io::initialise_gdal();
   const SimulatedRun run = read_simulated_run(run_files_);
   std::optional<SurveyedOutline> surveyed;
-  if (surveyed_path_) surveyed = read_surveyed_outline(*surveyed_path_, run);
+  if (surveyed_path_) surveyed = read_surveyed_outline(*surveyed_path_, core::optional_text(config_, "surveyed_label"), run);
   const std::vector<Frame> frames = read_frames(run, volume_from_start_);
   const Deposit deposit = make_deposit(run, frames, cell_size(run), threshold_, volume_from_start_);
   const DepositFigures figures = deposit_figures(deposit, run);
@@ -845,8 +874,13 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   outputs["outline_polygons"] =
       io::write_threshold_outline(folder.stage("deposit_outline.gpkg"), "GPKG", grid, crs, deposit.thickness, threshold_, &simulated_wkt);
   outputs["raster_comparison"] = nullptr;
-  if (reference_path_)
-    outputs["raster_comparison"] = compare_with_reference(read_reference_raster(*reference_path_, config_, run, log), deposit, !frames.empty(), log);
+  MapOverlays overlays;
+  overlays.surveyed = surveyed;
+  if (reference_path_) {
+    const ReferenceRaster reference = read_reference_raster(*reference_path_, config_, run, log);
+    outputs["raster_comparison"] = compare_with_reference(reference, deposit, !frames.empty(), log, overlays.reference);
+    overlays.reference_label = reference.label;
+  }
   outputs["comparison"] = nullptr;
   if (surveyed) {
     const OutlineComparison c = compare_outlines(simulated_wkt, surveyed->wkt, surveyed->study_area, deposit.cell / 4.0);
@@ -855,8 +889,12 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
              std::to_string(c.hausdorff_distance) + " m");
   }
   io::write_threshold_outline(folder.stage("deposit_outline.geojson"), "GeoJSON", grid, crs, deposit.thickness, threshold_);
-  write_map(folder.stage("deposit_map.png"), map_title(), deposit, run, simulated_wkt, surveyed);
-  write_energy_plot(folder.stage("kinetic_energy.png"), run, figures);
+  write_map(folder.stage("deposit_map.png"), map_title(), "deposit thickness [m]", "simulated deposit", deposit.thickness, deposit, run,
+            overlays);
+  if (!frames.empty())
+    write_map(folder.stage("affected_area_map.png"), map_title() + ": affected area", "max. thickness [m]", "affected (max. thickness)",
+              deposit.max_thickness, deposit, run, overlays);
+  write_energy_plot(folder.stage("kinetic_energy.png"), run, figures, config_.at("energy_axis") == "log");
   write_paraview(folder, deposit, run, !frames.empty());
   core::write_file(folder.stage("metrics.csv"), metrics_csv(figures, outputs["comparison"], outputs["raster_comparison"]), "post: table");
   if (!frames.empty()) core::write_file(folder.stage("field_statistics.csv"), field_statistics_csv(frames), "post: table");

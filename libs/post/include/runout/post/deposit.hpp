@@ -28,6 +28,13 @@ std::vector<double> deposit_thickness(const std::vector<Point3>& positions, cons
 std::vector<double> volume_weighted_mean(const std::vector<Point3>& positions, const std::vector<double>& volume,
                                          const std::vector<double>& value, double footprint, const io::GridGeometry& grid);
 
+/// The deposit rasters' cell [m] on a DEM of `dem_cell` [m] for particles at spacing `dx` [m]:
+/// the smallest cell at least dx that is the DEM's cell divided or multiplied by a whole number,
+/// so the two lattices nest. A cell finer than dx shows single particles' footprints and the
+/// gaps between them (docs/stages/post.md, "Grid": on a disordered layer at dx 14 m the
+/// thickness varies by 27% from cell to cell on 10 m cells and 14% on 20 m ones).
+double deposit_cell_size(double dem_cell, double dx);
+
 /// The smallest grid of `cell` [m] cells, with edges at anchor + multiples of `cell` (the
 /// DEM's lattice, so that its cells nest in the DEM's), that holds every particle's footprint
 /// with one cell of margin.

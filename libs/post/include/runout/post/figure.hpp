@@ -34,7 +34,11 @@ struct DepositMap {
   std::vector<Ring> surveyed_outline;   ///< dashed red; "surveyed_label" names it in the legend
   std::string surveyed_label = "surveyed deposit";
   std::vector<Ring> source_outline;     ///< dotted blue: where the mass started
-  int contour_lines = 12;               ///< about this many elevation contours (0: none)
+  std::vector<Ring> reference_outline;  ///< dash-dotted orange: a reference raster's footprint
+  std::string reference_label = "reference";
+  std::string thickness_label = "deposit thickness [m]";  ///< the colour bar's title
+  std::string outline_label = "simulated deposit";        ///< the legend's name of the solid outline
+  int contour_lines = 12;               ///< about this many elevation contours (0: none), each labelled
 };
 
 /// Writes `map` as a PNG about `width_px` wide (the height follows the map's aspect).
