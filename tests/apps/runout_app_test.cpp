@@ -160,6 +160,10 @@ TEST(RunoutApp, BadInputsGiveOneLineErrorsAndNoOutput) {
 
   expect_input_error({"terrain", "--dem", (folder / "missing.tif").string(), "-o", out.string()},
                      {"missing.tif", "file not found"}, out);
+  // A relative path is the working folder's, and the error says so (a config file's own folder
+  // is not its base, as in a pipeline).
+  expect_input_error({"terrain", "--dem", "no/such/dem.tif", "-o", out.string()},
+                     {"'no/such/dem.tif': file not found (a relative path, taken from the working folder '"}, out);
   expect_input_error({"terrain", "--dem", (folder / "not_a_raster.tif").string(), "-o", out.string()},
                      {"not_a_raster.tif", "not a raster"}, out);
   expect_input_error({"terrain", "--dem", (folder / "no_crs.tif").string(), "-o", out.string()},

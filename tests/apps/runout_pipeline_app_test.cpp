@@ -317,7 +317,7 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   expect("later_stage", p, {"/stages/1/options/dem", "{fill}"});
   p = small_pipeline(folder);
   p["stages"][2]["options"]["thickness"] = (folder / "missing.tif").string();
-  expect("missing_input", p, {"/stages/2/options/thickness", "missing.tif", "does not exist"});
+  expect("missing_input", p, {"/stages/2/options/thickness", "missing.tif", "file not found"});
   p = small_pipeline(folder);
   p["stages"][5]["options"]["values"] = {0.57, "dense"};
   expect("bad_sweep_value", p, {"/stages/5/options/values/1", "initial_solid_fraction"});
@@ -370,6 +370,26 @@ TEST(RunoutPipelineApp, BadPipelinesAreOneLineErrorsWithTheirJsonPath) {
   expect("site_cell", p, {"/stages/0/options/cell_size_m", "does not divide"});
   const auto validated = runout::test::run_runout({"pipeline", "validate", (folder / "two_fill_ways.json").string()});
   EXPECT_EQ(validated.exit_code, 2) << "pipeline validate must report it too: " << validated.errors;
+}
+
+}  // namespace
+
+namespace {
+
+// Every pipeline the project ships plans from the repository root, where its paths start: its
+// stages, options, materials and input files (pipeline validate runs no stage).
+TEST(RunoutPipelineApp, EveryBundledPipelineValidates) {
+  const std::filesystem::path before = std::filesystem::current_path();
+  std::filesystem::current_path(runout::test::source_path(""));
+  std::size_t pipelines = 0;
+  for (const auto& entry : std::filesystem::directory_iterator("pipelines")) {
+    if (entry.path().extension() != ".json") continue;
+    ++pipelines;
+    const auto result = runout::test::run_runout({"pipeline", "validate", entry.path().string()});
+    EXPECT_EQ(result.exit_code, 0) << entry.path() << ": " << result.errors;
+  }
+  std::filesystem::current_path(before);
+  EXPECT_GE(pipelines, 13u);
 }
 
 }  // namespace

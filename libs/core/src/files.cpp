@@ -103,4 +103,11 @@ std::string hex(std::uint64_t value) {
   return buffer;
 }
 
+std::string not_found(const std::filesystem::path& path) {
+  if (path.is_absolute()) return "file not found";
+  std::error_code code;
+  const std::filesystem::path base = std::filesystem::current_path(code);
+  return "file not found (a relative path, taken from the working folder '" + (code ? std::string("?") : base.string()) + "')";
+}
+
 }  // namespace runout::core

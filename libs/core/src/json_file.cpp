@@ -75,7 +75,7 @@ json resolve_includes(const json& value, const std::string& where, int depth) {
       if (!value.at("$include").is_string() || value.size() > 2 || (value.size() == 2 && !value.contains("$patch")))
         throw ConfigError(where + ": {\"$include\": \"file.json\"} takes one file name and optionally \"$patch\"");
       const std::string file = value.at("$include").get<std::string>();
-      if (!fs::exists(file)) throw InputDataError(where + "/$include: '" + file + "' does not exist");
+      if (!fs::exists(file)) throw InputDataError(where + "/$include: '" + file + "': " + not_found(file));
       json included = resolve_includes(core::read_json_file(file), file, depth + 1);
       if (value.contains("$patch")) included.merge_patch(value.at("$patch"));
       return included;

@@ -172,7 +172,7 @@ inline void write_header(hid_t file, const std::string& format, int version, con
 inline hid_t open_checked(const std::filesystem::path& path, const std::string& format, int version,
                           const std::string& where) {
   std::error_code code;
-  if (!std::filesystem::exists(path, code)) throw InputDataError(where + ": file not found");
+  if (!std::filesystem::exists(path, code)) throw InputDataError(where + ": " + core::not_found(path));
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   if (H5Fis_hdf5(path.c_str()) <= 0) throw InputDataError(where + ": not an HDF5 file");
   const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);

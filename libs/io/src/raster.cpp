@@ -222,7 +222,7 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   initialise_gdal();
   const std::string where = role + " '" + path.string() + "'";
   std::error_code code;
-  if (!fs::exists(path, code)) throw InputDataError(where + ": file not found");
+  if (!fs::exists(path, code)) throw InputDataError(where + ": " + core::not_found(path));
   if (fs::is_directory(path, code) && path.extension() != ".gdb")
     throw InputDataError(where + ": is a folder, not a raster file");
   DatasetPtr dataset(GDALDataset::Open(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "runout/core/error.hpp"
+#include "runout/core/files.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/raster.hpp"
 
@@ -73,7 +74,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   initialise_gdal();
   const std::string where = role + " '" + path.string() + "'";
   std::error_code code;
-  if (!fs::exists(path, code)) throw InputDataError(where + ": file not found");
+  if (!fs::exists(path, code)) throw InputDataError(where + ": " + core::not_found(path));
   // A CRS the file names but PROJ does not know: OGR reports it and falls back (GeoJSON to
   // WGS 84), which would put the features somewhere else without a word. Collect what OGR
   // reports while opening the file and reading its CRS.

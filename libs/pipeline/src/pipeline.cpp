@@ -156,7 +156,7 @@ void collect_inputs(const core::Stage& stage, const json& options, const std::st
     const std::string path = options.at(spec.name).get<std::string>();
     const std::string normal = fs::path(path).lexically_normal().string();
     if (normal == run_folder || normal.rfind(run_folder + "/", 0) == 0) continue;  // an earlier stage's output: checked when it exists
-    if (check && !fs::exists(path)) throw InputDataError(where + "/" + spec.name + ": '" + path + "' does not exist");
+    if (check && !fs::exists(path)) throw InputDataError(where + "/" + spec.name + ": '" + path + "': " + core::not_found(path));
     inputs.push_back(path);
   }
 }
