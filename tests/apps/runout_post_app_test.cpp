@@ -340,6 +340,39 @@ TEST(RunoutPostApp, ComparesWithASurveyedOutline) {
   EXPECT_NEAR(c["recall"].get<double>(), 0.8, 1e-12);
   EXPECT_NEAR(c["hausdorff_distance_m"].get<double>(), 10.0, 1e-9);
   EXPECT_TRUE(c["distance_to_perfect_classification"].is_null()) << "no terrain, no study area";
+
+  // The same rectangle in a GeoPackage layer that states no CRS: refused until assign_crs
+  // gives it one, and then the same comparison, with the legend naming what surveyed_label says.
+  GDALAllRegister();
+  const fs::path bare = folder / "no_crs.gpkg";
+  {
+    GDALDataset* vector = GetGDALDriverManager()->GetDriverByName("GPKG")->Create(bare.c_str(), 0, 0, 0, GDT_Unknown, nullptr);
+    ASSERT_NE(vector, nullptr);
+    OGRLayer* layer = vector->CreateLayer("survey_2015", nullptr, wkbPolygon, nullptr);
+    ASSERT_NE(layer, nullptr);
+    OGRFeature* feature = OGRFeature::CreateFeature(layer->GetLayerDefn());
+    OGRPolygon polygon;
+    OGRLinearRing ring;
+    for (const auto& [x, y] : std::vector<std::array<double, 2>>{{500170, 4000280}, {500220, 4000280}, {500220, 4000320}, {500170, 4000320}, {500170, 4000280}})
+      ring.addPoint(x, y);
+    polygon.addRing(&ring);
+    feature->SetGeometry(&polygon);
+    ASSERT_EQ(layer->CreateFeature(feature), OGRERR_NONE);
+    OGRFeature::DestroyFeature(feature);
+    GDALClose(vector);
+  }
+  const std::vector<std::string> arguments = {"post", "--simulate", run.string(), "--particles", (folder / "particles.h5").string(),
+                                              "--threshold-m", "1", "--surveyed-outline", bare.string()};
+  auto refused = arguments;
+  refused.insert(refused.end(), {"-o", (folder / "refused").string()});
+  runout::test::expect_input_error(refused, {"no_crs.gpkg", "has no coordinate reference system (give the stage's assign_crs"}, folder / "refused");
+  auto assigned = arguments;
+  assigned.insert(assigned.end(), {"--assign-crs", "EPSG:32633", "-o", (folder / "assigned").string()});
+  const auto with_crs = runout::test::run_runout(assigned);
+  ASSERT_EQ(with_crs.exit_code, 0) << with_crs.errors;
+  const auto again = json::parse(std::ifstream(folder / "assigned" / "post.json"))["figures"]["comparison"];
+  EXPECT_NEAR(again["intersection_over_union"].get<double>(), 1600.0 / 2400.0, 1e-12);
+  EXPECT_EQ(again["surveyed_outline"]["label"], "survey_2015") << "the layer's name when no surveyed_label is given";
 }
 
 // Maximum over time from the snapshots: the block at rest at the start and on its way (half

@@ -40,8 +40,8 @@ core::OptionSet declare_options() {
   options.add("depth_m", OptionType::number, "Way 3: constant vertical depth of the source below the terrain [m]").set_minimum(0.0, true);
   options.add("failure_surface", OptionType::path, "Way 3: raster of the failure surface below the source");
   options.add("assign_crs", OptionType::string,
-              "CRS of the rasters that state none (top_surface, base_surface, thickness, failure_surface, water_table_raster), "
-              "as gdal_translate -a_srs takes it: \"EPSG:32632\", WKT or PROJ; a raster that states its own keeps it");
+              "CRS of the input files that state none (the rasters, source_polygon, zones), as gdal_translate -a_srs takes "
+              "it: \"EPSG:32632\", WKT or PROJ; a file that states its own keeps it");
   options.add("dx_m", OptionType::number, "Particle spacing dx [m] (Liang et al. 2017: 5 m)").set_default(5.0).set_minimum(0.0, true);
   options.add("lattice", OptionType::string, "cubic, or staggered (every other column raised by dx/2)")
       .set_default("cubic")
@@ -244,7 +244,7 @@ FillMaterial FillPlan::fill_material(std::size_t k) const {
 void FillPlan::read_source_polygon(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
   if (!options_.polygon_path) return;
   const std::string& path = *options_.polygon_path;
-  std::vector<terrain::Ring> rings = terrain::read_polygon_rings(path, "source_polygon", terrain.crs_wkt);
+  std::vector<terrain::Ring> rings = terrain::read_polygon_rings(path, "source_polygon", terrain.crs_wkt, assign_crs_wkt_);
   Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
   for (auto& ring : rings) {
     for (auto& p : ring) {
@@ -330,6 +330,7 @@ void FillPlan::read_zones(SourceGeometry& source, const TriangleMesh& terrain, j
   const std::string& path = *options_.zones_path;
   io::VectorReadOptions read_options;
   read_options.target_crs_wkt = terrain.crs_wkt;
+  read_options.assign_crs_wkt = assign_crs_wkt_;
   const io::VectorData zones = io::read_vector(path, "zones", read_options);
   for (std::size_t k = 0; k < zones.features.size(); ++k) {
     const auto& feature = zones.features[k];

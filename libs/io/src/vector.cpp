@@ -111,13 +111,23 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   }
   const OGRSpatialReference* reference = layer->GetSpatialRef();
   unknown_crs();
-  if (reference == nullptr || reference->IsEmpty()) throw InputDataError(where + ": has no coordinate reference system");
-  char* wkt_text = nullptr;
-  const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
-  reference->exportToWkt(&wkt_text, wkt_options);
+  // A GeoPackage layer made without a CRS states srs_id 0 or -1, which OGR names "Undefined
+  // geographic SRS" and "Undefined Cartesian SRS": no CRS either.
+  const char* crs_name = reference != nullptr ? reference->GetName() : nullptr;
+  const bool undefined = crs_name != nullptr && std::string(crs_name).rfind("Undefined ", 0) == 0;
+  const bool has_crs = reference != nullptr && !reference->IsEmpty() && !undefined;
+  if (!has_crs && options.assign_crs_wkt.empty())
+    throw InputDataError(where + ": has no coordinate reference system (give the stage's assign_crs, e.g. \"EPSG:32632\")");
   VectorData data;
-  data.crs_wkt = wkt_text != nullptr ? wkt_text : "";
-  CPLFree(wkt_text);
+  data.crs_assigned = !has_crs;
+  data.crs_wkt = options.assign_crs_wkt;
+  if (has_crs) {
+    char* wkt_text = nullptr;
+    const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
+    reference->exportToWkt(&wkt_text, wkt_options);
+    data.crs_wkt = wkt_text != nullptr ? wkt_text : "";
+    CPLFree(wkt_text);
+  }
   data.layer_name = layer->GetName();
 
   int field_index = -1;

@@ -63,7 +63,8 @@ core::OptionSet declare_options() {
       .set_minimum(0.0, true);
   options.add("reference_label", OptionType::string, "What the reference is, for the report and the map; default: its file name");
   options.add("assign_crs", OptionType::string,
-              "CRS of a reference_raster that states none, as gdal_translate -a_srs takes it: \"EPSG:32632\", WKT or PROJ");
+              "CRS of a reference_raster or surveyed_outline that states none, as gdal_translate -a_srs takes it: \"EPSG:32632\", "
+              "WKT or PROJ");
   options.add("cell_size_m", OptionType::number,
               "Cell size of the deposit rasters [m]; default: the smallest whole division or multiple of raster_grid's cell that "
               "is at least the particle spacing dx (dx without raster_grid)")
@@ -182,9 +183,11 @@ struct SurveyedOutline {
   double study_area = 0.0;
 };
 
-SurveyedOutline read_surveyed_outline(const std::string& path, const std::optional<std::string>& label, const SimulatedRun& run) {
+SurveyedOutline read_surveyed_outline(const std::string& path, const std::optional<std::string>& label, const std::string& assign_crs_wkt,
+                                      const SimulatedRun& run) {
   io::VectorReadOptions read_options;
   read_options.target_crs_wkt = run.end.crs_wkt;
+  read_options.assign_crs_wkt = assign_crs_wkt;
   const io::VectorData surveyed = io::read_vector(path, "surveyed outline", read_options);
   std::vector<std::vector<std::array<double, 3>>> rings;
   for (const auto& feature : surveyed.features) {
@@ -460,12 +463,12 @@ struct ReferenceRaster {
   double threshold = 0.0;
 };
 
-ReferenceRaster read_reference_raster(const std::string& path, const json& config, const SimulatedRun& run, core::Log& log) {
+ReferenceRaster read_reference_raster(const std::string& path, const json& config, const std::string& assign_crs_wkt, const SimulatedRun& run,
+                                      core::Log& log) {
   io::RasterReadOptions options;
   options.band = config.at("reference_band").get<int>();
   options.target_crs_wkt = run.end.crs_wkt;
-  if (config.contains("assign_crs"))
-    options.assign_crs_wkt = io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), "post: /assign_crs");
+  options.assign_crs_wkt = assign_crs_wkt;
   io::RasterProvenance report;
   ReferenceRaster reference;
   reference.raster = io::read_elevation_raster(path, "reference_raster", options, &report);
@@ -723,8 +726,9 @@ class PostPlan final : public core::StagePlan {
         volume_from_start_(config.at("particle_volume").get<std::string>() == "start"),
         surveyed_path_(core::optional_text(config, "surveyed_outline")),
         reference_path_(core::optional_text(config, "reference_raster")) {
-    if (config.contains("assign_crs")) io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), source + ": post: /assign_crs");
-    for (const char* key : {"reference_threshold_m", "reference_label", "assign_crs"})
+    if (config.contains("assign_crs"))
+      assign_crs_wkt_ = io::crs_wkt_from_user_input(config.at("assign_crs").get<std::string>(), source + ": post: /assign_crs");
+    for (const char* key : {"reference_threshold_m", "reference_label"})
       if (config.contains(key) && !reference_path_)
         throw ConfigError(source + ": post: /" + key + ": given without reference_raster");
   }
@@ -753,6 +757,7 @@ class PostPlan final : public core::StagePlan {
   double threshold_;
   bool volume_from_start_;
   std::optional<std::string> surveyed_path_, reference_path_;
+  std::string assign_crs_wkt_;  ///< the CRS assign_crs names, as WKT; empty when not given
 };
 
 void PostPlan::write_paraview(core::OutputFolder& folder, const Deposit& deposit, const SimulatedRun& run, bool with_frames) const {
@@ -848,7 +853,7 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   io::initialise_gdal();
   const SimulatedRun run = read_simulated_run(run_files_);
   std::optional<SurveyedOutline> surveyed;
-  if (surveyed_path_) surveyed = read_surveyed_outline(*surveyed_path_, core::optional_text(config_, "surveyed_label"), run);
+  if (surveyed_path_) surveyed = read_surveyed_outline(*surveyed_path_, core::optional_text(config_, "surveyed_label"), assign_crs_wkt_, run);
   const std::vector<Frame> frames = read_frames(run, volume_from_start_);
   const Deposit deposit = make_deposit(run, frames, cell_size(run), threshold_, volume_from_start_);
   const DepositFigures figures = deposit_figures(deposit, run);
@@ -877,7 +882,7 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   MapOverlays overlays;
   overlays.surveyed = surveyed;
   if (reference_path_) {
-    const ReferenceRaster reference = read_reference_raster(*reference_path_, config_, run, log);
+    const ReferenceRaster reference = read_reference_raster(*reference_path_, config_, assign_crs_wkt_, run, log);
     outputs["raster_comparison"] = compare_with_reference(reference, deposit, !frames.empty(), log, overlays.reference);
     overlays.reference_label = reference.label;
   }

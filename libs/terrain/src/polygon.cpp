@@ -74,9 +74,11 @@ double PolygonSet::area() const {
   return total;
 }
 
-std::vector<Ring> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt) {
+std::vector<Ring> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt,
+                                     const std::string& assign_crs_wkt) {
   io::VectorReadOptions options;
   options.target_crs_wkt = crs_wkt;
+  options.assign_crs_wkt = assign_crs_wkt;
   const io::VectorData data = io::read_vector(path, role, options);
   std::vector<Ring> rings;
   for (const auto& feature : data.features) {

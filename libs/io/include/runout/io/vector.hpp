@@ -28,6 +28,7 @@ struct VectorFeature {
 struct VectorData {
   std::string crs_wkt;  ///< after reprojection, if one was requested
   std::string layer_name;
+  bool crs_assigned = false;  ///< the file had no CRS and took VectorReadOptions::assign_crs_wkt
   std::vector<VectorFeature> features;
 };
 
@@ -36,6 +37,9 @@ struct VectorReadOptions {
   std::string layer;          ///< layer name; empty = the only layer (error if several)
   std::string value_field;    ///< numeric attribute to read into `value`; empty = none
   std::string target_crs_wkt; ///< reproject to this CRS; empty = keep the file's CRS
+  /// CRS (WKT) to take a file without one to be in (a Shapefile without .prj), as ogr2ogr's
+  /// -a_srs would assign it; a file that states its own keeps it. Empty: no CRS is an error.
+  std::string assign_crs_wkt;
 };
 
 /// Reads every feature of one layer of any vector file OGR opens (Shapefile, GeoJSON,
