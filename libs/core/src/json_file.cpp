@@ -20,6 +20,8 @@ struct TooDeep {};
 }  // namespace
 
 nlohmann::json read_json_file(const std::filesystem::path& path) {
+  std::error_code code;
+  if (std::filesystem::is_directory(path, code)) throw InputDataError("'" + path.string() + "': is a folder, not a JSON file");
   std::ifstream stream(path);
   if (!stream) throw InputDataError("'" + path.string() + "': cannot open (missing or unreadable)");
   const auto bound_depth = [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {

@@ -17,6 +17,7 @@
 #include "runout/core/files.hpp"
 #include "runout/core/units.hpp"
 #include "runout/io/crs.hpp"
+#include "crs_support.hpp"
 
 namespace runout::io {
 
@@ -169,6 +170,17 @@ DatasetPtr translate_in_memory(GDALDataset* source, std::vector<std::string> arg
   return DatasetPtr(GDALDataset::FromHandle(result));
 }
 
+/// A warning naming where the raster's corners lie outside its CRS's area of use; empty when
+/// they lie inside.
+std::string corners_outside_area_of_use(GDALDataset& dataset, const double transform[6], const std::string& wkt, const std::string& where) {
+  const double columns = dataset.GetRasterXSize(), rows = dataset.GetRasterYSize();
+  const auto corner = [&](double column, double row) {
+    return std::array<double, 2>{transform[0] + column * transform[1] + row * transform[2], transform[3] + column * transform[4] + row * transform[5]};
+  };
+  const std::string warning = outside_area_of_use(wkt, {corner(0, 0), corner(columns, 0), corner(0, rows), corner(columns, rows)});
+  return warning.empty() ? warning : where + ": " + warning;
+}
+
 /// The requested band warped to `target_wkt` into memory.
 DatasetPtr warp_band(GDALDataset* dataset, const RasterReadOptions& options, const std::string& target_wkt, const std::string& where) {
   DatasetPtr warped;
@@ -230,26 +242,14 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   if (dataset->GetRasterCount() < options.band || options.band < 1)
     throw InputDataError(where + ": has " + std::to_string(dataset->GetRasterCount()) + " band(s), band " +
                          std::to_string(options.band) + " requested");
-  const OGRSpatialReference* reference = dataset->GetSpatialRef();
-  const bool has_crs = reference != nullptr && !reference->IsEmpty();
-  if (!has_crs && options.assign_crs_wkt.empty())
-    throw InputDataError(where + ": has no coordinate reference system (give the stage's assign_crs, e.g. \"EPSG:32632\")");
   double transform[6];
   if (dataset->GetGeoTransform(transform) != CE_None)
     throw InputDataError(where + ": has no georeferencing (geotransform)");
-
-  std::string source_wkt = options.assign_crs_wkt;
-  if (has_crs) {
-    char* wkt_text = nullptr;
-    const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
-    reference->exportToWkt(&wkt_text, wkt_options);
-    source_wkt = wkt_text != nullptr ? wkt_text : "";
-    CPLFree(wkt_text);
-  } else {
-    // Assigned as gdal_translate -a_srs does, on a copy in memory: setting it on the dataset
-    // itself could leave an .aux.xml beside the user's file.
-    dataset = translate_in_memory(dataset.get(), {"-a_srs", source_wkt}, where + ": cannot assign it a CRS");
-  }
+  const FileCrs file = file_crs(dataset->GetSpatialRef(), options.assign_crs_wkt, where);
+  const std::string& source_wkt = file.wkt;
+  // Assigned as gdal_translate -a_srs does, on a copy in memory: setting it on the dataset
+  // itself could leave an .aux.xml beside the user's file.
+  if (file.assigned) dataset = translate_in_memory(dataset.get(), {"-a_srs", source_wkt}, where + ": cannot assign it a CRS");
   const CrsInfo source_crs = describe_crs(source_wkt);
   if (!source_crs.geographic && !source_crs.projected)
     throw InputDataError(where + ": CRS '" + source_crs.name + "' is neither projected nor geographic");
@@ -267,14 +267,8 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
   report.source_rows = dataset->GetRasterYSize();
   report.vertical_unit = source_band->GetUnitType();
   report.vertical_scale_to_m = *scale;
-  report.crs_assigned = !has_crs;
-  {
-    const double x0 = transform[0], y0 = transform[3];
-    const double x1 = x0 + dataset->GetRasterXSize() * transform[1] + dataset->GetRasterYSize() * transform[2];
-    const double y1 = y0 + dataset->GetRasterXSize() * transform[4] + dataset->GetRasterYSize() * transform[5];
-    report.area_of_use_warning = outside_area_of_use(source_wkt, {{x0, y0}, {x1, y0}, {x0, y1}, {x1, y1}});
-    if (!report.area_of_use_warning.empty()) report.area_of_use_warning = where + ": " + report.area_of_use_warning;
-  }
+  report.crs_assigned = file.assigned;
+  report.area_of_use_warning = corners_outside_area_of_use(*dataset, transform, source_wkt, where);
 
   std::string target_wkt = working_crs(*dataset, transform, source_wkt, source_crs, options, where);
   if (!target_wkt.empty()) report.footprint = reprojected_footprint(*dataset, transform, source_wkt, target_wkt, where);

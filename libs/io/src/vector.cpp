@@ -12,6 +12,7 @@
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
 #include "runout/io/crs.hpp"
+#include "crs_support.hpp"
 #include "runout/io/raster.hpp"
 
 namespace runout::io {
@@ -111,23 +112,10 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   }
   const OGRSpatialReference* reference = layer->GetSpatialRef();
   unknown_crs();
-  // A GeoPackage layer made without a CRS states srs_id 0 or -1, which OGR names "Undefined
-  // geographic SRS" and "Undefined Cartesian SRS": no CRS either.
-  const char* crs_name = reference != nullptr ? reference->GetName() : nullptr;
-  const bool undefined = crs_name != nullptr && std::string(crs_name).rfind("Undefined ", 0) == 0;
-  const bool has_crs = reference != nullptr && !reference->IsEmpty() && !undefined;
-  if (!has_crs && options.assign_crs_wkt.empty())
-    throw InputDataError(where + ": has no coordinate reference system (give the stage's assign_crs, e.g. \"EPSG:32632\")");
+  const FileCrs crs = file_crs(reference, options.assign_crs_wkt, where);
   VectorData data;
-  data.crs_assigned = !has_crs;
-  data.crs_wkt = options.assign_crs_wkt;
-  if (has_crs) {
-    char* wkt_text = nullptr;
-    const char* const wkt_options[] = {"FORMAT=WKT2_2019", nullptr};
-    reference->exportToWkt(&wkt_text, wkt_options);
-    data.crs_wkt = wkt_text != nullptr ? wkt_text : "";
-    CPLFree(wkt_text);
-  }
+  data.crs_wkt = crs.wkt;
+  data.crs_assigned = crs.assigned;
   data.layer_name = layer->GetName();
 
   int field_index = -1;
