@@ -455,6 +455,14 @@ std::vector<std::string> write_final_fields(const fs::path& path, const Deposit&
   return field_names;
 }
 
+/// The outline of the cells of `values` at or above `threshold`, as rings to draw.
+std::vector<Ring> threshold_rings(const io::GridGeometry& grid, const std::string& crs_wkt, const std::vector<double>& values,
+                                  double threshold) {
+  std::string wkt;
+  io::write_threshold_outline("", "Memory", grid, crs_wkt, values, threshold, &wkt);
+  return io::rings_of_polygon_wkt(wkt);
+}
+
 /// The reference raster on the run's CRS, its NoData as no deposit, and what it is.
 struct ReferenceRaster {
   io::Raster raster;
@@ -516,9 +524,7 @@ json compare_with_reference(const ReferenceRaster& reference, const Deposit& dep
                             std::vector<Ring>& footprint) {
   const std::vector<float> aligned = io::resample_onto_grid(reference.raster, deposit.grid);
   const std::vector<double> aligned_values(aligned.begin(), aligned.end());
-  std::string footprint_wkt;
-  io::write_threshold_outline("", "Memory", deposit.grid, reference.raster.crs_wkt, aligned_values, reference.threshold, &footprint_wkt);
-  footprint = io::rings_of_polygon_wkt(footprint_wkt);
+  footprint = threshold_rings(deposit.grid, reference.raster.crs_wkt, aligned_values, reference.threshold);
   const double cell_area = deposit.grid.cell_width * deposit.grid.cell_height;
   const auto compare = [&](const std::vector<double>& simulated) {
     try {
@@ -583,14 +589,10 @@ void write_map(const fs::path& path, const std::string& title, const std::string
   map.thickness_label = thickness_label;
   map.outline_label = outline_label;
   map.threshold_m = deposit.threshold;
-  std::string outline_wkt;
-  io::write_threshold_outline("", "Memory", grid, run.end.crs_wkt, thickness, deposit.threshold, &outline_wkt);
-  map.simulated_outline = io::rings_of_polygon_wkt(outline_wkt);
+  map.simulated_outline = threshold_rings(grid, run.end.crs_wkt, thickness, deposit.threshold);
   map.reference_outline = overlays.reference;
   map.reference_label = overlays.reference_label;
-  std::string source_wkt;
-  io::write_threshold_outline("", "Memory", grid, run.end.crs_wkt, deposit.start_thickness, deposit.threshold, &source_wkt);
-  map.source_outline = io::rings_of_polygon_wkt(source_wkt);
+  map.source_outline = threshold_rings(grid, run.end.crs_wkt, deposit.start_thickness, deposit.threshold);
   if (surveyed) {
     map.surveyed_outline = io::rings_of_polygon_wkt(surveyed->wkt);
     map.surveyed_label = surveyed->label;
