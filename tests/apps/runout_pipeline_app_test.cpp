@@ -13,6 +13,8 @@
 #include <sstream>
 #include <nlohmann/json.hpp>
 
+#include "runout/io/raster.hpp"
+
 #include "support.hpp"
 
 namespace {
@@ -390,6 +392,99 @@ TEST(RunoutPipelineApp, EveryBundledPipelineValidates) {
   }
   std::filesystem::current_path(before);
   EXPECT_GE(pipelines, 13u);
+}
+
+}  // namespace
+
+namespace {
+
+// An ensemble of three members over the chain fill -> simulate -> post, m0 drawn by Latin
+// hypercube from [0.55, 0.6) and the basal friction from a list: every member runs, and the
+// table holds each member's values and figures, the rank correlations beside it. A member
+// whose drawn value a stage refuses (m0 of a normal distribution beyond 1) stops validation,
+// naming the member.
+TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
+  const auto folder = runout::test::temp_path("pipeline_app_ensemble");
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"][5] = {{"name", "hazard"},
+                           {"stage", "ensemble"},
+                           {"options",
+                            {{"stages", {"fill", "simulate", "post"}},
+                             {"members", 3},
+                             {"seed", 2026},
+                             {"parameters",
+                              {{"fill.materials.0.parameters.initial_solid_fraction",
+                                {{"distribution", "uniform"}, {"low", 0.55}, {"high", 0.6}, {"label", "m0"}}},
+                               {"simulate.basal_friction_deg", {{"distribution", "list"}, {"values", {25.0, 35.0}}, {"label", "basal"}}}}}}}};
+  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  const auto validated = runout::test::run_runout({"pipeline", "validate", file.string()});
+  ASSERT_EQ(validated.exit_code, 0) << validated.errors;
+  EXPECT_NE(validated.output.find("(3 sweep cases)"), std::string::npos) << validated.output;
+  const auto run = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()});
+  ASSERT_EQ(run.exit_code, 0) << run.errors;
+  std::ifstream csv(folder / "run" / "hazard" / "members.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("member,m0,basal,wall_seconds,L_M_m,", 0), 0u) << header;
+  std::set<int> strata;
+  std::string line;
+  int rows = 0;
+  for (; std::getline(csv, line); ++rows) {
+    std::stringstream fields(line);
+    std::string member, m0, basal;
+    std::getline(fields, member, ',');
+    std::getline(fields, m0, ',');
+    std::getline(fields, basal, ',');
+    EXPECT_EQ(member, "member_00" + std::to_string(rows));
+    const double value = std::stod(m0);
+    EXPECT_GE(value, 0.55);
+    EXPECT_LT(value, 0.6);
+    strata.insert(static_cast<int>((value - 0.55) / 0.05 * 3));  // one member in each third
+    EXPECT_TRUE(basal == "25.0" || basal == "35.0") << basal;
+    EXPECT_TRUE(fs::exists(folder / "run" / "hazard" / member / "post" / "post.json")) << member;
+  }
+  EXPECT_EQ(rows, 3);
+  EXPECT_EQ(strata.size(), 3u);
+  const auto summary = json::parse(std::ifstream(folder / "run" / "hazard" / "ensemble.json"));
+  EXPECT_EQ(summary["stage"], "ensemble");
+  EXPECT_EQ(summary["ensemble"]["sampling"], "latin_hypercube");
+  EXPECT_EQ(summary["ensemble"]["seed"], 2026);
+  EXPECT_TRUE(summary["ensemble"]["rank_correlations"]["m0"].contains("L_M_deposit"));
+  // P(final thickness > 0.5 m) at every cell is the share of the members whose own deposit
+  // raster holds more there (read from each member's deposit_thickness.tif at the cell centre).
+  const auto maps = summary["ensemble"]["probability_maps"];
+  ASSERT_TRUE(maps["maps"].is_array()) << maps.dump();
+  EXPECT_TRUE(maps["over_time"].get<bool>());
+  for (const char* name : {"exceedance_final_thickness.tif", "exceedance_max_thickness.tif", "exceedance_max_speed.tif", "thickness_percentiles.tif"})
+    EXPECT_TRUE(fs::exists(folder / "run" / "hazard" / name)) << name;
+  const auto probability = runout::io::read_elevation_raster(folder / "run" / "hazard" / "exceedance_final_thickness.tif", "test", {});
+  std::vector<runout::io::Raster> member_rasters;
+  for (int m = 0; m < 3; ++m)
+    member_rasters.push_back(runout::io::read_elevation_raster(
+        folder / "run" / "hazard" / ("member_00" + std::to_string(m)) / "post" / "deposit_thickness.tif", "test", {}));
+  std::size_t reached = 0;
+  for (int r = 0; r < probability.grid.rows; ++r)
+    for (int c = 0; c < probability.grid.columns; ++c) {
+      const double x = probability.grid.centre_x(c), y = probability.grid.centre_y(r);
+      int above = 0;
+      for (const auto& raster : member_rasters) {
+        const int column = static_cast<int>(std::floor((x - raster.grid.origin_x) / raster.grid.cell_width));
+        const int row = static_cast<int>(std::floor((raster.grid.origin_y - y) / raster.grid.cell_height));
+        if (column < 0 || row < 0 || column >= raster.grid.columns || row >= raster.grid.rows) continue;
+        const float t = raster.at(column, row);
+        above += !std::isnan(t) && t > 0.5f;
+      }
+      EXPECT_NEAR(probability.at(c, r), above / 3.0, 1e-6) << c << ", " << r;
+      reached += above > 0;
+    }
+  EXPECT_GT(reached, 10u);
+
+  pipeline["stages"][5]["options"]["parameters"]["fill.materials.0.parameters.initial_solid_fraction"] = {
+      {"distribution", "normal"}, {"mean", 0.6}, {"sd", 5.0}};
+  const auto refused = runout::test::run_runout({"pipeline", "validate", write_pipeline(folder / "bad.json", pipeline).string()});
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.errors.find("/cases/"), std::string::npos) << refused.errors;
+  EXPECT_NE(refused.errors.find("initial_solid_fraction"), std::string::npos) << refused.errors;
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 
 #include "runout/io/polygons.hpp"
 #include "runout/post/compare.hpp"
+#include "runout/post/probability.hpp"
 
 namespace {
 
@@ -94,6 +95,30 @@ TEST(RasterComparison, HandComputedGrids) {
   EXPECT_NEAR(strict.intersection_over_union, 1.0 / 3.0, 1e-12);
   EXPECT_THROW(runout::post::compare_rasters(simulated, std::vector<float>(9, static_cast<float>(nan)), 100.0, 0.5, 0.5),
                std::invalid_argument);
+}
+
+}  // namespace
+
+namespace {
+
+// Four members on three cells, by hand: cell 0 holds 0, 1, 2, 3 m; cell 1 is reached by two
+// members (3 m each; the others' rasters do not cover it: NaN); cell 2 by none.
+TEST(EnsembleMaps, ExceedanceAndPercentilesByHand) {
+  const float nan = std::nanf("");
+  const std::vector<std::vector<float>> members = {{0.0f, nan, nan}, {1.0f, 3.0f, nan}, {2.0f, nan, nan}, {3.0f, 3.0f, nan}};
+  const auto above = runout::post::exceedance_probability(members, 1.5);
+  EXPECT_FLOAT_EQ(above[0], 0.5f);
+  EXPECT_FLOAT_EQ(above[1], 0.5f);
+  EXPECT_FLOAT_EQ(above[2], 0.0f);
+  // Nearest rank of 4 sorted values: q 0.1 -> rank 0, 0.5 -> rank 2 (round(1.5)), 0.9 -> rank 3.
+  const auto p10 = runout::post::member_percentile(members, 0.1), p50 = runout::post::member_percentile(members, 0.5),
+             p90 = runout::post::member_percentile(members, 0.9);
+  EXPECT_FLOAT_EQ(p10[0], 0.0f);
+  EXPECT_FLOAT_EQ(p50[0], 2.0f);
+  EXPECT_FLOAT_EQ(p90[0], 3.0f);
+  EXPECT_FLOAT_EQ(p50[1], 3.0f) << "0, 0, 3, 3: rank 2";
+  EXPECT_FLOAT_EQ(p90[2], 0.0f);
+  EXPECT_THROW(runout::post::exceedance_probability({{1.0f}, {1.0f, 2.0f}}, 0.5), std::invalid_argument);
 }
 
 }  // namespace

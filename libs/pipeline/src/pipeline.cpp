@@ -1,4 +1,6 @@
 #include "runout/pipeline/pipeline.hpp"
+#include "runout/pipeline/ensemble.hpp"
+#include "runout/post/probability.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -21,6 +23,7 @@
 #include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
 #include "runout/io/polygons.hpp"
+#include "runout/io/raster.hpp"
 #include "runout/io/vector.hpp"
 #include "runout/fill/fill_stage.hpp"
 #include "runout/post/compare.hpp"
@@ -47,6 +50,11 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 const char* const sweep_type = "sweep";
+/// An ensemble is a sweep whose cases are drawn from distributions (runout/pipeline/ensemble.hpp).
+const char* const ensemble_type = "ensemble";
+
+/// A pipeline step that runs a chain of earlier stages once per case.
+bool is_sweep_like(const std::string& type) { return type == sweep_type || type == ensemble_type; }
 
 /// Checks that `object` has only `allowed` keys, `required` among them, of the JSON types given.
 void check_keys(const json& object, const std::string& where, const std::map<std::string, json::value_t>& allowed,
@@ -140,6 +148,10 @@ struct PlannedSweep {
   /// Per case: its overrides leave every stage of the chain as the pipeline's own, so its
   /// results are those stages' (run once, not twice).
   std::vector<bool> same_as_pipeline;
+  /// For an ensemble: the design its members were drawn from and each member's values.
+  std::optional<EnsembleDesign> ensemble;
+  std::vector<std::vector<json>> member_values;
+  std::vector<double> thickness_thresholds, speed_thresholds;  ///< of the exceedance maps [m], [m/s]
 };
 
 struct Plan {
@@ -266,7 +278,7 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
   }
   std::vector<std::string> chain;
   for (const auto& stage_name : options.at("stages")) {
-    if (!stage_name.is_string() || !types.count(stage_name.get<std::string>()) || types.at(stage_name.get<std::string>()) == sweep_type)
+    if (!stage_name.is_string() || !types.count(stage_name.get<std::string>()) || is_sweep_like(types.at(stage_name.get<std::string>())))
       throw ConfigError(where + "/stages: " + stage_name.dump() + " is not an earlier stage of the pipeline");
     chain.push_back(stage_name.get<std::string>());
   }
@@ -311,6 +323,48 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
   return sweep;
 }
 
+/// An ensemble: its members drawn from the design, each a case of a sweep over the chain with
+/// the member's values as overrides (labels member_000, ...). Every member's stages are planned,
+/// so a drawn value that a stage refuses (a normal m0 above 1) is an error naming the member.
+PlannedSweep plan_ensemble(const core::StageRegistry& registry, const std::string& name, const json& options, const fs::path& folder,
+                           const std::map<std::string, std::string>& folders, const std::map<std::string, json>& raw_options,
+                           const std::map<std::string, std::string>& types, const std::string& where, const std::string& run_folder) {
+  check_keys(options, where,
+             {{"stages", json::value_t::array}, {"parameters", json::value_t::object}, {"sampling", json::value_t::string},
+              {"members", json::value_t::number_float}, {"seed", json::value_t::number_float}, {"description", json::value_t::string},
+              {"thickness_thresholds_m", json::value_t::array}, {"speed_thresholds_m_s", json::value_t::array}},
+             {"stages", "parameters"});
+  const auto thresholds = [&](const char* key, std::vector<double> fallback) {
+    if (!options.contains(key)) return fallback;
+    std::vector<double> values;
+    for (const auto& v : options.at(key)) {
+      if (!v.is_number() || !(v.get<double>() >= 0.0) || !std::isfinite(v.get<double>()))
+        throw ConfigError(where + "/" + key + ": must list numbers >= 0 (got " + v.dump() + ")");
+      values.push_back(v.get<double>());
+    }
+    if (values.empty() || values.size() > 16) throw ConfigError(where + "/" + key + ": must list 1 to 16 thresholds");
+    return values;
+  };
+  const EnsembleDesign design = parse_ensemble_design(options, where);
+  const std::vector<std::vector<json>> values = sample_members(design);
+  const int digits = static_cast<int>(std::to_string(design.members - 1).size());
+  json cases = json::array();
+  for (std::size_t m = 0; m < values.size(); ++m) {
+    char label[32];
+    std::snprintf(label, sizeof label, "member_%0*zu", std::max(3, digits), m);
+    json set = json::object();
+    for (std::size_t k = 0; k < design.parameters.size(); ++k) set[design.parameters[k].target] = values[m][k];
+    cases.push_back({{"label", label}, {"set", set}});
+  }
+  PlannedSweep sweep =
+      plan_sweep(registry, name, {{"stages", options.at("stages")}, {"cases", cases}}, folder, folders, raw_options, types, where, run_folder);
+  sweep.ensemble = design;
+  sweep.member_values = values;
+  sweep.thickness_thresholds = thresholds("thickness_thresholds_m", {0.5, 2.0});
+  sweep.speed_thresholds = thresholds("speed_thresholds_m_s", {1.0, 5.0});
+  return sweep;
+}
+
 /// A simulate stage that gives materials for the particles of an earlier fill stage: those
 /// carry the fill's material table, and simulate refuses a second one when it runs; say so
 /// before anything runs. \throws ConfigError naming the key.
@@ -347,7 +401,7 @@ json read_pipeline(const PipelineRequest& request, const core::StageRegistry& re
     const std::string name = entry.at("name").get<std::string>();
     if (!std::regex_match(name, std::regex("[a-z][a-z0-9_]*"))) throw ConfigError(where + "/name: '" + name + "' must be lower-case letters, digits, _");
     if (name == "run" || !names.insert(name).second) throw ConfigError(where + "/name: '" + name + "' is used twice (or is 'run')");
-    if (entry.at("stage").get<std::string>() != sweep_type) registry.get(entry.at("stage").get<std::string>());  // a known stage
+    if (!is_sweep_like(entry.at("stage").get<std::string>())) registry.get(entry.at("stage").get<std::string>());  // a known stage
     if (!entry.contains("options")) entry["options"] = json::object();
   }
   for (const auto& text : request.overrides) {
@@ -379,7 +433,9 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     json options = entry.at("options");
     // A map is titled with what the run is, not where it lies.
     if (type == "post" && !options.contains("title")) options["title"] = pipeline.at("name");
-    if (type != sweep_type) {
+    if (type == ensemble_type) {
+      plan.steps.emplace_back(plan_ensemble(registry, name, options, folder, folders, raw_options, types, where, run_folder));
+    } else if (type != sweep_type) {
       check_one_material_table(type, options, types, where);
       plan.steps.emplace_back(plan_stage(registry, name, type, options, folder, folders, where, run_folder));
     } else {
@@ -629,6 +685,130 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
   return summary;
 }
 
+std::string format_number(double v);
+
+/// The ensemble's maps on one grid over every member's post rasters (the union of their
+/// extents on the first member's cells; GDAL's area-weighted warp puts each member on it, which
+/// on the shared DEM lattice copies the cells): P(final thickness > t), P(largest thickness over
+/// time > t) and P(largest speed > v) per threshold, and the p10, p50 and p90 of the final
+/// thickness. Returns the files written and what is in them.
+json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records) {
+  std::vector<fs::path> post_folders;
+  for (const auto& member : records)
+    for (const auto& record : member)
+      if (record.at("stage") == "post") post_folders.push_back(record.at("folder").get<std::string>());
+  if (post_folders.size() != records.size()) return {{"maps", nullptr}, {"why_none", "not every member's chain ends in a post stage"}};
+  const auto read = [](const fs::path& file) { return io::read_elevation_raster(file, "ensemble member raster", {}); };
+  const io::Raster first = read(post_folders.front() / "deposit_thickness.tif");
+  io::GridGeometry grid = first.grid;
+  double east = grid.origin_x + grid.columns * grid.cell_width, south = grid.origin_y - grid.rows * grid.cell_height;
+  std::vector<std::map<std::string, io::Raster>> rasters(post_folders.size());
+  bool with_max = true;
+  for (std::size_t m = 0; m < post_folders.size(); ++m) {
+    for (const char* name : {"deposit_thickness", "max_thickness", "max_speed"}) {
+      const fs::path file = post_folders[m] / (std::string(name) + ".tif");
+      if (!fs::exists(file)) {
+        with_max = false;
+        continue;
+      }
+      const io::Raster& raster = rasters[m].emplace(name, read(file)).first->second;
+      grid.origin_x = std::min(grid.origin_x, raster.grid.origin_x);
+      grid.origin_y = std::max(grid.origin_y, raster.grid.origin_y);
+      east = std::max(east, raster.grid.origin_x + raster.grid.columns * raster.grid.cell_width);
+      south = std::min(south, raster.grid.origin_y - raster.grid.rows * raster.grid.cell_height);
+    }
+  }
+  grid.columns = static_cast<int>(std::ceil((east - grid.origin_x) / grid.cell_width - 1e-6));
+  grid.rows = static_cast<int>(std::ceil((grid.origin_y - south) / grid.cell_height - 1e-6));
+  const auto aligned = [&](const char* name) {
+    std::vector<std::vector<float>> members;
+    for (auto& member : rasters) members.push_back(io::resample_onto_grid(member.at(name), grid));
+    return members;
+  };
+  json files = json::array();
+  const auto write = [&](const char* file, const std::vector<std::vector<float>>& bands, const std::vector<std::string>& names) {
+    std::vector<const std::vector<float>*> pointers;
+    for (const auto& band : bands) pointers.push_back(&band);
+    io::write_geotiff(sweep.folder / file, grid, first.crs_wkt, pointers, names);
+    files.push_back((sweep.folder / file).string());
+  };
+  const auto exceedance = [&](const char* file, const char* what, const char* unit, const std::vector<std::vector<float>>& members,
+                              const std::vector<double>& thresholds) {
+    std::vector<std::vector<float>> bands;
+    std::vector<std::string> names;
+    for (const double t : thresholds) {
+      bands.push_back(post::exceedance_probability(members, t));
+      names.push_back(std::string("P(") + what + " > " + format_number(t) + " " + unit + ")");
+    }
+    write(file, bands, names);
+  };
+  const std::vector<std::vector<float>> final_thickness = aligned("deposit_thickness");
+  exceedance("exceedance_final_thickness.tif", "final thickness", "m", final_thickness, sweep.thickness_thresholds);
+  write("thickness_percentiles.tif",
+        {post::member_percentile(final_thickness, 0.1), post::member_percentile(final_thickness, 0.5),
+         post::member_percentile(final_thickness, 0.9)},
+        {"p10 of the final thickness [m]", "p50 of the final thickness [m]", "p90 of the final thickness [m]"});
+  if (with_max) {
+    exceedance("exceedance_max_thickness.tif", "largest thickness over time", "m", aligned("max_thickness"), sweep.thickness_thresholds);
+    exceedance("exceedance_max_speed.tif", "largest speed", "m/s", aligned("max_speed"), sweep.speed_thresholds);
+  }
+  return {{"maps", files},
+          {"grid", {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", grid.cell_width}, {"columns", grid.columns}, {"rows", grid.rows}}},
+          {"thickness_thresholds_m", sweep.thickness_thresholds},
+          {"speed_thresholds_m_s", sweep.speed_thresholds},
+          {"over_time", with_max}};
+}
+
+/// An ensemble's table beside its sweep's: members.csv, every member's values and figures, and
+/// in ensemble.json the design and each parameter's Spearman rank correlation with each figure.
+json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records, json summary) {
+  const EnsembleDesign& design = *sweep.ensemble;
+  const json& rows = summary.at("rows");
+  std::ostringstream csv;
+  csv.precision(10);
+  csv << "member";
+  for (const auto& p : design.parameters) csv << "," << p.label;
+  csv << ",wall_seconds";
+  for (const auto& column : sweep_columns()) csv << "," << column[0] << "_" << column[2];
+  csv << "\n";
+  for (std::size_t m = 0; m < rows.size(); ++m) {
+    csv << sweep.labels[m];
+    for (const json& value : sweep.member_values[m]) csv << "," << (value.is_string() ? value.get<std::string>() : value.dump());
+    csv << "," << rows[m].at("wall_seconds").get<double>();
+    for (const auto& column : sweep_columns()) {
+      csv << ",";
+      if (rows[m].at(column[0]).is_number()) csv << rows[m].at(column[0]).get<double>();
+    }
+    csv << "\n";
+  }
+  core::write_file(sweep.folder / "members.csv.partial", csv.str(), "ensemble table");
+  fs::rename(sweep.folder / "members.csv.partial", sweep.folder / "members.csv");
+  json correlations = json::object();
+  for (std::size_t k = 0; k < design.parameters.size(); ++k) {
+    std::vector<double> x;
+    for (const auto& values : sweep.member_values) x.push_back(values[k].is_number() ? values[k].get<double>() : std::nan(""));
+    json of_parameter = json::object();
+    for (const auto& column : sweep_columns()) {
+      std::vector<double> y;
+      for (const auto& row : rows) y.push_back(row.at(column[0]).is_number() ? row.at(column[0]).get<double>() : std::nan(""));
+      const double rho = spearman_rank_correlation(x, y);
+      of_parameter[column[0]] = std::isfinite(rho) ? json(rho) : json(nullptr);
+    }
+    correlations[design.parameters[k].label] = of_parameter;
+  }
+  const char* sampling = design.sampling == EnsembleDesign::Sampling::latin_hypercube ? "latin_hypercube"
+                         : design.sampling == EnsembleDesign::Sampling::monte_carlo   ? "monte_carlo"
+                                                                                      : "grid";
+  json parameters = json::array();
+  for (const auto& p : design.parameters) parameters.push_back({{"target", p.target}, {"label", p.label}});
+  summary["stage"] = "ensemble";
+  summary["ensemble"] = {{"sampling", sampling}, {"members", design.members}, {"seed", design.seed}, {"parameters", parameters},
+                         {"rank_correlations", correlations}, {"table", (sweep.folder / "members.csv").string()},
+                         {"probability_maps", write_probability_maps(sweep, records)}};
+  core::write_json_file(sweep.folder / "ensemble.json", summary);
+  return summary;
+}
+
 std::string relative_to(const fs::path& file, const fs::path& folder) {
   return fs::absolute(file).lexically_normal().lexically_relative(fs::absolute(folder).lexically_normal()).string();
 }
@@ -758,8 +938,8 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
             run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
       case_records.push_back(stages);
     }
-    sweeps.push_back(gather_sweep(sweep, case_records));
-    records.push_back({{"name", sweep.name}, {"stage", "sweep"}, {"folder", sweep.folder.string()}, {"status", "ran"},
+    sweeps.push_back(sweep.ensemble ? gather_ensemble(sweep, case_records, gather_sweep(sweep, case_records)) : gather_sweep(sweep, case_records));
+    records.push_back({{"name", sweep.name}, {"stage", sweep.ensemble ? ensemble_type : sweep_type}, {"folder", sweep.folder.string()}, {"status", "ran"},
                        {"seconds", std::chrono::duration<double>(Clock::now() - sweep_start).count()}});
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
