@@ -425,14 +425,16 @@ TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
   std::ifstream csv(folder / "run" / "hazard" / "members.csv");
   std::string header;
   std::getline(csv, header);
-  EXPECT_EQ(header.rfind("member,m0,basal,wall_seconds,L_M_m,", 0), 0u) << header;
+  EXPECT_EQ(header.rfind("member,status,m0,basal,wall_seconds,L_M_m,", 0), 0u) << header;
   std::set<int> strata;
   std::string line;
   int rows = 0;
   for (; std::getline(csv, line); ++rows) {
     std::stringstream fields(line);
-    std::string member, m0, basal;
+    std::string member, status, m0, basal;
     std::getline(fields, member, ',');
+    std::getline(fields, status, ',');
+    EXPECT_EQ(status, "ran");
     std::getline(fields, m0, ',');
     std::getline(fields, basal, ',');
     EXPECT_EQ(member, "member_00" + std::to_string(rows));
@@ -478,6 +480,26 @@ TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
       reached += above > 0;
     }
   EXPECT_GT(reached, 10u);
+
+  // A member that fails at run time (a particle spacing wider than the source: refused by the
+  // fill when it reads the thickness) is recorded with its error and the others go on; the maps
+  // are of the members that finished.
+  json faulty = small_pipeline(folder);
+  faulty["output"] = (folder / "faulty").string();
+  faulty["stages"][5] = {{"name", "hazard"},
+                         {"stage", "ensemble"},
+                         {"options",
+                          {{"stages", {"fill", "simulate", "post"}},
+                           {"sampling", "grid"},
+                           {"parameters", {{"fill.dx_m", {{"distribution", "list"}, {"values", {50.0, 5000.0}}}}}}}}};
+  const auto survived = runout::test::run_runout({"--threads", "1", "pipeline", "run", write_pipeline(folder / "faulty.json", faulty).string()});
+  ASSERT_EQ(survived.exit_code, 0) << survived.errors;
+  const auto faulty_summary = json::parse(std::ifstream(folder / "faulty" / "hazard" / "ensemble.json"))["ensemble"];
+  ASSERT_EQ(faulty_summary["failed_members"].size(), 1u);
+  EXPECT_EQ(faulty_summary["failed_members"][0]["member"], "member_001");
+  EXPECT_NE(faulty_summary["failed_members"][0]["error"].get<std::string>().find("wider than the source's plan extent"), std::string::npos);
+  EXPECT_EQ(faulty_summary["probability_maps"]["members"], 1);
+  EXPECT_NE(survived.errors.find("1 of 2 members failed"), std::string::npos) << survived.errors;
 
   pipeline["stages"][5]["options"]["parameters"]["fill.materials.0.parameters.initial_solid_fraction"] = {
       {"distribution", "normal"}, {"mean", 0.6}, {"sd", 5.0}};

@@ -687,6 +687,13 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
 
 std::string format_number(double v);
 
+/// The error a member's chain stopped on, if it failed.
+std::optional<std::string> member_failure(const std::vector<json>& member) {
+  for (const auto& record : member)
+    if (record.value("status", "") == "failed") return record.value("error", "");
+  return std::nullopt;
+}
+
 /// The ensemble's maps on one grid over every member's post rasters (the union of their
 /// extents on the first member's cells; GDAL's area-weighted warp puts each member on it, which
 /// on the shared DEM lattice copies the cells): P(final thickness > t), P(largest thickness over
@@ -694,10 +701,12 @@ std::string format_number(double v);
 /// thickness. Returns the files written and what is in them.
 json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records) {
   std::vector<fs::path> post_folders;
-  for (const auto& member : records)
+  for (const auto& member : records) {
+    if (member_failure(member)) continue;  // the maps are of the members that finished
     for (const auto& record : member)
       if (record.at("stage") == "post") post_folders.push_back(record.at("folder").get<std::string>());
-  if (post_folders.size() != records.size()) return {{"maps", nullptr}, {"why_none", "not every member's chain ends in a post stage"}};
+  }
+  if (post_folders.empty()) return {{"maps", nullptr}, {"why_none", "no member's chain ended in a post stage that ran"}};
   const auto read = [](const fs::path& file) { return io::read_elevation_raster(file, "ensemble member raster", {}); };
   const io::Raster first = read(post_folders.front() / "deposit_thickness.tif");
   io::GridGeometry grid = first.grid;
@@ -753,6 +762,7 @@ json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::ve
     exceedance("exceedance_max_speed.tif", "largest speed", "m/s", aligned("max_speed"), sweep.speed_thresholds);
   }
   return {{"maps", files},
+          {"members", post_folders.size()},
           {"grid", {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", grid.cell_width}, {"columns", grid.columns}, {"rows", grid.rows}}},
           {"thickness_thresholds_m", sweep.thickness_thresholds},
           {"speed_thresholds_m_s", sweep.speed_thresholds},
@@ -766,13 +776,16 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
   const json& rows = summary.at("rows");
   std::ostringstream csv;
   csv.precision(10);
-  csv << "member";
+  csv << "member,status";
   for (const auto& p : design.parameters) csv << "," << p.label;
   csv << ",wall_seconds";
   for (const auto& column : sweep_columns()) csv << "," << column[0] << "_" << column[2];
   csv << "\n";
+  std::size_t failed = 0;
   for (std::size_t m = 0; m < rows.size(); ++m) {
-    csv << sweep.labels[m];
+    const bool member_failed = member_failure(records[m]).has_value();
+    failed += member_failed;
+    csv << sweep.labels[m] << "," << (member_failed ? "failed" : "ran");
     for (const json& value : sweep.member_values[m]) csv << "," << (value.is_string() ? value.get<std::string>() : value.dump());
     csv << "," << rows[m].at("wall_seconds").get<double>();
     for (const auto& column : sweep_columns()) {
@@ -801,8 +814,12 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
                                                                                       : "grid";
   json parameters = json::array();
   for (const auto& p : design.parameters) parameters.push_back({{"target", p.target}, {"label", p.label}});
+  json failures = json::array();
+  for (std::size_t m = 0; m < records.size(); ++m)
+    if (const auto error = member_failure(records[m])) failures.push_back({{"member", sweep.labels[m]}, {"error", *error}});
   summary["stage"] = "ensemble";
-  summary["ensemble"] = {{"sampling", sampling}, {"members", design.members}, {"seed", design.seed}, {"parameters", parameters},
+  summary["ensemble"] = {{"failed_members", failures},
+                         {"sampling", sampling}, {"members", design.members}, {"seed", design.seed}, {"parameters", parameters},
                          {"rank_correlations", correlations}, {"table", (sweep.folder / "members.csv").string()},
                          {"probability_maps", write_probability_maps(sweep, records)}};
   core::write_json_file(sweep.folder / "ensemble.json", summary);
@@ -933,12 +950,27 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
         case_records.push_back(stages);
         continue;
       }
-      for (const auto& stage : sweep.cases[c])
-        stages.push_back(
-            run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
+      for (const auto& stage : sweep.cases[c]) {
+        if (!sweep.ensemble) {
+          stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
+          continue;
+        }
+        // A member that fails is recorded with its error and the ensemble goes on; a rerun
+        // reuses what finished and tries the rest again.
+        try {
+          stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
+        } catch (const Error& e) {
+          run_log.line("pipeline: " + case_label + " " + stage.name + ": failed, the ensemble goes on: " + e.what());
+          stages.push_back({{"name", stage.name}, {"stage", stage.type}, {"folder", stage.folder.string()}, {"status", "failed"}, {"error", e.what()}});
+          break;
+        }
+      }
       case_records.push_back(stages);
     }
     sweeps.push_back(sweep.ensemble ? gather_ensemble(sweep, case_records, gather_sweep(sweep, case_records)) : gather_sweep(sweep, case_records));
+    if (sweep.ensemble && !sweeps.back()["ensemble"]["failed_members"].empty())
+      run_log.line("pipeline: " + sweep.name + ": " + std::to_string(sweeps.back()["ensemble"]["failed_members"].size()) + " of " +
+                   std::to_string(sweep.cases.size()) + " members failed (ensemble.json lists their errors); a rerun tries them again");
     records.push_back({{"name", sweep.name}, {"stage", sweep.ensemble ? ensemble_type : sweep_type}, {"folder", sweep.folder.string()}, {"status", "ran"},
                        {"seconds", std::chrono::duration<double>(Clock::now() - sweep_start).count()}});
   }
