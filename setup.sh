@@ -20,6 +20,7 @@ packages=(
   libcli11-dev                                      # command-line parsing
   libgtest-dev                                      # GoogleTest
   pkgconf libcairo2-dev fonts-dejavu-core           # Cairo: PNG maps and plots (DejaVu for their text)
+  libopenmpi-dev openmpi-bin                        # Open MPI: an ensemble's members over ranks (mpirun)
 )
 
 missing=()

@@ -20,6 +20,12 @@ find_package(VTK CONFIG REQUIRED COMPONENTS CommonCore CommonDataModel IOXML)  #
 runout_require_version(VTK ${VTK_VERSION} 9.0 libvtk9-dev)
 find_package(PkgConfig REQUIRED)                    # pkgconf
 pkg_check_modules(Cairo REQUIRED IMPORTED_TARGET cairo>=1.16)  # libcairo2-dev: PNG maps and plots
+# Open MPI (libopenmpi-dev, openmpi-bin): spreads an ensemble's members over ranks. Optional:
+# without it the app runs every member in its one process (RUNOUT_HAVE_MPI undefined).
+option(RUNOUT_WITH_MPI "Spread ensemble members over MPI ranks when MPI is found" ON)
+if(RUNOUT_WITH_MPI)
+  find_package(MPI COMPONENTS C)
+endif()
 if(RUNOUT_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)               # libgtest-dev
 endif()

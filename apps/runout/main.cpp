@@ -6,6 +6,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -20,6 +21,7 @@
 #include "runout/pipeline/pipeline.hpp"
 #include "runout/simulate/simulate_stage.hpp"
 #include "runout/terrain/terrain_stage.hpp"
+#include "process_group.hpp"
 
 namespace {
 
@@ -65,7 +67,7 @@ nlohmann::json info_json(const runout::core::StageRegistry& registry) {
             {"openmp", openmp.enabled},
             {"openmp_specification", openmp.enabled ? nlohmann::json(openmp.specification) : nlohmann::json(nullptr)},
             {"default_threads", openmp.default_threads},
-            {"mpi", false},
+            {"mpi", runout::app::mpi_built()},
             {"gpu", false}}},
           {"stages", stages}};
 }
@@ -129,6 +131,9 @@ int guarded(const std::string& prefix, const std::function<int()>& work) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Under mpirun, every rank runs this program; MPI is initialised before the command line is
+  // read (MPI_Init may take its own arguments out of it) and finalised when main returns.
+  const std::unique_ptr<runout::app::MpiProcesses> mpi = runout::app::MpiProcesses::start_if_launched(argc, argv);
   runout::core::StageRegistry registry;
   runout::pipeline::register_all_stages(registry);
   runout::io::initialise_gdal();
@@ -199,8 +204,13 @@ int main(int argc, char** argv) {
     std::cout << info_json(registry).dump(2) << '\n';
     return kExitSuccess;
   }
+  const bool spread = mpi && mpi->size() > 1;
+  if (spread && !pipeline_run->parsed()) {
+    if (mpi->rank() == 0) std::cerr << "runout: under mpirun with more than one rank only `pipeline run` runs (its ensembles spread over the ranks)\n";
+    return kExitUsage;
+  }
   if (pipeline_app->parsed()) {
-    return guarded("runout pipeline: ", [&] {
+    const int code = guarded("runout pipeline: ", [&] {
       runout::core::Log log(runout::core::parse_log_level(log_level));
       pipeline_request.output = pipeline_output;
       pipeline_request.threads = threads;
@@ -210,10 +220,14 @@ int main(int argc, char** argv) {
                   << validated.sweep_cases << " sweep cases) into " << validated.run_folder.string() << '\n';
         return kExitSuccess;
       }
+      pipeline_request.processes = mpi.get();
       const auto run = runout::pipeline::run_pipeline(pipeline_request, registry, log);
-      std::cout << "pipeline done: report " << run.at("report").get<std::string>() << '\n';
+      if (run.contains("report")) std::cout << "pipeline done: report " << run.at("report").get<std::string>() << '\n';
       return kExitSuccess;
     });
+    // A rank that fails takes the others down with it: they would wait for it forever.
+    if (code != kExitSuccess && spread) mpi->abort(code);
+    return code;
   }
   const StageCommand* chosen = nullptr;
   for (const auto& command : commands)

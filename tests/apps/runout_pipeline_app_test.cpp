@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "runout/io/raster.hpp"
+#include "runout_test_config.hpp"
 
 #include "support.hpp"
 
@@ -507,6 +508,69 @@ TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
   EXPECT_EQ(refused.exit_code, 2);
   EXPECT_NE(refused.errors.find("/cases/"), std::string::npos) << refused.errors;
   EXPECT_NE(refused.errors.find("initial_solid_fraction"), std::string::npos) << refused.errors;
+}
+
+}  // namespace
+
+namespace {
+
+std::string file_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// members.csv without its wall_seconds column (the one figure that depends on the machine).
+std::string members_without_wall_time(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line, result;
+  std::size_t wall = std::string::npos;
+  while (std::getline(in, line)) {
+    std::vector<std::string> fields;
+    std::stringstream split(line);
+    for (std::string field; std::getline(split, field, ',');) fields.push_back(field);
+    if (wall == std::string::npos) wall = static_cast<std::size_t>(std::find(fields.begin(), fields.end(), "wall_seconds") - fields.begin());
+    for (std::size_t k = 0; k < fields.size(); ++k)
+      if (k != wall) result += fields[k] + ",";
+    result += "\n";
+  }
+  return result;
+}
+
+// The same ensemble spread over two MPI ranks (oversubscribed on a small machine) and run in one
+// process gives the same members and maps, byte for byte (one thread each: the solver's sums
+// are then in the same order).
+TEST(RunoutPipelineApp, AnEnsembleOnTwoMpiRanksEqualsTheSerialOne) {
+  if (!RUNOUT_HAVE_MPI_BUILD || std::string(RUNOUT_MPIEXEC).empty()) GTEST_SKIP() << "built without MPI";
+  const auto folder = runout::test::temp_path("pipeline_app_mpi");
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"][5] = {{"name", "hazard"},
+                           {"stage", "ensemble"},
+                           {"options",
+                            {{"stages", {"fill", "simulate", "post"}},
+                             {"members", 3},
+                             {"seed", 11},
+                             {"parameters",
+                              {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}}}};
+  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  // Open MPI refuses root without these flags (CI runs as root), and two ranks on a one-core
+  // machine without --oversubscribe; `timeout` turns a hang into a failure.
+  const std::string command = "timeout 600 '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe -n 2 '" RUNOUT_BINARY
+                              "' --threads 1 pipeline run '" + file.string() + "' -o '" + (folder / "ranks").string() + "' > '" +
+                              (folder / "ranks.log").string() + "' 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << file_bytes(folder / "ranks.log");
+  const auto serial = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string(), "-o", (folder / "serial").string()});
+  ASSERT_EQ(serial.exit_code, 0) << serial.errors;
+  EXPECT_TRUE(fs::exists(folder / "ranks" / "pipeline.rank-1.log")) << "rank 1 ran members";
+  EXPECT_NE(file_bytes(folder / "ranks" / "pipeline.rank-1.log").find("rank 1] simulate: running"), std::string::npos);
+  for (const char* name : {"hazard/exceedance_final_thickness.tif", "hazard/exceedance_max_thickness.tif", "hazard/exceedance_max_speed.tif",
+                           "hazard/thickness_percentiles.tif", "hazard/member_000/post/deposit_thickness.tif",
+                           "hazard/member_001/post/deposit_thickness.tif", "hazard/member_002/post/max_thickness.tif",
+                           "hazard/member_001/simulate/energy.csv"}) {
+    ASSERT_TRUE(fs::exists(folder / "ranks" / name)) << name;
+    EXPECT_EQ(file_bytes(folder / "ranks" / name), file_bytes(folder / "serial" / name)) << name;
+  }
+  EXPECT_EQ(members_without_wall_time(folder / "ranks" / "hazard" / "members.csv"),
+            members_without_wall_time(folder / "serial" / "hazard" / "members.csv"));
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 # Which library may include which third-party headers (docs/architecture.md, "Where the
 # format libraries are"): GDAL/OGR, HDF5 and VTK only in libs/io, CGAL only in libs/terrain,
-# Cairo only in libs/post. Run as `cmake -DSOURCE_DIR=... -P include_rules.cmake`; it fails
+# Cairo only in libs/post, MPI only in the app (apps/runout). Run as `cmake -DSOURCE_DIR=... -P include_rules.cmake`; it fails
 # naming every file that breaks a rule.
 if(NOT SOURCE_DIR)
   message(FATAL_ERROR "include_rules.cmake: give -DSOURCE_DIR=<the repository>")
@@ -12,7 +12,8 @@ set(rules
   "HDF5@#include[ \t]*<(hdf5|H5)[^>]*>@libs/io/"
   "VTK@#include[ \t]*<vtk[^>]*>@libs/io/"
   "CGAL@#include[ \t]*<CGAL/[^>]*>@libs/terrain/"
-  "Cairo@#include[ \t]*<cairo[^>]*>@libs/post/")
+  "Cairo@#include[ \t]*<cairo[^>]*>@libs/post/"
+  "MPI@#include[ \t]*<mpi[^>]*>@apps/runout/")
 
 file(GLOB_RECURSE sources RELATIVE "${SOURCE_DIR}" "${SOURCE_DIR}/libs/*.cpp" "${SOURCE_DIR}/libs/*.hpp"
      "${SOURCE_DIR}/apps/*.cpp" "${SOURCE_DIR}/apps/*.hpp")

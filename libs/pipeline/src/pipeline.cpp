@@ -350,8 +350,8 @@ PlannedSweep plan_ensemble(const core::StageRegistry& registry, const std::strin
   const int digits = static_cast<int>(std::to_string(design.members - 1).size());
   json cases = json::array();
   for (std::size_t m = 0; m < values.size(); ++m) {
-    char label[32];
-    std::snprintf(label, sizeof label, "member_%0*zu", std::max(3, digits), m);
+    char label[48];  // members <= 10000: at most 5 digits
+    std::snprintf(label, sizeof label, "member_%0*zu", std::clamp(digits, 3, 8), m);
     json set = json::object();
     for (std::size_t k = 0; k < design.parameters.size(); ++k) set[design.parameters[k].target] = values[m][k];
     cases.push_back({{"label", label}, {"set", set}});
@@ -915,12 +915,61 @@ ValidatedPipeline validate_pipeline(const PipelineRequest& request, const core::
   return result;
 }
 
+/// Runs `work` on rank 0 alone and makes every rank wait for it; an exception there is
+/// rethrown on rank 0, and the others stop with an error that says where to look.
+template <typename TWork>
+void on_rank_zero(const ProcessGroup& processes, const std::string& what, TWork&& work) {
+  std::exception_ptr failure;
+  if (processes.rank() == 0) {
+    try {
+      work();
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  }
+  if (!processes.all_succeeded(!failure)) {
+    if (failure) std::rethrow_exception(failure);
+    throw Error("pipeline: " + what + " failed on rank 0 (pipeline.log says why)");
+  }
+}
+
+/// An ensemble's members spread over the ranks (member m on rank m mod R), each rank running its
+/// own members' chains; then every rank waits for all. A member that fails is recorded by rank
+/// 0's gathering, which reruns what did not finish.
+void run_members_on_ranks(const PlannedSweep& sweep, const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log,
+                          RunLog& run_log, const std::map<std::string, std::string>& keys) {
+  const ProcessGroup& processes = *request.processes;
+  std::exception_ptr failure;
+  try {
+    for (std::size_t c = static_cast<std::size_t>(processes.rank()); c < sweep.cases.size(); c += static_cast<std::size_t>(processes.size())) {
+      if (sweep.same_as_pipeline[c]) continue;
+      std::map<std::string, std::string> case_keys = keys;
+      const std::string label = sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] +
+                                ", rank " + std::to_string(processes.rank()) + "]";
+      try {
+        for (const auto& stage : sweep.cases[c])
+          run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, label + " " + stage.name);
+      } catch (const Error& e) {
+        run_log.line("pipeline: " + label + ": failed, the ensemble goes on: " + e.what());
+      }
+    }
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  if (!processes.all_succeeded(!failure)) {
+    if (failure) std::rethrow_exception(failure);
+    throw Error("pipeline: " + sweep.name + ": a member failed beyond recovery on another rank (its pipeline.rank-N.log says why)");
+  }
+}
+
 json run_pipeline(const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log) {
   const auto start = Clock::now();
   const Plan plan = make_plan(request, registry);
+  const int rank = request.processes ? request.processes->rank() : 0;
+  const bool spread = request.processes && request.processes->size() > 1;
   fs::create_directories(plan.run_folder);
-  core::write_json_file(plan.run_folder / "pipeline.json", plan.effective);
-  RunLog run_log(plan.run_folder / "pipeline.log", log);
+  if (rank == 0) core::write_json_file(plan.run_folder / "pipeline.json", plan.effective);
+  RunLog run_log(plan.run_folder / (rank == 0 ? std::string("pipeline.log") : "pipeline.rank-" + std::to_string(rank) + ".log"), log);
   run_log.line("pipeline: " + plan.effective.at("name").get<std::string>() + " into " + plan.run_folder.string() + " (" + version_line() + ")");
   std::map<std::string, std::string> keys;
   json records = json::array();
@@ -928,11 +977,23 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   std::vector<json> sweeps;
   for (const auto& step : plan.steps) {
     if (const auto* stage = std::get_if<PlannedStage>(&step)) {
-      records.push_back(run_stage(*stage, registry, log, request.threads, request.force, run_log, keys, stage->name));
+      // Spread over ranks, rank 0 runs the stage and the others then find it done (reused),
+      // which gives them its key for the stages after it.
+      json record;
+      const auto run = [&] { record = run_stage(*stage, registry, log, request.threads, request.force, run_log, keys, stage->name); };
+      if (spread) {
+        on_rank_zero(*request.processes, "stage " + stage->name, run);
+        if (rank != 0) run();
+      } else {
+        run();
+      }
+      records.push_back(record);
       stage_records[stage->name] = records.back();
       continue;
     }
     const PlannedSweep& sweep = std::get<PlannedSweep>(step);
+    if (spread && sweep.ensemble) run_members_on_ranks(sweep, request, registry, log, run_log, keys);
+    if (spread && rank != 0) continue;  // rank 0 runs sweeps and gathers the ensemble's members
     const auto sweep_start = Clock::now();
     std::vector<std::vector<json>> case_records;
     for (std::size_t c = 0; c < sweep.cases.size(); ++c) {
@@ -975,6 +1036,10 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
                        {"seconds", std::chrono::duration<double>(Clock::now() - sweep_start).count()}});
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  if (spread && rank != 0) {
+    run_log.line("pipeline: rank " + std::to_string(rank) + " done in " + std::to_string(seconds) + " s; rank 0 gathers");
+    return {{"rank", rank}, {"seconds", seconds}};
+  }
   write_report(plan, records, sweeps, seconds);
   json effective = plan.effective;
   effective["run"] = {{"stages", records}, {"seconds", seconds}, {"report", (plan.run_folder / "report.md").string()}};

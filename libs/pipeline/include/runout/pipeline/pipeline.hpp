@@ -20,6 +20,19 @@ namespace runout::pipeline {
 /// `registry`, in that order (the order `--info` lists them in).
 void register_all_stages(core::StageRegistry& registry);
 
+/// The processes one pipeline run is spread over: MPI ranks under `mpirun` (the app provides
+/// them; the library needs no MPI). Every process reads the same pipeline and shares the run
+/// folder's file system.
+class ProcessGroup {
+ public:
+  virtual ~ProcessGroup() = default;
+  virtual int rank() const = 0;
+  virtual int size() const = 0;
+  /// True if every process passes `mine` = true. Collective: every process calls it at the
+  /// same point, so it is also where they wait for each other.
+  virtual bool all_succeeded(bool mine) const = 0;
+};
+
 /// How to run a pipeline file.
 struct PipelineRequest {
   std::filesystem::path file;
@@ -27,6 +40,9 @@ struct PipelineRequest {
   std::filesystem::path output;        ///< run folder; empty: the file's "output"
   int threads = 0;
   bool force = false;                  ///< run every stage, even those unchanged since their last run
+  /// The processes to spread an ensemble's members over; nullptr: this one alone. Rank 0 runs
+  /// every other step and gathers; the result does not depend on their number.
+  const ProcessGroup* processes = nullptr;
 };
 
 /// The pipeline after includes, overrides and checks: what would run.
