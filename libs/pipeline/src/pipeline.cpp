@@ -837,6 +837,35 @@ std::string format_number(double v) {
   return buffer;
 }
 
+/// The ensemble's part of the report: its design, the members that failed, each parameter's
+/// rank correlation with the main figures, and the maps it wrote.
+void write_ensemble_section(std::ostringstream& md, const json& ensemble, const fs::path& run_folder) {
+  md << "\nEnsemble: " << ensemble.at("members").get<std::size_t>() << " members, " << ensemble.at("sampling").get<std::string>();
+  if (ensemble.at("sampling") != "grid") md << ", seed " << ensemble.at("seed").get<std::uint64_t>();
+  md << "; " << ensemble.at("failed_members").size() << " failed.\n";
+  for (const auto& failure : ensemble.at("failed_members"))
+    md << "- " << failure.at("member").get<std::string>() << ": " << failure.at("error").get<std::string>() << "\n";
+  const std::vector<std::pair<const char*, const char*>> figures = {
+      {"L_M_deposit", "L_M, main deposit"}, {"L_M", "L_M"}, {"H_M", "H_M"}, {"deposit_area", "area"}, {"peak_kinetic_energy", "peak E_k"}};
+  md << "\nSpearman rank correlation of each parameter with the figures (the influence of the parameter; |rho| near 1: strong)\n\n| parameter";
+  for (const auto& [key, name] : figures) md << " | " << name;
+  md << " |\n|---";
+  for (std::size_t k = 0; k < figures.size(); ++k) md << "|---";
+  md << "|\n";
+  for (const auto& [parameter, correlations] : ensemble.at("rank_correlations").items()) {
+    md << "| " << parameter;
+    for (const auto& [key, name] : figures)
+      md << " | " << (correlations.contains(key) && correlations.at(key).is_number() ? format_number(correlations.at(key).get<double>()) : "—");
+    md << " |\n";
+  }
+  const json& maps = ensemble.at("probability_maps").at("maps");
+  if (maps.is_array()) {
+    md << "\nProbability maps (GeoTIFF):";
+    for (const auto& map : maps) md << " `" << relative_to(map.get<std::string>(), run_folder) << "`";
+    md << "\n";
+  }
+}
+
 /// report.md: what ran, the figures of every post stage with its pictures, every sweep's table.
 void write_report(const Plan& plan, const json& records, const std::vector<json>& sweeps, double seconds) {
   std::ostringstream md;
@@ -895,6 +924,7 @@ void write_report(const Plan& plan, const json& records, const std::vector<json>
       }
     }
     for (const auto& plot : sweep.at("plots")) md << "\n![" << fs::path(plot.get<std::string>()).filename().string() << "](" << relative_to(plot.get<std::string>(), plan.run_folder) << ")\n";
+    if (sweep.contains("ensemble")) write_ensemble_section(md, sweep.at("ensemble"), plan.run_folder);
   }
   const fs::path partial = plan.run_folder / "report.md.partial";
   core::write_file(partial, md.str(), "pipeline report");
@@ -992,9 +1022,9 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
       continue;
     }
     const PlannedSweep& sweep = std::get<PlannedSweep>(step);
+    const auto sweep_start = Clock::now();
     if (spread && sweep.ensemble) run_members_on_ranks(sweep, request, registry, log, run_log, keys);
     if (spread && rank != 0) continue;  // rank 0 runs sweeps and gathers the ensemble's members
-    const auto sweep_start = Clock::now();
     std::vector<std::vector<json>> case_records;
     for (std::size_t c = 0; c < sweep.cases.size(); ++c) {
       std::map<std::string, std::string> case_keys = keys;
