@@ -458,7 +458,8 @@ TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
   const auto maps = summary["ensemble"]["probability_maps"];
   ASSERT_TRUE(maps["maps"].is_array()) << maps.dump();
   EXPECT_TRUE(maps["over_time"].get<bool>());
-  for (const char* name : {"exceedance_final_thickness.tif", "exceedance_max_thickness.tif", "exceedance_max_speed.tif", "thickness_percentiles.tif"})
+  for (const char* name : {"exceedance_final_thickness.tif", "exceedance_max_thickness.tif", "exceedance_max_speed.tif", "thickness_percentiles.tif",
+                           "probability_reached.png"})
     EXPECT_TRUE(fs::exists(folder / "run" / "hazard" / name)) << name;
   const auto probability = runout::io::read_elevation_raster(folder / "run" / "hazard" / "exceedance_final_thickness.tif", "test", {});
   std::vector<runout::io::Raster> member_rasters;

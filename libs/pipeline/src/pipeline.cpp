@@ -1,6 +1,8 @@
 #include "runout/pipeline/pipeline.hpp"
 #include "runout/pipeline/ensemble.hpp"
 #include "runout/post/probability.hpp"
+#include "runout/io/crs.hpp"
+#include "runout/io/terrain_file.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -694,6 +696,41 @@ std::optional<std::string> member_failure(const std::vector<json>& member) {
   return std::nullopt;
 }
 
+/// probability_reached.png: the probability that a place is reached (its largest thickness over
+/// time, or its final one, above the first thickness threshold) over the terrain hillshade of the
+/// members' post stage, with its surveyed outline when it has one.
+void write_probability_map(const fs::path& path, const PlannedSweep& sweep, const io::GridGeometry& grid, const std::string& crs_wkt,
+                           const std::vector<float>& probability, const std::string& what, std::size_t members) {
+  const PlannedStage* post_stage = nullptr;
+  for (const auto& stage : sweep.cases.front())
+    if (stage.type == "post") post_stage = &stage;
+  post::DepositMap map;
+  map.title = sweep.name + ": probability of being reached (" + std::to_string(members) + " members)";
+  map.crs_name = io::describe_crs(crs_wkt).name + " (grid north up)";
+  map.thickness_grid = grid;
+  map.thickness.assign(probability.begin(), probability.end());
+  map.threshold_m = 0.5 / static_cast<double>(members);  // every cell some member reached
+  map.thickness_label = "P(" + what + " > " + format_number(sweep.thickness_thresholds.front()) + " m)";
+  map.clear_note = "clear where no member reached";
+  map.outline_label = "reached by any member";
+  std::string outline;
+  io::write_threshold_outline("", "Memory", grid, crs_wkt, map.thickness, map.threshold_m, &outline);
+  map.simulated_outline = io::rings_of_polygon_wkt(outline);
+  std::optional<TriangleMesh> terrain;
+  if (post_stage && post_stage->options.contains("terrain")) terrain = io::read_terrain_hdf5(post_stage->options.at("terrain").get<std::string>());
+  if (post_stage && post_stage->options.contains("surveyed_outline")) {
+    io::VectorReadOptions read_options;
+    read_options.target_crs_wkt = crs_wkt;
+    std::vector<std::vector<std::array<double, 3>>> rings;
+    for (const auto& feature : io::read_vector(post_stage->options.at("surveyed_outline").get<std::string>(), "surveyed outline", read_options).features)
+      for (const auto& part : feature.parts) rings.push_back(part);
+    map.surveyed_outline = io::rings_of_polygon_wkt(io::polygon_wkt_of_rings(rings));
+    map.surveyed_label = post_stage->options.value("surveyed_label", std::string("surveyed outline"));
+  }
+  post::frame_map_over_terrain(map, terrain ? &*terrain : nullptr);
+  post::write_deposit_map_png(path, map);
+}
+
 /// The ensemble's maps on one grid over every member's post rasters (the union of their
 /// extents on the first member's cells; GDAL's area-weighted warp puts each member on it, which
 /// on the shared DEM lattice copies the cells): P(final thickness > t), P(largest thickness over
@@ -757,10 +794,18 @@ json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::ve
         {post::member_percentile(final_thickness, 0.1), post::member_percentile(final_thickness, 0.5),
          post::member_percentile(final_thickness, 0.9)},
         {"p10 of the final thickness [m]", "p50 of the final thickness [m]", "p90 of the final thickness [m]"});
+  std::vector<float> reached = post::exceedance_probability(final_thickness, sweep.thickness_thresholds.front());
+  std::string reached_what = "final thickness";  // short: the colour bar's title
   if (with_max) {
-    exceedance("exceedance_max_thickness.tif", "largest thickness over time", "m", aligned("max_thickness"), sweep.thickness_thresholds);
+    const std::vector<std::vector<float>> max_thickness = aligned("max_thickness");
+    exceedance("exceedance_max_thickness.tif", "largest thickness over time", "m", max_thickness, sweep.thickness_thresholds);
     exceedance("exceedance_max_speed.tif", "largest speed", "m/s", aligned("max_speed"), sweep.speed_thresholds);
+    reached = post::exceedance_probability(max_thickness, sweep.thickness_thresholds.front());
+    reached_what = "max. thickness";
   }
+  const fs::path picture = sweep.folder / "probability_reached.png";
+  write_probability_map(picture, sweep, grid, first.crs_wkt, reached, reached_what, post_folders.size());
+  files.push_back(picture.string());
   return {{"maps", files},
           {"members", post_folders.size()},
           {"grid", {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", grid.cell_width}, {"columns", grid.columns}, {"rows", grid.rows}}},

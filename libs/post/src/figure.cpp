@@ -1,4 +1,5 @@
 #include "runout/post/figure.hpp"
+#include "runout/post/deposit.hpp"
 
 #include <cairo.h>
 
@@ -427,7 +428,7 @@ void draw_colour_bar_and_legend(cairo_t* cr, const MapLayout& layout, const Depo
   }
   char threshold_note[96];
   std::snprintf(threshold_note, sizeof threshold_note, "clear below %g m", map.threshold_m);
-  text(cr, bar_left, bar_top + bar_height + 22, threshold_note, 12);
+  text(cr, bar_left, bar_top + bar_height + 22, map.clear_note.empty() ? std::string(threshold_note) : map.clear_note, 12);
   double legend_y = bar_top + bar_height + 60;
   const auto legend_line = [&](const LineStyle& style, const std::string& label) {
     use(cr, style);
@@ -451,6 +452,28 @@ void draw_colour_bar_and_legend(cairo_t* cr, const MapLayout& layout, const Depo
 }
 
 }  // namespace
+
+void frame_map_over_terrain(DepositMap& map, const TriangleMesh* terrain) {
+  const io::GridGeometry& grid = map.thickness_grid;
+  double west = grid.origin_x, east = grid.origin_x + grid.columns * grid.cell_width;
+  double north = grid.origin_y, south = grid.origin_y - grid.rows * grid.cell_height;
+  for (const Ring& ring : map.surveyed_outline)
+    for (const auto& p : ring) {
+      west = std::min(west, p[0]);
+      east = std::max(east, p[0]);
+      south = std::min(south, p[1]);
+      north = std::max(north, p[1]);
+    }
+  const double margin = 0.08 * std::max(east - west, north - south);
+  const double shade_cell = std::max(grid.cell_width / 2.0, (east - west + 2 * margin) / 900.0);
+  io::GridGeometry& area = map.terrain_grid;
+  area.cell_width = area.cell_height = shade_cell;
+  area.origin_x = west - margin;
+  area.origin_y = north + margin;
+  area.columns = static_cast<int>(std::ceil((east - west + 2 * margin) / shade_cell));
+  area.rows = static_cast<int>(std::ceil((north - south + 2 * margin) / shade_cell));
+  map.elevation = terrain != nullptr ? terrain_elevation(*terrain, area) : std::vector<double>(area.cell_count(), std::nan(""));
+}
 
 void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px) {
   if (map.elevation.size() != map.terrain_grid.cell_count() || map.thickness.size() != map.thickness_grid.cell_count())

@@ -597,25 +597,7 @@ void write_map(const fs::path& path, const std::string& title, const std::string
     map.surveyed_outline = io::rings_of_polygon_wkt(surveyed->wkt);
     map.surveyed_label = surveyed->label;
   }
-  // The deposit grid and the surveyed outline with a margin.
-  double west = grid.origin_x, east = grid.origin_x + grid.columns * grid.cell_width;
-  double north = grid.origin_y, south = grid.origin_y - grid.rows * grid.cell_height;
-  for (const Ring& ring : map.surveyed_outline)
-    for (const auto& p : ring) {
-      west = std::min(west, p[0]);
-      east = std::max(east, p[0]);
-      south = std::min(south, p[1]);
-      north = std::max(north, p[1]);
-    }
-  const double margin = 0.08 * std::max(east - west, north - south);
-  const double shade_cell = std::max(deposit.cell / 2.0, (east - west + 2 * margin) / 900.0);
-  io::GridGeometry& area = map.terrain_grid;
-  area.cell_width = area.cell_height = shade_cell;
-  area.origin_x = west - margin;
-  area.origin_y = north + margin;
-  area.columns = static_cast<int>(std::ceil((east - west + 2 * margin) / shade_cell));
-  area.rows = static_cast<int>(std::ceil((north - south + 2 * margin) / shade_cell));
-  map.elevation = run.terrain ? terrain_elevation(*run.terrain, area) : std::vector<double>(area.cell_count(), std::nan(""));
+  frame_map_over_terrain(map, run.terrain ? &*run.terrain : nullptr);
   write_deposit_map_png(path, map);
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "runout/io/polygons.hpp"
+#include "runout/core/triangle_mesh.hpp"
 #include "runout/io/raster.hpp"
 
 namespace runout::post {
@@ -38,8 +39,14 @@ struct DepositMap {
   std::string reference_label = "reference";
   std::string thickness_label = "deposit thickness [m]";  ///< the colour bar's title
   std::string outline_label = "simulated deposit";        ///< the legend's name of the solid outline
+  std::string clear_note;  ///< under the colour bar; default "clear below <threshold_m> m"
   int contour_lines = 12;               ///< about this many elevation contours (0: none), each labelled
 };
+
+/// Frames `map` over its terrain: terrain_grid covers the thickness grid and the surveyed
+/// outline with an 8% margin, on cells of about 1/900 of the width (no finer than half a
+/// thickness cell), and `elevation` samples `terrain` there (NaN everywhere without one).
+void frame_map_over_terrain(DepositMap& map, const TriangleMesh* terrain);
 
 /// Writes `map` as a PNG about `width_px` wide (the height follows the map's aspect).
 /// \throws Error if Cairo cannot write the file; std::invalid_argument for inconsistent sizes.
