@@ -128,6 +128,24 @@ int guarded(const std::string& prefix, const std::function<int()>& work) {
   }
 }
 
+/// `runout pipeline validate|run`: prints what would run, or runs it (rank 0 alone prints the
+/// report's path when the run is spread over MPI ranks).
+int run_pipeline_command(runout::pipeline::PipelineRequest& request, const runout::core::StageRegistry& registry,
+                         const std::string& log_level, bool validate_only) {
+  return guarded("runout pipeline: ", [&] {
+    runout::core::Log log(runout::core::parse_log_level(log_level));
+    if (validate_only) {
+      const auto validated = runout::pipeline::validate_pipeline(request, registry);
+      std::cout << "pipeline '" << request.file.string() << "' is valid: " << validated.stage_count << " stages (" << validated.sweep_cases
+                << " sweep cases) into " << validated.run_folder.string() << '\n';
+      return kExitSuccess;
+    }
+    const auto run = runout::pipeline::run_pipeline(request, registry, log);
+    if (run.contains("report")) std::cout << "pipeline done: report " << run.at("report").get<std::string>() << '\n';
+    return kExitSuccess;
+  });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -210,21 +228,10 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   if (pipeline_app->parsed()) {
-    const int code = guarded("runout pipeline: ", [&] {
-      runout::core::Log log(runout::core::parse_log_level(log_level));
-      pipeline_request.output = pipeline_output;
-      pipeline_request.threads = threads;
-      if (pipeline_validate->parsed()) {
-        const auto validated = runout::pipeline::validate_pipeline(pipeline_request, registry);
-        std::cout << "pipeline '" << pipeline_request.file.string() << "' is valid: " << validated.stage_count << " stages ("
-                  << validated.sweep_cases << " sweep cases) into " << validated.run_folder.string() << '\n';
-        return kExitSuccess;
-      }
-      pipeline_request.processes = mpi.get();
-      const auto run = runout::pipeline::run_pipeline(pipeline_request, registry, log);
-      if (run.contains("report")) std::cout << "pipeline done: report " << run.at("report").get<std::string>() << '\n';
-      return kExitSuccess;
-    });
+    pipeline_request.output = pipeline_output;
+    pipeline_request.threads = threads;
+    pipeline_request.processes = mpi.get();
+    const int code = run_pipeline_command(pipeline_request, registry, log_level, pipeline_validate->parsed());
     // A rank that fails takes the others down with it: they would wait for it forever.
     if (code != kExitSuccess && spread) mpi->abort(code);
     return code;

@@ -399,6 +399,13 @@ TEST(RunoutPipelineApp, EveryBundledPipelineValidates) {
 
 namespace {
 
+/// small_pipeline's last step as an ensemble "hazard" over fill -> simulate -> post with `design`
+/// (members, seed, parameters, ...).
+json ensemble_step(json design) {
+  design["stages"] = {"fill", "simulate", "post"};
+  return {{"name", "hazard"}, {"stage", "ensemble"}, {"options", design}};
+}
+
 // An ensemble of three members over the chain fill -> simulate -> post, m0 drawn by Latin
 // hypercube from [0.55, 0.6) and the basal friction from a list: every member runs, and the
 // table holds each member's values and figures, the rank correlations beside it. A member
@@ -407,16 +414,12 @@ namespace {
 TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
   const auto folder = runout::test::temp_path("pipeline_app_ensemble");
   json pipeline = small_pipeline(folder);
-  pipeline["stages"][5] = {{"name", "hazard"},
-                           {"stage", "ensemble"},
-                           {"options",
-                            {{"stages", {"fill", "simulate", "post"}},
-                             {"members", 3},
-                             {"seed", 2026},
-                             {"parameters",
-                              {{"fill.materials.0.parameters.initial_solid_fraction",
-                                {{"distribution", "uniform"}, {"low", 0.55}, {"high", 0.6}, {"label", "m0"}}},
-                               {"simulate.basal_friction_deg", {{"distribution", "list"}, {"values", {25.0, 35.0}}, {"label", "basal"}}}}}}}};
+  pipeline["stages"][5] = ensemble_step({{"members", 3},
+                                         {"seed", 2026},
+                                         {"parameters",
+                                          {{"fill.materials.0.parameters.initial_solid_fraction",
+                                            {{"distribution", "uniform"}, {"low", 0.55}, {"high", 0.6}, {"label", "m0"}}},
+                                           {"simulate.basal_friction_deg", {{"distribution", "list"}, {"values", {25.0, 35.0}}, {"label", "basal"}}}}}});
   const fs::path file = write_pipeline(folder / "p.json", pipeline);
   const auto validated = runout::test::run_runout({"pipeline", "validate", file.string()});
   ASSERT_EQ(validated.exit_code, 0) << validated.errors;
@@ -488,12 +491,7 @@ TEST(RunoutPipelineApp, RunsAnEnsembleAndTablesItsMembers) {
   // are of the members that finished.
   json faulty = small_pipeline(folder);
   faulty["output"] = (folder / "faulty").string();
-  faulty["stages"][5] = {{"name", "hazard"},
-                         {"stage", "ensemble"},
-                         {"options",
-                          {{"stages", {"fill", "simulate", "post"}},
-                           {"sampling", "grid"},
-                           {"parameters", {{"fill.dx_m", {{"distribution", "list"}, {"values", {50.0, 5000.0}}}}}}}}};
+  faulty["stages"][5] = ensemble_step({{"sampling", "grid"}, {"parameters", {{"fill.dx_m", {{"distribution", "list"}, {"values", {50.0, 5000.0}}}}}}});
   const auto survived = runout::test::run_runout({"--threads", "1", "pipeline", "run", write_pipeline(folder / "faulty.json", faulty).string()});
   ASSERT_EQ(survived.exit_code, 0) << survived.errors;
   const auto faulty_summary = json::parse(std::ifstream(folder / "faulty" / "hazard" / "ensemble.json"))["ensemble"];
@@ -544,14 +542,8 @@ TEST(RunoutPipelineApp, AnEnsembleOnTwoMpiRanksEqualsTheSerialOne) {
   if (!RUNOUT_HAVE_MPI_BUILD || std::string(RUNOUT_MPIEXEC).empty()) GTEST_SKIP() << "built without MPI";
   const auto folder = runout::test::temp_path("pipeline_app_mpi");
   json pipeline = small_pipeline(folder);
-  pipeline["stages"][5] = {{"name", "hazard"},
-                           {"stage", "ensemble"},
-                           {"options",
-                            {{"stages", {"fill", "simulate", "post"}},
-                             {"members", 3},
-                             {"seed", 11},
-                             {"parameters",
-                              {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}}}};
+  pipeline["stages"][5] = ensemble_step(
+      {{"members", 3}, {"seed", 11}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
   const fs::path file = write_pipeline(folder / "p.json", pipeline);
   // Open MPI refuses root without these flags (CI runs as root), and two ranks on a one-core
   // machine without --oversubscribe; `timeout` turns a hang into a failure.
