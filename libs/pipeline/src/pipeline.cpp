@@ -1,6 +1,7 @@
 #include "runout/pipeline/pipeline.hpp"
 #include "runout/pipeline/ensemble.hpp"
 #include "runout/post/probability.hpp"
+#include "runout/terrain/polygon.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/terrain_file.hpp"
 
@@ -713,18 +714,14 @@ void write_probability_map(const fs::path& path, const PlannedSweep& sweep, cons
   map.thickness_label = "P(" + what + " > " + format_number(sweep.thickness_thresholds.front()) + " m)";
   map.clear_note = "clear where no member reached";
   map.outline_label = "reached by any member";
-  std::string outline;
-  io::write_threshold_outline("", "Memory", grid, crs_wkt, map.thickness, map.threshold_m, &outline);
-  map.simulated_outline = io::rings_of_polygon_wkt(outline);
+  map.simulated_outline = post::threshold_rings(grid, crs_wkt, map.thickness, map.threshold_m);
   std::optional<TriangleMesh> terrain;
   if (post_stage && post_stage->options.contains("terrain")) terrain = io::read_terrain_hdf5(post_stage->options.at("terrain").get<std::string>());
   if (post_stage && post_stage->options.contains("surveyed_outline")) {
-    io::VectorReadOptions read_options;
-    read_options.target_crs_wkt = crs_wkt;
-    std::vector<std::vector<std::array<double, 3>>> rings;
-    for (const auto& feature : io::read_vector(post_stage->options.at("surveyed_outline").get<std::string>(), "surveyed outline", read_options).features)
-      for (const auto& part : feature.parts) rings.push_back(part);
-    map.surveyed_outline = io::rings_of_polygon_wkt(io::polygon_wkt_of_rings(rings));
+    const json& options = post_stage->options;
+    const std::string assign_crs =
+        options.contains("assign_crs") ? io::crs_wkt_from_user_input(options.at("assign_crs").get<std::string>(), "post: /assign_crs") : "";
+    map.surveyed_outline = terrain::read_polygon_rings(options.at("surveyed_outline").get<std::string>(), "surveyed outline", crs_wkt, assign_crs);
     map.surveyed_label = post_stage->options.value("surveyed_label", std::string("surveyed outline"));
   }
   post::frame_map_over_terrain(map, terrain ? &*terrain : nullptr);

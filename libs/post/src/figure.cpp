@@ -1,5 +1,6 @@
 #include "runout/post/figure.hpp"
 #include "runout/post/deposit.hpp"
+#include "runout/io/polygons.hpp"
 
 #include <cairo.h>
 
@@ -452,6 +453,13 @@ void draw_colour_bar_and_legend(cairo_t* cr, const MapLayout& layout, const Depo
 }
 
 }  // namespace
+
+std::vector<Ring> threshold_rings(const io::GridGeometry& grid, const std::string& crs_wkt, const std::vector<double>& values,
+                                  double threshold) {
+  std::string wkt;
+  io::write_threshold_outline("", "Memory", grid, crs_wkt, values, threshold, &wkt);
+  return io::rings_of_polygon_wkt(wkt);
+}
 
 void frame_map_over_terrain(DepositMap& map, const TriangleMesh* terrain) {
   const io::GridGeometry& grid = map.thickness_grid;

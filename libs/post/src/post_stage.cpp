@@ -455,14 +455,6 @@ std::vector<std::string> write_final_fields(const fs::path& path, const Deposit&
   return field_names;
 }
 
-/// The outline of the cells of `values` at or above `threshold`, as rings to draw.
-std::vector<Ring> threshold_rings(const io::GridGeometry& grid, const std::string& crs_wkt, const std::vector<double>& values,
-                                  double threshold) {
-  std::string wkt;
-  io::write_threshold_outline("", "Memory", grid, crs_wkt, values, threshold, &wkt);
-  return io::rings_of_polygon_wkt(wkt);
-}
-
 /// The reference raster on the run's CRS, its NoData as no deposit, and what it is.
 struct ReferenceRaster {
   io::Raster raster;

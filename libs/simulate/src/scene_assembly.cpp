@@ -237,7 +237,7 @@ void attach_terrain(Scene& scene, const SceneSettings& settings, const TriangleM
 /// The solver integrates the particles' density; hand-made particles whose density is not their
 /// material's (its weight in the stress, its mass) are refused; and says what becomes of pore
 /// pressures a model does not evolve.
-void warn_about_initial_state(const Scene& scene, const SceneSettings& settings, core::Log& log) {
+void check_initial_state(const Scene& scene, const SceneSettings& settings, core::Log& log) {
   const ParticleSet& input = scene.input;
   for (std::size_t k = 0; k < scene.materials.size(); ++k) {
     const material::MaterialEntry& material = scene.materials[k];
@@ -385,7 +385,7 @@ void assemble_scene(Scene& scene, SceneSettings& settings, core::Log& log, const
   assign_materials(scene, where);
   check_particles_in_domain(scene, settings);
   if (mesh) attach_terrain(scene, settings, *mesh, where);
-  warn_about_initial_state(scene, settings, log);
+  check_initial_state(scene, settings, log);
 
   sph::SolverSettings& solver = scene.settings;
   solver = settings.solver;

@@ -43,6 +43,11 @@ struct DepositMap {
   int contour_lines = 12;               ///< about this many elevation contours (0: none), each labelled
 };
 
+/// The outline of the cells of `values` at or above `threshold` (GDAL's polygonize, in memory),
+/// as rings to draw.
+std::vector<Ring> threshold_rings(const io::GridGeometry& grid, const std::string& crs_wkt, const std::vector<double>& values,
+                                  double threshold);
+
 /// Frames `map` over its terrain: terrain_grid covers the thickness grid and the surveyed
 /// outline with an 8% margin, on cells of about 1/900 of the width (no finer than half a
 /// thickness cell), and `elevation` samples `terrain` there (NaN everywhere without one).
