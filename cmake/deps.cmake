@@ -18,6 +18,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)            # libhdf5-dev
 runout_require_version(HDF5 ${HDF5_VERSION} 1.10 libhdf5-dev)
 find_package(VTK CONFIG REQUIRED COMPONENTS CommonCore CommonDataModel IOXML)  # libvtk9-dev
 runout_require_version(VTK ${VTK_VERSION} 9.0 libvtk9-dev)
+find_package(Threads REQUIRED)                      # the C library's threads (the ranks' heartbeat)
 find_package(PkgConfig REQUIRED)                    # pkgconf
 pkg_check_modules(Cairo REQUIRED IMPORTED_TARGET cairo>=1.16)  # libcairo2-dev: PNG maps and plots
 # Open MPI (libopenmpi-dev, openmpi-bin): spreads an ensemble's members over ranks. Optional:

@@ -2,6 +2,11 @@
 // runs the stage, and turns exceptions into exit codes: 0 success, 1 runtime failure,
 // 2 usage or input error. Only this file catches.
 
+#include <sys/prctl.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <filesystem>
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <iostream>
@@ -128,6 +133,21 @@ int guarded(const std::string& prefix, const std::function<int()>& work) {
   }
 }
 
+/// The command line of this program that runs `request`'s pipeline, for the process of each
+/// ensemble member (the pipeline adds --member); empty where the program cannot name itself.
+std::vector<std::string> member_command(const runout::pipeline::PipelineRequest& request, const std::string& output, int threads,
+                                        const std::string& log_level) {
+  std::error_code code;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", code);
+  if (code) return {};
+  std::vector<std::string> command = {self.string(), "--threads", std::to_string(threads), "--log-level", log_level, "pipeline", "run",
+                                      request.file.string()};
+  for (const auto& assignment : request.overrides) command.insert(command.end(), {"--set", assignment});
+  if (!output.empty()) command.insert(command.end(), {"--output", output});
+  if (request.force) command.push_back("--force");
+  return command;
+}
+
 /// `runout pipeline validate|run`: prints what would run, or runs it (rank 0 alone prints the
 /// report's path when the run is spread over MPI ranks).
 int run_pipeline_command(runout::pipeline::PipelineRequest& request, const runout::core::StageRegistry& registry,
@@ -194,6 +214,13 @@ int main(int argc, char** argv) {
   CLI::App* pipeline_run = pipeline_app->add_subcommand("run", "Validate the whole pipeline, then run it (unchanged stages are reused)");
   CLI::App* pipeline_validate = pipeline_app->add_subcommand("validate", "Validate the whole pipeline and print what would run");
   pipeline_run->add_flag("--force", pipeline_request.force, "Run every stage, even those unchanged since their last run");
+  // Given by the pipeline to the process it starts for one member of an ensemble; not for users.
+  pipeline_run->add_option("--member", pipeline_request.member_spec, "Run the one ensemble member this file names (the pipeline starts such processes)")
+      ->group("");
+  pipeline_run->add_option("--lost-rank-after", pipeline_request.lost_rank_after_s,
+                           "Under mpirun: seconds without a heartbeat after which a rank counts as lost, and the member it ran with it")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   for (CLI::App* sub : {pipeline_run, pipeline_validate}) {
     sub->add_option("file", pipeline_request.file, "Pipeline JSON file")->required();
     sub->add_option("--set", pipeline_request.overrides, "Override a stage option: stage.key=value, key a dotted path (repeatable)");
@@ -231,6 +258,14 @@ int main(int argc, char** argv) {
     pipeline_request.output = pipeline_output;
     pipeline_request.threads = threads;
     pipeline_request.processes = mpi.get();
+    if (!pipeline_request.member_spec.empty()) {
+      // A member's process ends with the pipeline that started it (killed or not), rather
+      // than run on alone writing into its folders.
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (getppid() == 1) return kExitFailure;
+    } else if (pipeline_run->parsed()) {
+      pipeline_request.member_command = member_command(pipeline_request, pipeline_output, threads, log_level);
+    }
     const int code = run_pipeline_command(pipeline_request, registry, log_level, pipeline_validate->parsed());
     // A rank that fails takes the others down with it: they would wait for it forever.
     if (code != kExitSuccess && spread) mpi->abort(code);

@@ -1,6 +1,12 @@
 #include "process_group.hpp"
 
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <random>
 
 #ifdef RUNOUT_HAVE_MPI
 #include <mpi.h>
@@ -27,7 +33,17 @@ std::unique_ptr<MpiProcesses> MpiProcesses::start_if_launched(int& argc, char**&
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &size);
-  return std::unique_ptr<MpiProcesses>(new MpiProcesses(rank, size));
+  // The run's name, rank 0's, sent to all: the one message of the run (the ranks then work
+  // together through files, so that one that dies stops no other).
+  char run_id[17] = {};
+  if (rank == 0) {
+    std::random_device entropy;
+    const auto now = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+    const std::uint64_t id = now ^ (static_cast<std::uint64_t>(entropy()) << 32) ^ entropy() ^ static_cast<std::uint64_t>(getpid());
+    std::snprintf(run_id, sizeof run_id, "%016llx", static_cast<unsigned long long>(id));
+  }
+  MPI_Bcast(run_id, sizeof run_id, MPI_CHAR, 0, MPI_COMM_WORLD);
+  return std::unique_ptr<MpiProcesses>(new MpiProcesses(rank, size, run_id));
 #else
   (void)argc;
   (void)argv;
@@ -38,16 +54,6 @@ std::unique_ptr<MpiProcesses> MpiProcesses::start_if_launched(int& argc, char**&
 MpiProcesses::~MpiProcesses() {
 #ifdef RUNOUT_HAVE_MPI
   MPI_Finalize();
-#endif
-}
-
-bool MpiProcesses::all_succeeded(bool mine) const {
-#ifdef RUNOUT_HAVE_MPI
-  int local = mine ? 1 : 0, all = 0;
-  MPI_Allreduce(&local, &all, 1, MPI_INT, MPI_LAND, MPI_COMM_WORLD);
-  return all != 0;
-#else
-  return mine;
 #endif
 }
 

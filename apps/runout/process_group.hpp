@@ -4,6 +4,8 @@
 /// "Ensembles on MPI"). MPI is used here only; the pipeline library sees a ProcessGroup.
 
 #include <memory>
+#include <string>
+#include <utility>
 
 #include "runout/pipeline/pipeline.hpp"
 
@@ -23,13 +25,14 @@ class MpiProcesses final : public pipeline::ProcessGroup {
   MpiProcesses& operator=(const MpiProcesses&) = delete;
   int rank() const override { return rank_; }
   int size() const override { return size_; }
-  bool all_succeeded(bool mine) const override;
+  std::string run_id() const override { return run_id_; }
   /// Stops every rank with `exit_code` (an error on one rank would leave the others waiting).
   [[noreturn]] void abort(int exit_code) const;
 
  private:
-  MpiProcesses(int rank, int size) : rank_(rank), size_(size) {}
+  MpiProcesses(int rank, int size, std::string run_id) : rank_(rank), size_(size), run_id_(std::move(run_id)) {}
   int rank_ = 0, size_ = 1;
+  std::string run_id_;
 };
 
 }  // namespace runout::app

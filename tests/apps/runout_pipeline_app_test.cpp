@@ -8,9 +8,15 @@
 #include <gtest/gtest.h>
 #include <ogrsf_frmts.h>
 
+#include <signal.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "runout/io/raster.hpp"
@@ -564,6 +570,142 @@ TEST(RunoutPipelineApp, AnEnsembleOnTwoMpiRanksEqualsTheSerialOne) {
   }
   EXPECT_EQ(members_without_wall_time(folder / "ranks" / "hazard" / "members.csv"),
             members_without_wall_time(folder / "serial" / "hazard" / "members.csv"));
+}
+
+/// The member processes of an ensemble "hazard" of `members` members in `run`: `missing` is
+/// the one failed member, with `status` and an error holding `error`; the others ran. Then a
+/// rerun of `file` in one process runs `missing` alone and completes the ensemble.
+void expect_only_the_member_missing(const fs::path& file, const fs::path& run, const std::string& missing, const std::string& status,
+                                    const std::string& error, int members) {
+  const auto summary = json::parse(std::ifstream(run / "hazard" / "ensemble.json"))["ensemble"];
+  ASSERT_EQ(summary["failed_members"].size(), 1u) << summary["failed_members"].dump();
+  EXPECT_EQ(summary["failed_members"][0]["member"], missing);
+  EXPECT_EQ(summary["failed_members"][0]["status"], status);
+  EXPECT_NE(summary["failed_members"][0]["error"].get<std::string>().find(error), std::string::npos) << summary["failed_members"][0]["error"];
+  EXPECT_EQ(summary["probability_maps"]["members"], members - 1);
+  const std::string table = file_bytes(run / "hazard" / "members.csv");
+  std::vector<std::string> names;
+  for (int m = 0; m < members; ++m) names.push_back("member_00" + std::to_string(m));
+  for (const auto& name : names) {
+    EXPECT_NE(table.find(name + "," + (name == missing ? status : std::string("ran")) + ","), std::string::npos) << name << "\n" << table;
+  }
+  const auto rerun = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()});
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.errors;
+  // The missing member reruns from the stage it was stopped in (a member killed in its post
+  // keeps its simulation); every other member's stages are found done.
+  for (std::size_t m = 0; m < names.size(); ++m) {
+    std::ostringstream label;
+    label << "[" << m + 1 << "/" << members << " " << names[m] << "] ";
+    bool ran = false;
+    for (const char* stage : {"fill", "simulate", "post"}) {
+      const bool stage_ran = rerun.errors.find(label.str() + stage + ": running " + stage) != std::string::npos;
+      ran = ran || stage_ran;
+      if (names[m] != missing) {
+        EXPECT_NE(rerun.errors.find(label.str() + stage + ": unchanged since its last run, reused"), std::string::npos) << label.str() << stage;
+      }
+    }
+    EXPECT_EQ(ran, names[m] == missing) << label.str() << "\n" << rerun.errors;
+  }
+  const auto completed = json::parse(std::ifstream(run / "hazard" / "ensemble.json"))["ensemble"];
+  EXPECT_TRUE(completed["failed_members"].empty()) << completed["failed_members"].dump();
+  EXPECT_EQ(completed["probability_maps"]["members"], members);
+}
+
+/// The member rank `rank` has claimed and not finished in the run folder `run` (its claim
+/// without an outcome), with the claimant's process id; nullopt while there is none.
+std::optional<std::pair<std::string, long>> unfinished_claim(const fs::path& run, int rank) {
+  if (!fs::exists(run / ".ranks")) return std::nullopt;
+  for (const auto& job : fs::directory_iterator(run / ".ranks"))
+    for (const auto& ensemble : fs::directory_iterator(job.path())) {
+      if (!ensemble.is_directory()) continue;
+      for (const auto& file : fs::directory_iterator(ensemble.path())) {
+        const std::string name = file.path().filename().string();
+        if (name.rfind("claim-", 0) != 0 || name.find(".rank-") != std::string::npos) continue;
+        const std::string member = name.substr(6);
+        if (fs::exists(ensemble.path() / ("outcome-" + member))) continue;
+        try {
+          const json claim = json::parse(file_bytes(file.path()));
+          if (claim.at("rank") == rank) return std::make_pair(member, claim.at("process").get<long>());
+        } catch (const json::exception&) {
+        }
+      }
+    }
+  return std::nullopt;
+}
+
+// A rank killed while it runs a member (SIGKILL: a node's out-of-memory killer, say) costs that
+// member alone: the other rank takes the members the dead one had not started, the ensemble is
+// gathered with the lost member recorded, and a rerun in one process runs that member only.
+TEST(RunoutPipelineApp, ARankKilledMidRunCostsOnlyItsMember) {
+  if (!RUNOUT_HAVE_MPI_BUILD || std::string(RUNOUT_MPIEXEC).empty()) GTEST_SKIP() << "built without MPI";
+  const auto folder = runout::test::temp_path("pipeline_app_mpi_kill");
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"][5] = ensemble_step(
+      {{"members", 4}, {"seed", 5}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
+  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  // Open MPI 4.1 stops the whole job when one process dies, unless recovery is on and a death
+  // is not taken for a reason to abort (docs/pipelines.md, "Ensembles on MPI").
+  const std::string command = "timeout 600 '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe --enable-recovery --mca orte_abort_on_non_zero_status 0 -n 2 '" RUNOUT_BINARY
+                              "' --threads 1 pipeline run '" + file.string() + "' --lost-rank-after 2 > '" + (folder / "ranks.log").string() + "' 2>&1";
+  int exit_status = -1;
+  std::atomic<bool> finished{false};
+  std::thread job([&] {
+    exit_status = std::system(command.c_str());
+    finished = true;
+  });
+  // Killed within milliseconds of its claim, rank 1 dies inside the member (half a second long).
+  std::optional<std::pair<std::string, long>> killed;
+  while (!killed && !finished) {
+    killed = unfinished_claim(folder / "run", 1);
+    if (!killed) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  if (killed) ::kill(static_cast<pid_t>(killed->second), SIGKILL);
+  job.join();
+  ASSERT_TRUE(killed.has_value()) << "rank 1 never claimed a member: " << file_bytes(folder / "ranks.log");
+  ASSERT_EQ(exit_status, 0) << file_bytes(folder / "ranks.log");
+  expect_only_the_member_missing(file, folder / "run", "member_00" + killed->first, "lost", "lost: rank 1 (host ", 4);
+}
+
+/// The process ids of the member processes whose command line names `member_folder`.
+std::vector<pid_t> member_processes(const fs::path& member_folder) {
+  std::vector<pid_t> found;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string command = file_bytes(entry.path() / "cmdline");
+    std::replace(command.begin(), command.end(), '\0', ' ');
+    if (command.find("--member " + (member_folder / ".member.json").string()) != std::string::npos)
+      found.push_back(static_cast<pid_t>(std::stoi(name)));
+  }
+  return found;
+}
+
+// A member whose process is killed (SIGKILL, as the out-of-memory killer sends) is recorded as
+// killed and the ensemble goes on; a rerun runs that member alone.
+TEST(RunoutPipelineApp, AKilledMemberIsRecordedAndTheEnsembleGoesOn) {
+  const auto folder = runout::test::temp_path("pipeline_app_member_kill");
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"][5] = ensemble_step(
+      {{"members", 3}, {"seed", 5}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
+  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  runout::test::CommandResult run;
+  std::atomic<bool> finished{false};
+  std::thread job([&] {
+    run = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()});
+    finished = true;
+  });
+  std::vector<pid_t> killed;
+  while (killed.empty() && !finished) {
+    killed = member_processes(folder / "run" / "hazard" / "member_001");
+    if (killed.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  for (const pid_t process : killed) ::kill(process, SIGKILL);
+  job.join();
+  ASSERT_FALSE(killed.empty()) << "member_001's process never started: " << run.errors;
+  ASSERT_EQ(run.exit_code, 0) << run.errors;
+  expect_only_the_member_missing(file, folder / "run", "member_001", "killed", "ended on signal 9 (Killed: the out-of-memory killer", 3);
+  EXPECT_FALSE(fs::exists(folder / "run" / "hazard" / "member_000" / "fill")) << "a member varying the friction alone reads the pipeline's fill";
+  EXPECT_TRUE(fs::exists(folder / "run" / "hazard" / "member_000" / "simulate" / "simulate.json"));
 }
 
 }  // namespace

@@ -1,11 +1,19 @@
 #include "runout/pipeline/pipeline.hpp"
 #include "runout/pipeline/ensemble.hpp"
+#include "runout/pipeline/rank_coordination.hpp"
 #include "runout/post/probability.hpp"
 #include "runout/terrain/polygon.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/terrain_file.hpp"
 
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <csignal>
+#include <cstring>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -132,6 +140,9 @@ struct PlannedStage {
   json options_with_defaults;
   std::vector<std::string> inputs;       ///< files read that no stage of the pipeline writes
   std::vector<std::string> upstream;     ///< names of the stages whose folders it reads
+  /// In a sweep's case: the pipeline's own stage, which the case's options leave unchanged and
+  /// which reads no stage the case changes. The case reads its folder and never runs it again.
+  bool pipeline_own = false;
 };
 
 /// A sweep: cases of overrides over a chain of earlier stages.
@@ -148,6 +159,7 @@ struct PlannedSweep {
   /// where the source gives none).
   json published = nullptr;
   std::vector<std::vector<PlannedStage>> cases;
+  std::vector<fs::path> case_folders;    ///< per case: the folder of its own stages
   /// Per case: its overrides leave every stage of the chain as the pipeline's own, so its
   /// results are those stages' (run once, not twice).
   std::vector<bool> same_as_pipeline;
@@ -155,6 +167,14 @@ struct PlannedSweep {
   std::optional<EnsembleDesign> ensemble;
   std::vector<std::vector<json>> member_values;
   std::vector<double> thickness_thresholds, speed_thresholds;  ///< of the exceedance maps [m], [m/s]
+};
+
+/// What a sweep's cases are planned from: the stages before it, by name.
+struct EarlierStages {
+  std::map<std::string, std::string> folders;  ///< with "run", the run folder
+  std::map<std::string, json> raw_options;     ///< as the pipeline gives them
+  std::map<std::string, std::string> types;
+  std::map<std::string, PlannedStage> planned;  ///< the plain stages as they run
 };
 
 struct Plan {
@@ -240,8 +260,8 @@ void check_published(const json& published, const std::string& at, PlannedSweep&
 /// A sweep: a chain of earlier stages planned once per case, each case in its own folder.
 /// `raw_options` and `types` hold the earlier stages' options and types by name.
 PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& name, const json& options, const fs::path& folder,
-                        const std::map<std::string, std::string>& folders, const std::map<std::string, json>& raw_options,
-                        const std::map<std::string, std::string>& types, const std::string& where, const std::string& run_folder) {
+                        const EarlierStages& earlier, const std::string& where, const std::string& run_folder) {
+  const auto& [folders, raw_options, types, pipeline_stages] = earlier;
   check_keys(options, where,
              {{"stages", json::value_t::array}, {"parameter", json::value_t::string}, {"values", json::value_t::array},
               {"cases", json::value_t::array}, {"description", json::value_t::string}, {"reference", json::value_t::string},
@@ -305,17 +325,30 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
     std::string folder_name = sweep.labels[c];
     for (char& ch : folder_name)
       if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '-' && ch != '_' && ch != '=') ch = '_';
-    for (std::size_t earlier = 0; earlier < c; ++earlier) {
-      if (sweep.labels[earlier] == sweep.labels[c])
-        throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' is the same as case " + std::to_string(earlier) + "'s");
-      if (case_folder_names[earlier] == folder_name)
+    for (std::size_t before = 0; before < c; ++before) {
+      if (sweep.labels[before] == sweep.labels[c])
+        throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' is the same as case " + std::to_string(before) + "'s");
+      if (case_folder_names[before] == folder_name)
         throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' makes the same folder name, '" + folder_name +
-                          "', as case " + std::to_string(earlier) + "'s ('" + sweep.labels[earlier] + "')");
+                          "', as case " + std::to_string(before) + "'s ('" + sweep.labels[before] + "')");
     }
     case_folder_names.push_back(folder_name);
+    sweep.case_folders.push_back(folder / folder_name);
     std::map<std::string, std::string> case_folders = folders;
     std::vector<PlannedStage> stages;
+    std::vector<std::string> own;  // the chain's stages this case runs in its own folders
     for (const auto& stage_name : chain) {
+      // A stage the case leaves as the pipeline's, reading none the case changes, is the
+      // pipeline's: its folder is read, not copied (a member varying only the friction shares
+      // the pipeline's fill).
+      const std::string text = case_options.at(stage_name).dump();
+      const bool reads_own = std::any_of(own.begin(), own.end(), [&](const std::string& o) { return text.find("{" + o + "}") != std::string::npos; });
+      if (!reads_own && case_options.at(stage_name) == raw_options.at(stage_name)) {
+        stages.push_back(pipeline_stages.at(stage_name));
+        stages.back().pipeline_own = true;
+        continue;
+      }
+      own.push_back(stage_name);
       const fs::path stage_folder = folder / folder_name / stage_name;
       stages.push_back(plan_stage(registry, stage_name, types.at(stage_name), case_options.at(stage_name), stage_folder, case_folders,
                                   case_where + " (stage " + stage_name + ")", run_folder));
@@ -330,8 +363,7 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
 /// the member's values as overrides (labels member_000, ...). Every member's stages are planned,
 /// so a drawn value that a stage refuses (a normal m0 above 1) is an error naming the member.
 PlannedSweep plan_ensemble(const core::StageRegistry& registry, const std::string& name, const json& options, const fs::path& folder,
-                           const std::map<std::string, std::string>& folders, const std::map<std::string, json>& raw_options,
-                           const std::map<std::string, std::string>& types, const std::string& where, const std::string& run_folder) {
+                           const EarlierStages& earlier, const std::string& where, const std::string& run_folder) {
   check_keys(options, where,
              {{"stages", json::value_t::array}, {"parameters", json::value_t::object}, {"sampling", json::value_t::string},
               {"members", json::value_t::number_float}, {"seed", json::value_t::number_float}, {"description", json::value_t::string},
@@ -360,7 +392,7 @@ PlannedSweep plan_ensemble(const core::StageRegistry& registry, const std::strin
     cases.push_back({{"label", label}, {"set", set}});
   }
   PlannedSweep sweep =
-      plan_sweep(registry, name, {{"stages", options.at("stages")}, {"cases", cases}}, folder, folders, raw_options, types, where, run_folder);
+      plan_sweep(registry, name, {{"stages", options.at("stages")}, {"cases", cases}}, folder, earlier, where, run_folder);
   sweep.ensemble = design;
   sweep.member_values = values;
   sweep.thickness_thresholds = thresholds("thickness_thresholds_m", {0.5, 2.0});
@@ -425,9 +457,8 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
   plan.run_folder = request.output.empty() ? fs::path(pipeline.at("output").get<std::string>()) : request.output;
   std::string run_folder = plan.run_folder.lexically_normal().string();
   if (run_folder.size() > 1 && run_folder.back() == '/') run_folder.pop_back();  // "-o out/x/"
-  std::map<std::string, std::string> folders{{"run", run_folder}};
-  std::map<std::string, json> raw_options;
-  std::map<std::string, std::string> types;
+  EarlierStages earlier;
+  earlier.folders["run"] = run_folder;
   for (std::size_t k = 0; k < pipeline.at("stages").size(); ++k) {
     const json& entry = pipeline["stages"][k];
     const std::string where = file + ": /stages/" + std::to_string(k) + "/options";
@@ -437,16 +468,17 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     // A map is titled with what the run is, not where it lies.
     if (type == "post" && !options.contains("title")) options["title"] = pipeline.at("name");
     if (type == ensemble_type) {
-      plan.steps.emplace_back(plan_ensemble(registry, name, options, folder, folders, raw_options, types, where, run_folder));
+      plan.steps.emplace_back(plan_ensemble(registry, name, options, folder, earlier, where, run_folder));
     } else if (type != sweep_type) {
-      check_one_material_table(type, options, types, where);
-      plan.steps.emplace_back(plan_stage(registry, name, type, options, folder, folders, where, run_folder));
+      check_one_material_table(type, options, earlier.types, where);
+      plan.steps.emplace_back(plan_stage(registry, name, type, options, folder, earlier.folders, where, run_folder));
+      earlier.planned[name] = std::get<PlannedStage>(plan.steps.back());
     } else {
-      plan.steps.emplace_back(plan_sweep(registry, name, options, folder, folders, raw_options, types, where, run_folder));
+      plan.steps.emplace_back(plan_sweep(registry, name, options, folder, earlier, where, run_folder));
     }
-    folders[name] = folder.lexically_normal().string();
-    raw_options[name] = options;
-    types[name] = type;
+    earlier.folders[name] = folder.lexically_normal().string();
+    earlier.raw_options[name] = options;
+    earlier.types[name] = type;
   }
   return plan;
 }
@@ -468,7 +500,8 @@ std::string stage_key(const PlannedStage& stage, const std::map<std::string, std
 
 class RunLog {
  public:
-  RunLog(const fs::path& path, core::Log& log) : file_(path, std::ios::app), log_(log) {}
+  RunLog(const fs::path& path, core::Log& log) : path_(path), file_(path, std::ios::app), log_(log) {}
+  const fs::path& path() const { return path_; }
   void line(const std::string& message) {
     log_.info(message);
     const auto now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -478,6 +511,7 @@ class RunLog {
   }
 
  private:
+  fs::path path_;
   std::ofstream file_;
   core::Log& log_;
 };
@@ -690,10 +724,12 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
 
 std::string format_number(double v);
 
-/// The error a member's chain stopped on, if it failed.
-std::optional<std::string> member_failure(const std::vector<json>& member) {
-  for (const auto& record : member)
-    if (record.value("status", "") == "failed") return record.value("error", "");
+/// The record of the stage a member's chain stopped at, if it failed or its rank was lost.
+std::optional<json> member_failure(const std::vector<json>& member) {
+  for (const auto& record : member) {
+    const std::string status = record.value("status", "");
+    if (status == "failed" || status == "killed" || status == "lost") return record;
+  }
   return std::nullopt;
 }
 
@@ -823,11 +859,9 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
   csv << ",wall_seconds";
   for (const auto& column : sweep_columns()) csv << "," << column[0] << "_" << column[2];
   csv << "\n";
-  std::size_t failed = 0;
   for (std::size_t m = 0; m < rows.size(); ++m) {
-    const bool member_failed = member_failure(records[m]).has_value();
-    failed += member_failed;
-    csv << sweep.labels[m] << "," << (member_failed ? "failed" : "ran");
+    const auto failure = member_failure(records[m]);
+    csv << sweep.labels[m] << "," << (failure ? failure->at("status").get<std::string>() : "ran");
     for (const json& value : sweep.member_values[m]) csv << "," << (value.is_string() ? value.get<std::string>() : value.dump());
     csv << "," << rows[m].at("wall_seconds").get<double>();
     for (const auto& column : sweep_columns()) {
@@ -858,7 +892,12 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
   for (const auto& p : design.parameters) parameters.push_back({{"target", p.target}, {"label", p.label}});
   json failures = json::array();
   for (std::size_t m = 0; m < records.size(); ++m)
-    if (const auto error = member_failure(records[m])) failures.push_back({{"member", sweep.labels[m]}, {"error", *error}});
+    if (const auto failure = member_failure(records[m])) {
+      json entry = {{"member", sweep.labels[m]}, {"status", failure->at("status")}, {"error", failure->at("error")}};
+      if (entry["status"] == "failed") entry["stage"] = failure->at("name");  // a lost rank's stage is not known
+      if (failure->contains("rank")) entry["rank"] = failure->at("rank");
+      failures.push_back(entry);
+    }
   summary["stage"] = "ensemble";
   summary["ensemble"] = {{"failed_members", failures},
                          {"sampling", sampling}, {"members", design.members}, {"seed", design.seed}, {"parameters", parameters},
@@ -987,123 +1026,219 @@ ValidatedPipeline validate_pipeline(const PipelineRequest& request, const core::
   return result;
 }
 
-/// Runs `work` on rank 0 alone and makes every rank wait for it; an exception there is
-/// rethrown on rank 0, and the others stop with an error that says where to look.
-template <typename TWork>
-void on_rank_zero(const ProcessGroup& processes, const std::string& what, TWork&& work) {
-  std::exception_ptr failure;
-  if (processes.rank() == 0) {
+/// Runs a member's chain in this process, stopping at the first stage that fails.
+MemberOutcome run_member_here(const std::vector<PlannedStage>& chain, const PipelineRequest& request, const core::StageRegistry& registry,
+                              core::Log& log, RunLog& run_log, std::map<std::string, std::string> keys, const std::string& label, int rank) {
+  MemberOutcome outcome;
+  outcome.rank = rank;
+  for (const auto& stage : chain) {
+    if (stage.pipeline_own) continue;  // run by the pipeline before the ensemble: its key is in `keys`
     try {
-      work();
-    } catch (...) {
-      failure = std::current_exception();
+      run_stage(stage, registry, log, request.threads, request.force, run_log, keys, label + " " + stage.name);
+    } catch (const Error& e) {
+      run_log.line("pipeline: " + label + " " + stage.name + ": failed, the ensemble goes on: " + e.what());
+      return {MemberOutcome::Status::failed, stage.name, e.what(), rank};
     }
   }
-  if (!processes.all_succeeded(!failure)) {
-    if (failure) std::rethrow_exception(failure);
-    throw Error("pipeline: " + what + " failed on rank 0 (pipeline.log says why)");
+  return outcome;
+}
+
+/// The environment of a member's process: this one's without the MPI launcher's variables, so
+/// that the member's program runs on its own and does not try to join the ranks.
+std::vector<std::string> member_environment() {
+  std::vector<std::string> environment;
+  for (char** entry = environ; *entry != nullptr; ++entry) {
+    const std::string text = *entry;
+    if (text.rfind("OMPI_", 0) == 0 || text.rfind("PMIX_", 0) == 0 || text.rfind("PMI_", 0) == 0) continue;
+    environment.push_back(text);
+  }
+  return environment;
+}
+
+/// Runs member `member` of the ensemble at step `step` in a process of its own (the pipeline's
+/// command with --member), waiting for it: a member that crashes or is killed costs itself.
+MemberOutcome run_member_in_process(const PlannedSweep& sweep, std::size_t step, std::size_t member, const PipelineRequest& request,
+                                    RunLog& run_log, const std::map<std::string, std::string>& keys, const std::string& label, int rank) {
+  const fs::path& case_folder = sweep.case_folders[member];
+  fs::create_directories(case_folder);
+  const fs::path spec = case_folder / ".member.json", outcome_file = case_folder / ".member-outcome.json";
+  std::error_code code;
+  fs::remove(outcome_file, code);
+  core::write_json_file(spec, {{"step", step}, {"member", member}, {"keys", keys}, {"label", label}, {"rank", rank},
+                               {"log", run_log.path().string()}, {"outcome", outcome_file.string()}});
+  std::vector<std::string> arguments = request.member_command;
+  arguments.insert(arguments.end(), {"--member", spec.string()});
+  std::vector<char*> argv;
+  for (auto& argument : arguments) argv.push_back(argument.data());
+  argv.push_back(nullptr);
+  std::vector<std::string> environment = member_environment();
+  std::vector<char*> envp;
+  for (auto& entry : environment) envp.push_back(entry.data());
+  envp.push_back(nullptr);
+  pid_t child = 0;
+  // posix_spawn, not fork: nothing of this process's memory (an MPI library's registered
+  // buffers, say) is copied or touched before the member's program replaces it.
+  if (const int failed = posix_spawn(&child, argv.front(), nullptr, nullptr, argv.data(), envp.data()); failed != 0)
+    throw Error("pipeline: " + label + ": cannot start its process '" + arguments.front() + "' (" + std::strerror(failed) + ")");
+  int status = 0;
+  while (waitpid(child, &status, 0) < 0)
+    if (errno != EINTR) throw Error("pipeline: " + label + ": lost its process " + std::to_string(child) + " (" + std::strerror(errno) + ")");
+  fs::remove(spec, code);
+  if (WIFSIGNALED(status)) {
+    const int signal = WTERMSIG(status);
+    const std::string error = "killed: its process " + std::to_string(child) + " ended on signal " + std::to_string(signal) + " (" +
+                              strsignal(signal) + (signal == SIGKILL ? ": the out-of-memory killer, a batch system's limit or a user" : "") +
+                              "); a rerun runs it again";
+    run_log.line("pipeline: " + label + ": " + error);
+    return {MemberOutcome::Status::killed, "", error, rank};
+  }
+  if (fs::exists(outcome_file)) {
+    const MemberOutcome outcome = outcome_from_json(core::read_json_file(outcome_file));
+    fs::remove(outcome_file, code);
+    return outcome;
+  }
+  const std::string error = "its process ended with exit code " + std::to_string(WEXITSTATUS(status)) + " before the member ran (its log says why)";
+  run_log.line("pipeline: " + label + ": failed: " + error);
+  return {MemberOutcome::Status::failed, "", error, rank};
+}
+
+/// Runs member `member` of the ensemble at step `step`: in a process of its own when the
+/// request gives the command for one, else here.
+MemberOutcome run_member(const PlannedSweep& sweep, std::size_t step, std::size_t member, const PipelineRequest& request,
+                         const core::StageRegistry& registry, core::Log& log, RunLog& run_log, const std::map<std::string, std::string>& keys,
+                         const std::string& label, int rank) {
+  if (request.member_command.empty()) return run_member_here(sweep.cases[member], request, registry, log, run_log, keys, label, rank);
+  return run_member_in_process(sweep, step, member, request, run_log, keys, label, rank);
+}
+
+/// This rank's share of an ensemble's members: it claims a member no rank has taken (its own
+/// first), runs it and records how it ended, until every member is claimed.
+void run_claimed_members(const PlannedSweep& sweep, std::size_t step, RankCoordination& ranks, const PipelineRequest& request,
+                         const core::StageRegistry& registry, core::Log& log, RunLog& run_log, const std::map<std::string, std::string>& keys) {
+  const std::string ensemble_key = "step-" + std::to_string(step);
+  while (const auto claimed = ranks.claim_member(ensemble_key, sweep.same_as_pipeline)) {
+    const std::size_t c = *claimed;
+    const std::string label = sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] +
+                              ", rank " + std::to_string(ranks.rank()) + "]";
+    ranks.record_outcome(ensemble_key, c, run_member(sweep, step, c, request, registry, log, run_log, keys, label, ranks.rank()));
   }
 }
 
-/// An ensemble's members spread over the ranks (member m on rank m mod R), each rank running its
-/// own members' chains; then every rank waits for all. A member that fails is recorded by rank
-/// 0's gathering, which reruns what did not finish.
-void run_members_on_ranks(const PlannedSweep& sweep, const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log,
-                          RunLog& run_log, const std::map<std::string, std::string>& keys) {
-  const ProcessGroup& processes = *request.processes;
-  std::exception_ptr failure;
-  try {
-    for (std::size_t c = static_cast<std::size_t>(processes.rank()); c < sweep.cases.size(); c += static_cast<std::size_t>(processes.size())) {
-      if (sweep.same_as_pipeline[c]) continue;
-      std::map<std::string, std::string> case_keys = keys;
-      const std::string label = sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] +
-                                ", rank " + std::to_string(processes.rank()) + "]";
-      try {
-        for (const auto& stage : sweep.cases[c])
-          run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, label + " " + stage.name);
-      } catch (const Error& e) {
-        run_log.line("pipeline: " + label + ": failed, the ensemble goes on: " + e.what());
-      }
+/// A member's chain as the records of its stages, once `outcome` says how it ended: the stages
+/// that ran are found done (reused); the one that failed, or the member killed or lost, is
+/// recorded with its error and not run again (a rerun tries it).
+std::vector<json> member_records(const std::vector<PlannedStage>& chain, const MemberOutcome& outcome, const core::StageRegistry& registry,
+                                 core::Log& log, const PipelineRequest& request, RunLog& run_log, std::map<std::string, std::string>& keys,
+                                 const std::string& label) {
+  std::vector<json> stages;
+  for (const auto& stage : chain) {
+    if (outcome.status != MemberOutcome::Status::ran && (outcome.status != MemberOutcome::Status::failed || outcome.stage == stage.name)) {
+      if (outcome.rank != 0)
+        run_log.line("pipeline: " + label + (outcome.status == MemberOutcome::Status::failed ? " " + stage.name : std::string()) + ": " +
+                     status_name(outcome.status) + " on rank " + std::to_string(outcome.rank) + ": " + outcome.error);
+      stages.push_back({{"name", stage.name}, {"stage", stage.type}, {"folder", stage.folder.string()}, {"status", status_name(outcome.status)},
+                        {"error", outcome.error}, {"rank", outcome.rank}});
+      break;
     }
-  } catch (...) {
-    failure = std::current_exception();
+    // The member's run took --force already: here its stages are only found done.
+    stages.push_back(run_stage(stage, registry, log, request.threads, false, run_log, keys, label + " " + stage.name));
   }
-  if (!processes.all_succeeded(!failure)) {
-    if (failure) std::rethrow_exception(failure);
-    throw Error("pipeline: " + sweep.name + ": a member failed beyond recovery on another rank (its pipeline.rank-N.log says why)");
+  return stages;
+}
+
+/// The cases of a sweep, or the members of an ensemble, run one after the other (an ensemble's
+/// members here, or gathered from how they ended on their ranks: `outcomes`).
+std::vector<std::vector<json>> run_cases(const PlannedSweep& sweep, std::size_t step, const std::vector<std::optional<MemberOutcome>>* outcomes,
+                                         const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log, RunLog& run_log,
+                                         const std::map<std::string, std::string>& keys, const std::map<std::string, json>& stage_records) {
+  std::vector<std::vector<json>> case_records;
+  for (std::size_t c = 0; c < sweep.cases.size(); ++c) {
+    std::map<std::string, std::string> case_keys = keys;
+    std::vector<json> stages;
+    const std::string case_label = sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] + "]";
+    if (sweep.same_as_pipeline[c]) {
+      run_log.line("pipeline: " + case_label + ": the pipeline's own stages, not run again");
+      for (const auto& stage : sweep.cases[c]) {
+        json record = stage_records.at(stage.name);
+        record["status"] = "same as the pipeline's stage";
+        stages.push_back(record);
+      }
+    } else if (sweep.ensemble) {
+      // A member that fails or is killed is recorded with its error and the ensemble goes on;
+      // a rerun reuses what finished and tries the rest again.
+      const MemberOutcome outcome = outcomes ? *(*outcomes)[c] : run_member(sweep, step, c, request, registry, log, run_log, keys, case_label, 0);
+      stages = member_records(sweep.cases[c], outcome, registry, log, request, run_log, case_keys, case_label);
+    } else {
+      for (const auto& stage : sweep.cases[c])
+        stages.push_back(run_stage(stage, registry, log, request.threads, request.force && !stage.pipeline_own, run_log, case_keys,
+                                   case_label + " " + stage.name));
+    }
+    case_records.push_back(stages);
   }
+  return case_records;
+}
+
+/// In a member's process (request.member_spec): the one member its spec names, with the keys
+/// of the stages before it that the spec carries; how it ended goes to the spec's outcome file.
+json run_one_member(const Plan& plan, const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log) {
+  const json spec = core::read_json_file(request.member_spec);
+  const std::size_t step = spec.at("step").get<std::size_t>(), member = spec.at("member").get<std::size_t>();
+  const PlannedSweep* sweep = step < plan.steps.size() ? std::get_if<PlannedSweep>(&plan.steps[step]) : nullptr;
+  if (sweep == nullptr || !sweep->ensemble || member >= sweep->cases.size())
+    throw ConfigError(request.member_spec.string() + ": names no member of an ensemble of " + request.file.string());
+  RunLog run_log(spec.at("log").get<std::string>(), log);
+  const MemberOutcome outcome = run_member_here(sweep->cases[member], request, registry, log, run_log, spec.at("keys").get<std::map<std::string, std::string>>(),
+                                                spec.at("label").get<std::string>(), spec.at("rank").get<int>());
+  const fs::path outcome_file = spec.at("outcome").get<std::string>();
+  core::write_json_file(outcome_file.string() + ".partial", outcome_to_json(outcome));
+  fs::rename(outcome_file.string() + ".partial", outcome_file);
+  return outcome_to_json(outcome);
 }
 
 json run_pipeline(const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log) {
   const auto start = Clock::now();
   const Plan plan = make_plan(request, registry);
+  if (!request.member_spec.empty()) return run_one_member(plan, request, registry, log);
   const int rank = request.processes ? request.processes->rank() : 0;
   const bool spread = request.processes && request.processes->size() > 1;
   fs::create_directories(plan.run_folder);
   if (rank == 0) core::write_json_file(plan.run_folder / "pipeline.json", plan.effective);
   RunLog run_log(plan.run_folder / (rank == 0 ? std::string("pipeline.log") : "pipeline.rank-" + std::to_string(rank) + ".log"), log);
   run_log.line("pipeline: " + plan.effective.at("name").get<std::string>() + " into " + plan.run_folder.string() + " (" + version_line() + ")");
+  // Spread over ranks, they work together through files in the run folder, not through MPI: a
+  // rank that dies costs the member it was running and stops no other.
+  std::optional<RankCoordination> ranks;
+  if (spread) ranks.emplace(plan.run_folder, request.processes->run_id(), rank, request.processes->size(), request.lost_rank_after_s);
   std::map<std::string, std::string> keys;
   json records = json::array();
   std::map<std::string, json> stage_records;  // of the pipeline's own stages, by name
   std::vector<json> sweeps;
-  for (const auto& step : plan.steps) {
+  for (std::size_t step_index = 0; step_index < plan.steps.size(); ++step_index) {
+    const auto& step = plan.steps[step_index];
     if (const auto* stage = std::get_if<PlannedStage>(&step)) {
-      // Spread over ranks, rank 0 runs the stage and the others then find it done (reused),
-      // which gives them its key for the stages after it.
-      json record;
-      const auto run = [&] { record = run_stage(*stage, registry, log, request.threads, request.force, run_log, keys, stage->name); };
-      if (spread) {
-        on_rank_zero(*request.processes, "stage " + stage->name, run);
-        if (rank != 0) run();
-      } else {
-        run();
-      }
-      records.push_back(record);
+      // Spread over ranks, rank 0 runs the stage and the others, once it is done, find it done
+      // (reused), which gives them its key for the members after it. An error on rank 0 stops
+      // every rank (the app's MPI_Abort).
+      if (spread && rank != 0) ranks->wait_for_step(step_index);
+      records.push_back(run_stage(*stage, registry, log, request.threads, request.force, run_log, keys, stage->name));
+      if (spread && rank == 0) ranks->mark_step_done(step_index);
       stage_records[stage->name] = records.back();
       continue;
     }
     const PlannedSweep& sweep = std::get<PlannedSweep>(step);
     const auto sweep_start = Clock::now();
-    if (spread && sweep.ensemble) run_members_on_ranks(sweep, request, registry, log, run_log, keys);
-    if (spread && rank != 0) continue;  // rank 0 runs sweeps and gathers the ensemble's members
-    std::vector<std::vector<json>> case_records;
-    for (std::size_t c = 0; c < sweep.cases.size(); ++c) {
-      std::map<std::string, std::string> case_keys = keys;
-      std::vector<json> stages;
-      const std::string case_label =
-          sweep.name + " [" + std::to_string(c + 1) + "/" + std::to_string(sweep.cases.size()) + " " + sweep.labels[c] + "]";
-      if (sweep.same_as_pipeline[c]) {
-        run_log.line("pipeline: " + case_label + ": the pipeline's own stages, not run again");
-        for (const auto& stage : sweep.cases[c]) {
-          json record = stage_records.at(stage.name);
-          record["status"] = "same as the pipeline's stage";
-          stages.push_back(record);
-        }
-        case_records.push_back(stages);
-        continue;
-      }
-      for (const auto& stage : sweep.cases[c]) {
-        if (!sweep.ensemble) {
-          stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
-          continue;
-        }
-        // A member that fails is recorded with its error and the ensemble goes on; a rerun
-        // reuses what finished and tries the rest again.
-        try {
-          stages.push_back(run_stage(stage, registry, log, request.threads, request.force, run_log, case_keys, case_label + " " + stage.name));
-        } catch (const Error& e) {
-          run_log.line("pipeline: " + case_label + " " + stage.name + ": failed, the ensemble goes on: " + e.what());
-          stages.push_back({{"name", stage.name}, {"stage", stage.type}, {"folder", stage.folder.string()}, {"status", "failed"}, {"error", e.what()}});
-          break;
-        }
-      }
-      case_records.push_back(stages);
+    std::vector<std::optional<MemberOutcome>> outcomes;
+    if (spread && sweep.ensemble) {
+      run_claimed_members(sweep, step_index, *ranks, request, registry, log, run_log, keys);
+      if (rank == 0)
+        outcomes = ranks->wait_for_members("step-" + std::to_string(step_index), sweep.same_as_pipeline, [&](const std::string& what) { run_log.line("pipeline: " + sweep.name + ": " + what); });
     }
+    if (spread && rank != 0) continue;  // rank 0 runs sweeps and gathers the ensemble's members
+    const auto case_records = run_cases(sweep, step_index, spread && sweep.ensemble ? &outcomes : nullptr, request, registry, log, run_log, keys, stage_records);
     sweeps.push_back(sweep.ensemble ? gather_ensemble(sweep, case_records, gather_sweep(sweep, case_records)) : gather_sweep(sweep, case_records));
     if (sweep.ensemble && !sweeps.back()["ensemble"]["failed_members"].empty())
       run_log.line("pipeline: " + sweep.name + ": " + std::to_string(sweeps.back()["ensemble"]["failed_members"].size()) + " of " +
-                   std::to_string(sweep.cases.size()) + " members failed (ensemble.json lists their errors); a rerun tries them again");
+                   std::to_string(sweep.cases.size()) + " members failed or were lost (ensemble.json lists why); a rerun tries them again");
     records.push_back({{"name", sweep.name}, {"stage", sweep.ensemble ? ensemble_type : sweep_type}, {"folder", sweep.folder.string()}, {"status", "ran"},
                        {"seconds", std::chrono::duration<double>(Clock::now() - sweep_start).count()}});
   }

@@ -18,11 +18,11 @@ namespace runout::core {
 /// \throws Error "WHAT 'PATH': cannot write it (REASON)".
 void write_file(const std::filesystem::path& path, std::string_view bytes, const std::string& what = "output");
 
-/// FNV-1a, 64 bits, of `text`: a stable fingerprint (std::hash is not promised to be stable).
 /// "file not found" for `path`, naming the base a relative path was taken from (every path in a
 /// configuration file, a pipeline or on the command line is relative to the working folder).
 std::string not_found(const std::filesystem::path& path);
 
+/// FNV-1a, 64 bits, of `text`: a stable fingerprint (std::hash is not promised to be stable).
 std::uint64_t fingerprint(std::string_view text, std::uint64_t hash = 14695981039346656037ull);
 
 /// Digest of a file's content: an FNV-style hash over its 8-byte words and its length,

@@ -22,15 +22,15 @@ void register_all_stages(core::StageRegistry& registry);
 
 /// The processes one pipeline run is spread over: MPI ranks under `mpirun` (the app provides
 /// them; the library needs no MPI). Every process reads the same pipeline and shares the run
-/// folder's file system.
+/// folder's file system, through which they work together (rank_coordination.hpp).
 class ProcessGroup {
  public:
   virtual ~ProcessGroup() = default;
   virtual int rank() const = 0;
   virtual int size() const = 0;
-  /// True if every process passes `mine` = true. Collective: every process calls it at the
-  /// same point, so it is also where they wait for each other.
-  virtual bool all_succeeded(bool mine) const = 0;
+  /// A name every process of this run shares and no other run has (chosen by rank 0 when the
+  /// processes start): their files for each other go under it.
+  virtual std::string run_id() const = 0;
 };
 
 /// How to run a pipeline file.
@@ -43,6 +43,18 @@ struct PipelineRequest {
   /// The processes to spread an ensemble's members over; nullptr: this one alone. Rank 0 runs
   /// every other step and gathers; the result does not depend on their number.
   const ProcessGroup* processes = nullptr;
+  /// Spread over processes: a process whose heartbeat has not changed for this long [s] counts
+  /// as lost, and the member it was running with it (it must exceed the file system's delays).
+  double lost_rank_after_s = 120.0;
+  /// The command line that runs this pipeline (the program, its options, `pipeline run FILE`,
+  /// the overrides and the run folder). An ensemble's members each run in a process of their
+  /// own started with it, so that a member that crashes or is killed (the out-of-memory killer,
+  /// say) costs that member alone; empty: the members run in this process.
+  std::vector<std::string> member_command;
+  /// Set in such a member's process: the file that says which member to run and with which
+  /// keys of the stages before it, where to log and where to write how it ended. Nothing else
+  /// of the pipeline runs.
+  std::filesystem::path member_spec;
 };
 
 /// The pipeline after includes, overrides and checks: what would run.
