@@ -733,42 +733,49 @@ std::optional<json> member_failure(const std::vector<json>& member) {
   return std::nullopt;
 }
 
-/// probability_reached.png: the probability that a place is reached (its largest thickness over
-/// time, or its final one, above the first thickness threshold) over the terrain hillshade of the
-/// members' post stage, with its surveyed outline when it has one.
-void write_probability_map(const fs::path& path, const PlannedSweep& sweep, const io::GridGeometry& grid, const std::string& crs_wkt,
-                           const std::vector<float>& probability, const std::string& what, std::size_t members) {
+/// One PNG map of an ensemble: a band of its rasters in viridis, cells below `clear_below`
+/// left clear, the outline of the cells at or above it in black.
+struct EnsembleMap {
+  std::string file, title, band_label, outline_label, clear_note;
+  std::vector<float> values;
+  double clear_below = 0.0;
+};
+
+/// Draws `maps` (all on `grid`) over the terrain hillshade of the members' post stage, with its
+/// surveyed outline and `surveyed_label` when it has one; the terrain is sampled once for all.
+void write_ensemble_maps(const PlannedSweep& sweep, const io::GridGeometry& grid, const std::string& crs_wkt, const std::vector<EnsembleMap>& maps) {
   const PlannedStage* post_stage = nullptr;
   for (const auto& stage : sweep.cases.front())
     if (stage.type == "post") post_stage = &stage;
-  post::DepositMap map;
-  map.title = sweep.name + ": probability of being reached (" + std::to_string(members) + " members)";
-  map.crs_name = io::describe_crs(crs_wkt).name + " (grid north up)";
-  map.thickness_grid = grid;
-  map.thickness.assign(probability.begin(), probability.end());
-  map.threshold_m = 0.5 / static_cast<double>(members);  // every cell some member reached
-  map.thickness_label = "P(" + what + " > " + format_number(sweep.thickness_thresholds.front()) + " m)";
-  map.clear_note = "clear where no member reached";
-  map.outline_label = "reached by any member";
-  map.simulated_outline = post::threshold_rings(grid, crs_wkt, map.thickness, map.threshold_m);
+  post::DepositMap frame;
+  frame.crs_name = io::describe_crs(crs_wkt).name + " (grid north up)";
+  frame.thickness_grid = grid;
   std::optional<TriangleMesh> terrain;
   if (post_stage && post_stage->options.contains("terrain")) terrain = io::read_terrain_hdf5(post_stage->options.at("terrain").get<std::string>());
   if (post_stage && post_stage->options.contains("surveyed_outline")) {
     const json& options = post_stage->options;
     const std::string assign_crs =
         options.contains("assign_crs") ? io::crs_wkt_from_user_input(options.at("assign_crs").get<std::string>(), "post: /assign_crs") : "";
-    map.surveyed_outline = terrain::read_polygon_rings(options.at("surveyed_outline").get<std::string>(), "surveyed outline", crs_wkt, assign_crs);
-    map.surveyed_label = post_stage->options.value("surveyed_label", std::string("surveyed outline"));
+    frame.surveyed_outline = terrain::read_polygon_rings(options.at("surveyed_outline").get<std::string>(), "surveyed outline", crs_wkt, assign_crs);
+    frame.surveyed_label = post_stage->options.value("surveyed_label", std::string("surveyed outline"));
   }
-  post::frame_map_over_terrain(map, terrain ? &*terrain : nullptr);
-  post::write_deposit_map_png(path, map);
+  post::frame_map_over_terrain(frame, terrain ? &*terrain : nullptr);
+  for (const auto& drawn : maps) {
+    post::DepositMap map = frame;
+    map.title = drawn.title;
+    map.thickness.assign(drawn.values.begin(), drawn.values.end());
+    map.threshold_m = drawn.clear_below;
+    map.thickness_label = drawn.band_label;
+    map.clear_note = drawn.clear_note;
+    map.outline_label = drawn.outline_label;
+    map.simulated_outline = post::threshold_rings(grid, crs_wkt, map.thickness, map.threshold_m);
+    post::write_deposit_map_png(sweep.folder / drawn.file, map);
+  }
 }
 
-/// The ensemble's maps on one grid over every member's post rasters (the union of their
-/// extents on the first member's cells; GDAL's area-weighted warp puts each member on it, which
-/// on the shared DEM lattice copies the cells): P(final thickness > t), P(largest thickness over
-/// time > t) and P(largest speed > v) per threshold, and the p10, p50 and p90 of the final
-/// thickness. Returns the files written and what is in them.
+/// The ensemble's probability rasters, from the members that finished, on the union of their
+/// grids: exceedances of the final and the largest thickness and of the largest speed, the
+/// thickness percentiles, and a PNG map of each band (docs/pipelines.md, "ensemble").
 json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records) {
   std::vector<fs::path> post_folders;
   for (const auto& member : records) {
@@ -811,36 +818,59 @@ json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::ve
     io::write_geotiff(sweep.folder / file, grid, first.crs_wkt, pointers, names);
     files.push_back((sweep.folder / file).string());
   };
-  const auto exceedance = [&](const char* file, const char* what, const char* unit, const std::vector<std::vector<float>>& members,
+  // Each band is drawn too: the exceedances as probabilities (clear where no member passed the
+  // threshold), the percentiles as thicknesses (clear below the first thickness threshold).
+  const std::size_t members = post_folders.size();
+  const std::string of_members = " (" + std::to_string(members) + " members)";
+  std::vector<EnsembleMap> maps;
+  const auto exceedance = [&](const char* file, const char* what, const char* unit, const std::vector<std::vector<float>>& values,
                               const std::vector<double>& thresholds) {
     std::vector<std::vector<float>> bands;
     std::vector<std::string> names;
     for (const double t : thresholds) {
-      bands.push_back(post::exceedance_probability(members, t));
+      bands.push_back(post::exceedance_probability(values, t));
       names.push_back(std::string("P(") + what + " > " + format_number(t) + " " + unit + ")");
+      std::string picture = fs::path(file).stem().string() + "_" + format_number(t) + unit + ".png";
+      std::replace(picture.begin(), picture.end(), '/', '_');
+      maps.push_back({picture, sweep.name + ": " + names.back() + of_members, names.back(), "some member above " + format_number(t) + " " + unit,
+                      "clear where no member is above it", bands.back(), 0.5 / static_cast<double>(members)});
     }
     write(file, bands, names);
   };
   const std::vector<std::vector<float>> final_thickness = aligned("deposit_thickness");
   exceedance("exceedance_final_thickness.tif", "final thickness", "m", final_thickness, sweep.thickness_thresholds);
-  write("thickness_percentiles.tif",
-        {post::member_percentile(final_thickness, 0.1), post::member_percentile(final_thickness, 0.5),
-         post::member_percentile(final_thickness, 0.9)},
-        {"p10 of the final thickness [m]", "p50 of the final thickness [m]", "p90 of the final thickness [m]"});
-  std::vector<float> reached = post::exceedance_probability(final_thickness, sweep.thickness_thresholds.front());
+  const std::vector<std::pair<double, const char*>> percentiles = {{0.1, "p10"}, {0.5, "p50"}, {0.9, "p90"}};
+  std::vector<std::vector<float>> percentile_bands;
+  std::vector<std::string> percentile_names;
+  const double thin = sweep.thickness_thresholds.front();
+  for (const auto& [share, name] : percentiles) {
+    percentile_bands.push_back(post::member_percentile(final_thickness, share));
+    percentile_names.push_back(std::string(name) + " of the final thickness [m]");
+    maps.push_back({std::string("thickness_") + name + ".png", sweep.name + ": " + name + " of the final thickness" + of_members,
+                    percentile_names.back(), std::string(name) + " above " + format_number(thin) + " m", "", percentile_bands.back(), thin});
+  }
+  write("thickness_percentiles.tif", percentile_bands, percentile_names);
+  std::vector<float> reached = post::exceedance_probability(final_thickness, thin);
   std::string reached_what = "final thickness";  // short: the colour bar's title
   if (with_max) {
     const std::vector<std::vector<float>> max_thickness = aligned("max_thickness");
     exceedance("exceedance_max_thickness.tif", "largest thickness over time", "m", max_thickness, sweep.thickness_thresholds);
     exceedance("exceedance_max_speed.tif", "largest speed", "m/s", aligned("max_speed"), sweep.speed_thresholds);
-    reached = post::exceedance_probability(max_thickness, sweep.thickness_thresholds.front());
+    reached = post::exceedance_probability(max_thickness, thin);
     reached_what = "max. thickness";
   }
-  const fs::path picture = sweep.folder / "probability_reached.png";
-  write_probability_map(picture, sweep, grid, first.crs_wkt, reached, reached_what, post_folders.size());
-  files.push_back(picture.string());
+  // The headline map: the probability that a place is reached (the band of the first
+  // threshold, drawn under its own name in place of that band's picture).
+  const std::string reached_band = with_max ? "exceedance_max_thickness_" : "exceedance_final_thickness_";
+  maps.erase(std::remove_if(maps.begin(), maps.end(), [&](const EnsembleMap& m) { return m.file == reached_band + format_number(thin) + "m.png"; }),
+             maps.end());
+  maps.insert(maps.begin(), EnsembleMap{"probability_reached.png", sweep.name + ": probability of being reached" + of_members,
+                                        "P(" + reached_what + " > " + format_number(thin) + " m)", "reached by any member", "clear where no member reached",
+                                        reached, 0.5 / static_cast<double>(members)});
+  write_ensemble_maps(sweep, grid, first.crs_wkt, maps);
+  for (const auto& map : maps) files.push_back((sweep.folder / map.file).string());
   return {{"maps", files},
-          {"members", post_folders.size()},
+          {"members", members},
           {"grid", {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", grid.cell_width}, {"columns", grid.columns}, {"rows", grid.rows}}},
           {"thickness_thresholds_m", sweep.thickness_thresholds},
           {"speed_thresholds_m_s", sweep.speed_thresholds},
