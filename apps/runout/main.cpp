@@ -133,19 +133,54 @@ int guarded(const std::string& prefix, const std::function<int()>& work) {
   }
 }
 
-/// The command line of this program that runs `request`'s pipeline, for the process of each
-/// ensemble member (the pipeline adds --member); empty where the program cannot name itself.
-std::vector<std::string> member_command(const runout::pipeline::PipelineRequest& request, const std::string& output, int threads,
-                                        const std::string& log_level) {
+/// `runout pipeline run|validate FILE`: stages chained by a JSON file (docs/pipelines.md).
+struct PipelineCommands {
+  CLI::App *app = nullptr, *run = nullptr, *validate = nullptr;
+};
+
+/// Adds the pipeline subcommands to `app`; parsing fills `request` and `output` (the run folder).
+PipelineCommands add_pipeline_commands(CLI::App& app, runout::pipeline::PipelineRequest& request, std::string& output) {
+  PipelineCommands commands;
+  commands.app = app.add_subcommand("pipeline", "Run or validate a pipeline: a JSON file chaining stages (docs/pipelines.md)");
+  commands.app->require_subcommand(1);
+  commands.run = commands.app->add_subcommand("run", "Validate the whole pipeline, then run it (unchanged stages are reused)");
+  commands.validate = commands.app->add_subcommand("validate", "Validate the whole pipeline and print what would run");
+  commands.run->add_flag("--force", request.force, "Run every stage, even those unchanged since their last run");
+  // Given by the pipeline to the process it starts for one member of an ensemble; not for users.
+  commands.run->add_option("--member", request.member_spec, "Run the one ensemble member this file names (the pipeline starts such processes)")
+      ->group("");
+  commands.run
+      ->add_option("--lost-rank-after", request.lost_rank_after_s,
+                   "Under mpirun: seconds without a heartbeat after which a rank counts as lost, and the member it ran with it")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  for (CLI::App* sub : {commands.run, commands.validate}) {
+    sub->add_option("file", request.file, "Pipeline JSON file")->required();
+    sub->add_option("--set", request.overrides, "Override a stage option: stage.key=value, key a dotted path (repeatable)");
+    sub->add_option("-o,--output", output, "Run folder; default: the pipeline's \"output\"");
+  }
+  return commands;
+}
+
+/// Readies `request` for an ensemble's members. In a member's own process (--member), ties the
+/// process to the pipeline that started it, so that it ends with it (killed or not) rather than
+/// run on alone writing into its folders; false if that pipeline has already ended. Else, for
+/// `pipeline run`, gives the command line of this program that runs the member's process (the
+/// pipeline adds --member; none where the program cannot name itself: members then run in it).
+bool ready_for_members(runout::pipeline::PipelineRequest& request, const std::string& log_level, bool running) {
+  if (!request.member_spec.empty()) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    return getppid() != 1;
+  }
   std::error_code code;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", code);
-  if (code) return {};
-  std::vector<std::string> command = {self.string(), "--threads", std::to_string(threads), "--log-level", log_level, "pipeline", "run",
-                                      request.file.string()};
-  for (const auto& assignment : request.overrides) command.insert(command.end(), {"--set", assignment});
-  if (!output.empty()) command.insert(command.end(), {"--output", output});
-  if (request.force) command.push_back("--force");
-  return command;
+  if (!running || code) return true;
+  request.member_command = {self.string(), "--threads", std::to_string(request.threads), "--log-level", log_level, "pipeline", "run",
+                            request.file.string()};
+  for (const auto& assignment : request.overrides) request.member_command.insert(request.member_command.end(), {"--set", assignment});
+  if (!request.output.empty()) request.member_command.insert(request.member_command.end(), {"--output", request.output.string()});
+  if (request.force) request.member_command.push_back("--force");
+  return true;
 }
 
 /// `runout pipeline validate|run`: prints what would run, or runs it (rank 0 alone prints the
@@ -206,26 +241,10 @@ int main(int argc, char** argv) {
     }
   }
 
-  // `runout pipeline run|validate FILE`: stages chained by a JSON file (docs/pipelines.md).
-  CLI::App* pipeline_app = app.add_subcommand("pipeline", "Run or validate a pipeline: a JSON file chaining stages (docs/pipelines.md)");
-  pipeline_app->require_subcommand(1);
   runout::pipeline::PipelineRequest pipeline_request;
   std::string pipeline_output;
-  CLI::App* pipeline_run = pipeline_app->add_subcommand("run", "Validate the whole pipeline, then run it (unchanged stages are reused)");
-  CLI::App* pipeline_validate = pipeline_app->add_subcommand("validate", "Validate the whole pipeline and print what would run");
-  pipeline_run->add_flag("--force", pipeline_request.force, "Run every stage, even those unchanged since their last run");
-  // Given by the pipeline to the process it starts for one member of an ensemble; not for users.
-  pipeline_run->add_option("--member", pipeline_request.member_spec, "Run the one ensemble member this file names (the pipeline starts such processes)")
-      ->group("");
-  pipeline_run->add_option("--lost-rank-after", pipeline_request.lost_rank_after_s,
-                           "Under mpirun: seconds without a heartbeat after which a rank counts as lost, and the member it ran with it")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  for (CLI::App* sub : {pipeline_run, pipeline_validate}) {
-    sub->add_option("file", pipeline_request.file, "Pipeline JSON file")->required();
-    sub->add_option("--set", pipeline_request.overrides, "Override a stage option: stage.key=value, key a dotted path (repeatable)");
-    sub->add_option("-o,--output", pipeline_output, "Run folder; default: the pipeline's \"output\"");
-  }
+  const PipelineCommands pipeline = add_pipeline_commands(app, pipeline_request, pipeline_output);
+  CLI::App *pipeline_app = pipeline.app, *pipeline_run = pipeline.run, *pipeline_validate = pipeline.validate;
 
   try {
     app.parse(argc, argv);
@@ -258,16 +277,10 @@ int main(int argc, char** argv) {
     pipeline_request.output = pipeline_output;
     pipeline_request.threads = threads;
     pipeline_request.processes = mpi.get();
-    if (!pipeline_request.member_spec.empty()) {
-      // A member's process ends with the pipeline that started it (killed or not), rather
-      // than run on alone writing into its folders.
-      prctl(PR_SET_PDEATHSIG, SIGKILL);
-      if (getppid() == 1) return kExitFailure;
-    } else if (pipeline_run->parsed()) {
-      pipeline_request.member_command = member_command(pipeline_request, pipeline_output, threads, log_level);
-    }
+    if (!ready_for_members(pipeline_request, log_level, pipeline_run->parsed())) return kExitFailure;
     const int code = run_pipeline_command(pipeline_request, registry, log_level, pipeline_validate->parsed());
-    // A rank that fails takes the others down with it: they would wait for it forever.
+    // A rank that fails takes the others down with it, rather than leave them to find out from
+    // its heartbeat (docs/pipelines.md, "On MPI").
     if (code != kExitSuccess && spread) mpi->abort(code);
     return code;
   }

@@ -773,9 +773,12 @@ void write_ensemble_maps(const PlannedSweep& sweep, const io::GridGeometry& grid
   }
 }
 
-/// The ensemble's probability rasters, from the members that finished, on the union of their
-/// grids: exceedances of the final and the largest thickness and of the largest speed, the
-/// thickness percentiles, and a PNG map of each band (docs/pipelines.md, "ensemble").
+/// The ensemble's maps on one grid over the post rasters of the members that finished (the union
+/// of their extents on the first member's cells; GDAL's area-weighted warp puts each member on
+/// it, which on the shared DEM lattice copies the cells): P(final thickness > t), P(largest
+/// thickness over time > t) and P(largest speed > v) per threshold, and the p10, p50 and p90 of
+/// the final thickness, each band also drawn as a PNG map. Returns the files written and what
+/// is in them.
 json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records) {
   std::vector<fs::path> post_folders;
   for (const auto& member : records) {
@@ -1162,7 +1165,9 @@ std::vector<json> member_records(const std::vector<PlannedStage>& chain, const M
                                  const std::string& label) {
   std::vector<json> stages;
   for (const auto& stage : chain) {
-    if (outcome.status != MemberOutcome::Status::ran && (outcome.status != MemberOutcome::Status::failed || outcome.stage == stage.name)) {
+    const bool stopped_here = outcome.status == MemberOutcome::Status::failed ? outcome.stage == stage.name
+                                                                              : outcome.status != MemberOutcome::Status::ran && !stage.pipeline_own;
+    if (stopped_here) {
       if (outcome.rank != 0)
         run_log.line("pipeline: " + label + (outcome.status == MemberOutcome::Status::failed ? " " + stage.name : std::string()) + ": " +
                      status_name(outcome.status) + " on rank " + std::to_string(outcome.rank) + ": " + outcome.error);
@@ -1250,7 +1255,8 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
       // (reused), which gives them its key for the members after it. An error on rank 0 stops
       // every rank (the app's MPI_Abort).
       if (spread && rank != 0) ranks->wait_for_step(step_index);
-      records.push_back(run_stage(*stage, registry, log, request.threads, request.force, run_log, keys, stage->name));
+      // (--force is rank 0's to act on: the others only pick up the stage's key.)
+      records.push_back(run_stage(*stage, registry, log, request.threads, request.force && rank == 0, run_log, keys, stage->name));
       if (spread && rank == 0) ranks->mark_step_done(step_index);
       stage_records[stage->name] = records.back();
       continue;
