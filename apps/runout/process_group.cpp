@@ -53,7 +53,7 @@ std::unique_ptr<MpiProcesses> MpiProcesses::start_if_launched(int& argc, char**&
 
 MpiProcesses::~MpiProcesses() {
 #ifdef RUNOUT_HAVE_MPI
-  MPI_Finalize();
+  if (finalize_) MPI_Finalize();
 #endif
 }
 

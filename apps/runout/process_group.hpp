@@ -26,6 +26,7 @@ class MpiProcesses final : public pipeline::ProcessGroup {
   int rank() const override { return rank_; }
   int size() const override { return size_; }
   std::string run_id() const override { return run_id_; }
+  void leave_without_finalize() override { finalize_ = false; }
   /// Stops every rank with `exit_code` (an error on one rank would leave the others waiting).
   [[noreturn]] void abort(int exit_code) const;
 
@@ -33,6 +34,7 @@ class MpiProcesses final : public pipeline::ProcessGroup {
   MpiProcesses(int rank, int size, std::string run_id) : rank_(rank), size_(size), run_id_(std::move(run_id)) {}
   int rank_ = 0, size_ = 1;
   std::string run_id_;
+  bool finalize_ = true;
 };
 
 }  // namespace runout::app

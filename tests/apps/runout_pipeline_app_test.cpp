@@ -649,7 +649,7 @@ TEST(RunoutPipelineApp, ARankKilledMidRunCostsOnlyItsMember) {
   const fs::path file = write_pipeline(folder / "p.json", pipeline);
   // Open MPI 4.1 stops the whole job when one process dies, unless recovery is on and a death
   // is not taken for a reason to abort (docs/pipelines.md, "Ensembles on MPI").
-  const std::string command = "timeout 600 '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe --enable-recovery --mca orte_abort_on_non_zero_status 0 -n 2 '" RUNOUT_BINARY
+  const std::string command = "timeout 120 '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe --enable-recovery --mca orte_abort_on_non_zero_status 0 -n 2 '" RUNOUT_BINARY
                               "' --threads 1 pipeline run '" + file.string() + "' --lost-rank-after 2 > '" + (folder / "ranks.log").string() + "' 2>&1";
   int exit_status = -1;
   std::atomic<bool> finished{false};
@@ -707,6 +707,9 @@ TEST(RunoutPipelineApp, AKilledMemberIsRecordedAndTheEnsembleGoesOn) {
   job.join();
   ASSERT_FALSE(killed.empty()) << "member_001's process never started: " << run.errors;
   ASSERT_EQ(run.exit_code, 0) << run.errors;
+  const std::string report = file_bytes(folder / "run" / "report.md");
+  EXPECT_NE(report.find("1 did not finish"), std::string::npos) << report;
+  EXPECT_NE(report.find("- member_001 (killed): killed: its process "), std::string::npos) << report;
   expect_only_the_member_missing(file, folder / "run", "member_001", "killed", "ended on signal 9 (Killed: the out-of-memory killer", 3);
   EXPECT_FALSE(fs::exists(folder / "run" / "hazard" / "member_000" / "fill")) << "a member varying the friction alone reads the pipeline's fill";
   EXPECT_TRUE(fs::exists(folder / "run" / "hazard" / "member_000" / "simulate" / "simulate.json"));

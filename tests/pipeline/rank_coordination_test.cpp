@@ -1,7 +1,8 @@
 // Ranks working together through the run folder, without MPI: every member claimed exactly
 // once (also when four ranks race for them), each rank's own members first; outcomes carried
 // to rank 0; a rank whose heartbeat stops counted as lost with the member it held, and the
-// others' work kept; a rank waiting for a step of a lost rank 0 stopped with an error.
+// others' work kept, and every rank told at the end; a rank waiting for a step of a lost rank 0
+// stopped with an error.
 
 #include "runout/pipeline/rank_coordination.hpp"
 
@@ -11,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <set>
 #include <thread>
 #include <vector>
 
@@ -48,6 +50,8 @@ TEST(RankCoordination, ClaimsEveryMemberOnceEachRanksOwnFirst) {
   EXPECT_EQ(outcomes[3]->status, MemberOutcome::Status::failed);
   EXPECT_EQ(outcomes[3]->stage, "simulate");
   EXPECT_EQ(outcomes[3]->error, "simulate: a bad material");
+  rank0.mark_run_done();
+  EXPECT_TRUE(rank1.wait_for_run_end()) << "no rank lost: MPI_Finalize is safe";
 }
 
 TEST(RankCoordination, RacingRanksClaimEachMemberExactlyOnce) {
@@ -95,6 +99,11 @@ TEST(RankCoordination, ARankWhoseHeartbeatStopsCostsOnlyTheMemberItHeld) {
   EXPECT_EQ(outcomes[3]->rank, 1);
   EXPECT_NE(outcomes[3]->error.find("lost: rank 1 (host "), std::string::npos) << outcomes[3]->error;
   EXPECT_NE(outcomes[3]->error.find("a rerun runs it again"), std::string::npos) << outcomes[3]->error;
+  // The ranks still alive learn at the end that one was lost (and leave out MPI_Finalize).
+  EXPECT_EQ(rank0.lost_ranks(), (std::set<int>{1}));
+  rank0.mark_run_done();
+  RankCoordination survivor(folder, "run", 1, 2, lost_after_s);
+  EXPECT_FALSE(survivor.wait_for_run_end());
 }
 
 TEST(RankCoordination, RanksWaitForRankZerosStepsAndStopWhenItIsLost) {

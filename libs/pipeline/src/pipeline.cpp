@@ -956,9 +956,10 @@ std::string format_number(double v) {
 void write_ensemble_section(std::ostringstream& md, const json& ensemble, const fs::path& run_folder) {
   md << "\nEnsemble: " << ensemble.at("members").get<std::size_t>() << " members, " << ensemble.at("sampling").get<std::string>();
   if (ensemble.at("sampling") != "grid") md << ", seed " << ensemble.at("seed").get<std::uint64_t>();
-  md << "; " << ensemble.at("failed_members").size() << " failed.\n";
+  md << "; " << ensemble.at("failed_members").size() << " did not finish (failed, killed or lost; a rerun runs them).\n";
   for (const auto& failure : ensemble.at("failed_members"))
-    md << "- " << failure.at("member").get<std::string>() << ": " << failure.at("error").get<std::string>() << "\n";
+    md << "- " << failure.at("member").get<std::string>() << " (" << failure.at("status").get<std::string>() << "): " << failure.at("error").get<std::string>()
+       << "\n";
   const std::vector<std::pair<const char*, const char*>> figures = {
       {"L_M_deposit", "L_M, main deposit"}, {"L_M", "L_M"}, {"H_M", "H_M"}, {"deposit_area", "area"}, {"peak_kinetic_energy", "peak E_k"}};
   md << "\nSpearman rank correlation of each parameter with the figures (the influence of the parameter; |rho| near 1: strong)\n\n| parameter";
@@ -1281,6 +1282,8 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   if (spread && rank != 0) {
     run_log.line("pipeline: rank " + std::to_string(rank) + " done in " + std::to_string(seconds) + " s; rank 0 gathers");
+    // Waiting here, not in MPI_Finalize, which a lost rank would hold up for ever.
+    if (!ranks->wait_for_run_end()) request.processes->leave_without_finalize();
     return {{"rank", rank}, {"seconds", seconds}};
   }
   write_report(plan, records, sweeps, seconds);
@@ -1288,6 +1291,10 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   effective["run"] = {{"stages", records}, {"seconds", seconds}, {"report", (plan.run_folder / "report.md").string()}};
   core::write_json_file(plan.run_folder / "pipeline.json", effective);
   run_log.line("pipeline: done in " + std::to_string(seconds) + " s; report " + (plan.run_folder / "report.md").string());
+  if (spread) {
+    ranks->mark_run_done();
+    if (!ranks->lost_ranks().empty()) request.processes->leave_without_finalize();
+  }
   return effective["run"];
 }
 

@@ -130,6 +130,7 @@ std::string RankCoordination::why_lost(int rank) {
     who += " (host " + beat.at("host").get<std::string>() + ", process " + std::to_string(beat.at("process").get<long>()) + ")";
   } catch (const json::exception&) {
   }
+  lost_ranks_.insert(rank);
   std::ostringstream message;
   message << who << " stopped: its heartbeat did not change for " << silent << " s (more than the " << lost_after_s_ << " s allowed)";
   return message.str();
@@ -216,6 +217,24 @@ std::vector<std::optional<MemberOutcome>> RankCoordination::wait_for_members(con
     if (waiting == 0) return outcomes;
     if (!noted) note("waiting for " + std::to_string(waiting) + " members on the other ranks");
     noted = true;
+    std::this_thread::sleep_for(poll_interval_);
+  }
+}
+
+void RankCoordination::mark_run_done() const {
+  write_atomically(folder_ / "run.done", json{{"lost_ranks", lost_ranks_}}.dump() + "\n", "pipeline end marker");
+}
+
+bool RankCoordination::wait_for_run_end() {
+  const fs::path marker = folder_ / "run.done";
+  for (;;) {
+    const std::string text = read_text(marker);
+    if (!text.empty()) {  // written whole (renamed into place)
+      const json done = json::parse(text);
+      for (const int rank : done.at("lost_ranks")) lost_ranks_.insert(rank);
+      return lost_ranks_.empty();
+    }
+    if (!why_lost(0).empty()) return false;
     std::this_thread::sleep_for(poll_interval_);
   }
 }

@@ -31,6 +31,9 @@ class ProcessGroup {
   /// A name every process of this run shares and no other run has (chosen by rank 0 when the
   /// processes start): their files for each other go under it.
   virtual std::string run_id() const = 0;
+  /// Called when a process of the run was lost: the others must then end without the collective
+  /// goodbye (MPI_Finalize waits for every rank, and in Open MPI 4.1 waits forever for a dead one).
+  virtual void leave_without_finalize() = 0;
 };
 
 /// How to run a pipeline file.
@@ -42,7 +45,7 @@ struct PipelineRequest {
   bool force = false;                  ///< run every stage, even those unchanged since their last run
   /// The processes to spread an ensemble's members over; nullptr: this one alone. Rank 0 runs
   /// every other step and gathers; the result does not depend on their number.
-  const ProcessGroup* processes = nullptr;
+  ProcessGroup* processes = nullptr;
   /// Spread over processes: a process whose heartbeat has not changed for this long [s] counts
   /// as lost, and the member it was running with it (it must exceed the file system's delays).
   double lost_rank_after_s = 120.0;

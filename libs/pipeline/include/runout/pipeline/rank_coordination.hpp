@@ -17,6 +17,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -75,6 +76,14 @@ class RankCoordination {
   std::vector<std::optional<MemberOutcome>> wait_for_members(const std::string& ensemble, const std::vector<bool>& skip,
                                                              const std::function<void(const std::string&)>& note);
 
+  /// Rank 0, at the end of the run: the others may stop, and are told whether a rank was lost.
+  void mark_run_done() const;
+  /// Ranks > 0: until rank 0 has marked the run done. False if a rank was lost (rank 0 included,
+  /// if it goes silent first): then MPI_Finalize, which waits for every rank, must be left out.
+  bool wait_for_run_end();
+  /// The ranks this rank has found lost.
+  const std::set<int>& lost_ranks() const { return lost_ranks_; }
+
  private:
   using Clock = std::chrono::steady_clock;
   /// Empty while `rank`'s heartbeat is alive; else why it counts as lost.
@@ -93,6 +102,7 @@ class RankCoordination {
     Clock::time_point changed;
   };
   std::map<int, SeenBeat> seen_beats_;
+  std::set<int> lost_ranks_;
   std::mutex mutex_;
   std::condition_variable stop_signal_;
   bool stopping_ = false;
