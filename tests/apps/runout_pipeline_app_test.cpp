@@ -545,21 +545,32 @@ std::string members_without_wall_time(const fs::path& path) {
   return result;
 }
 
+/// small_pipeline with an ensemble "hazard" of `members` members that vary simulate's basal
+/// friction alone (uniform on [25, 35] degrees), written to `folder`/p.json.
+fs::path friction_ensemble(const fs::path& folder, int members, int seed) {
+  json pipeline = small_pipeline(folder);
+  pipeline["stages"][5] = ensemble_step(
+      {{"members", members}, {"seed", seed}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
+  return write_pipeline(folder / "p.json", pipeline);
+}
+
+/// The shell command that runs `file` on two MPI ranks of one thread each, with mpirun's
+/// `options` and the pipeline's `arguments`, its output to `log`, stopped after `seconds`. Open
+/// MPI refuses root without --allow-run-as-root (CI runs as root), and two ranks on a one-core
+/// machine without --oversubscribe; `timeout` turns a hang into a failure.
+std::string on_two_ranks(const std::string& options, int seconds, const fs::path& file, const std::string& arguments, const fs::path& log) {
+  return "timeout " + std::to_string(seconds) + " '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe " + options + " -n 2 '" RUNOUT_BINARY
+         "' --threads 1 pipeline run '" + file.string() + "' " + arguments + " > '" + log.string() + "' 2>&1";
+}
+
 // The same ensemble spread over two MPI ranks (oversubscribed on a small machine) and run in one
 // process gives the same members and maps, byte for byte (one thread each: the solver's sums
 // are then in the same order).
 TEST(RunoutPipelineApp, AnEnsembleOnTwoMpiRanksEqualsTheSerialOne) {
   if (!RUNOUT_HAVE_MPI_BUILD || std::string(RUNOUT_MPIEXEC).empty()) GTEST_SKIP() << "built without MPI";
   const auto folder = runout::test::temp_path("pipeline_app_mpi");
-  json pipeline = small_pipeline(folder);
-  pipeline["stages"][5] = ensemble_step(
-      {{"members", 3}, {"seed", 11}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
-  const fs::path file = write_pipeline(folder / "p.json", pipeline);
-  // Open MPI refuses root without these flags (CI runs as root), and two ranks on a one-core
-  // machine without --oversubscribe; `timeout` turns a hang into a failure.
-  const std::string command = "timeout 600 '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe -n 2 '" RUNOUT_BINARY
-                              "' --threads 1 pipeline run '" + file.string() + "' -o '" + (folder / "ranks").string() + "' > '" +
-                              (folder / "ranks.log").string() + "' 2>&1";
+  const fs::path file = friction_ensemble(folder, 3, 11);
+  const std::string command = on_two_ranks("", 600, file, "-o '" + (folder / "ranks").string() + "'", folder / "ranks.log");
   ASSERT_EQ(std::system(command.c_str()), 0) << file_bytes(folder / "ranks.log");
   const auto serial = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string(), "-o", (folder / "serial").string()});
   ASSERT_EQ(serial.exit_code, 0) << serial.errors;
@@ -643,14 +654,11 @@ std::optional<std::pair<std::string, long>> unfinished_claim(const fs::path& run
 TEST(RunoutPipelineApp, ARankKilledMidRunCostsOnlyItsMember) {
   if (!RUNOUT_HAVE_MPI_BUILD || std::string(RUNOUT_MPIEXEC).empty()) GTEST_SKIP() << "built without MPI";
   const auto folder = runout::test::temp_path("pipeline_app_mpi_kill");
-  json pipeline = small_pipeline(folder);
-  pipeline["stages"][5] = ensemble_step(
-      {{"members", 4}, {"seed", 5}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
-  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  const fs::path file = friction_ensemble(folder, 4, 5);
   // Open MPI 4.1 stops the whole job when one process dies, unless recovery is on and a death
   // is not taken for a reason to abort (docs/pipelines.md, "Ensembles on MPI").
-  const std::string command = "timeout 120 '" RUNOUT_MPIEXEC "' --allow-run-as-root --oversubscribe --enable-recovery --mca orte_abort_on_non_zero_status 0 -n 2 '" RUNOUT_BINARY
-                              "' --threads 1 pipeline run '" + file.string() + "' --lost-rank-after 2 > '" + (folder / "ranks.log").string() + "' 2>&1";
+  const std::string command =
+      on_two_ranks("--enable-recovery --mca orte_abort_on_non_zero_status 0", 120, file, "--lost-rank-after 2", folder / "ranks.log");
   int exit_status = -1;
   std::atomic<bool> finished{false};
   std::thread job([&] {
@@ -688,10 +696,7 @@ std::vector<pid_t> member_processes(const fs::path& member_folder) {
 // killed and the ensemble goes on; a rerun runs that member alone.
 TEST(RunoutPipelineApp, AKilledMemberIsRecordedAndTheEnsembleGoesOn) {
   const auto folder = runout::test::temp_path("pipeline_app_member_kill");
-  json pipeline = small_pipeline(folder);
-  pipeline["stages"][5] = ensemble_step(
-      {{"members", 3}, {"seed", 5}, {"parameters", {{"simulate.basal_friction_deg", {{"distribution", "uniform"}, {"low", 25.0}, {"high", 35.0}}}}}});
-  const fs::path file = write_pipeline(folder / "p.json", pipeline);
+  const fs::path file = friction_ensemble(folder, 3, 5);
   runout::test::CommandResult run;
   std::atomic<bool> finished{false};
   std::thread job([&] {

@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "runout/core/error.hpp"
@@ -93,6 +94,27 @@ TEST(WriteFile, AFailedWriteNamesTheFileAndTheReasonAndLeavesNothing) {
   EXPECT_FALSE(std::filesystem::exists(path));
   runout::core::write_file(path, std::string(10000, 'x'));
   EXPECT_EQ(std::filesystem::file_size(path), 10000u);
+}
+
+// A whole-file write that fails leaves the earlier file as it was and no partial file.
+TEST(WriteFile, AWholeWriteThatFailsKeepsTheEarlierFile) {
+  const auto folder = runout::test::temp_path("write_file_whole");
+  const std::filesystem::path path = folder / "table.csv";
+  runout::core::write_file_whole(path, "first\n", "test table");
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const auto previous_handler = signal(SIGXFSZ, SIG_IGN);
+  rlimit small = saved;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  EXPECT_THROW(runout::core::write_file_whole(path, std::string(10000, 'x'), "test table"), runout::Error);
+  setrlimit(RLIMIT_FSIZE, &saved);
+  signal(SIGXFSZ, previous_handler);
+  std::ifstream in(path);
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), "first\n");
+  EXPECT_FALSE(std::filesystem::exists(path.string() + ".partial"));
+  runout::core::write_file_whole(path, "second\n", "test table");
+  EXPECT_EQ(std::filesystem::file_size(path), 7u);
 }
 
 }  // namespace

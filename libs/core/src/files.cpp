@@ -55,6 +55,18 @@ void write_file(const std::filesystem::path& path, std::string_view bytes, const
   if (::close(file.release()) != 0) fail(errno);
 }
 
+void write_file_whole(const std::filesystem::path& path, std::string_view bytes, const std::string& what) {
+  const std::filesystem::path partial = path.string() + ".partial";
+  write_file(partial, bytes, what);
+  std::error_code code;
+  std::filesystem::rename(partial, path, code);
+  if (code) {
+    std::error_code ignored;
+    std::filesystem::remove(partial, ignored);
+    throw Error(what + " '" + path.string() + "': cannot write it (" + code.message() + ")");
+  }
+}
+
 std::uint64_t fingerprint(std::string_view text, std::uint64_t hash) {
   for (const unsigned char c : text) {
     hash ^= c;

@@ -559,9 +559,7 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
     // The stage hashed its files as it published them: the manifest is enough here.
     digest = core::OutputFolder::published_digest(stage.folder, &why_not, core::OutputFolder::Verify::manifest);
     if (!digest) throw Error("pipeline: " + label + ": its outputs in '" + stage.folder.string() + "' are not whole: " + why_not);
-    const fs::path partial = key_file.string() + ".partial";
-    core::write_file(partial, key + "\n" + *digest + "\n", "pipeline key");
-    fs::rename(partial, key_file);
+    core::write_file_whole(key_file, key + "\n" + *digest + "\n", "pipeline key");
     run_log.line("pipeline: " + label + ": done in " + std::to_string(seconds) + " s");
     record["status"] = "ran";
     record["seconds"] = seconds;
@@ -636,8 +634,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     }
     rows.push_back(row);
   }
-  core::write_file(sweep.folder / "sweep.csv.partial", csv.str(), "sweep table");
-  fs::rename(sweep.folder / "sweep.csv.partial", sweep.folder / "sweep.csv");
+  core::write_file_whole(sweep.folder / "sweep.csv", csv.str(), "sweep table");
   json plots = json::array();
   const auto finite = [](const post::PlotSeries& s) { return std::any_of(s.y.begin(), s.y.end(), [](double v) { return std::isfinite(v); }); };
   // The published figures, drawn as points only: a paper's values are samples, not a curve.
@@ -903,8 +900,7 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
     }
     csv << "\n";
   }
-  core::write_file(sweep.folder / "members.csv.partial", csv.str(), "ensemble table");
-  fs::rename(sweep.folder / "members.csv.partial", sweep.folder / "members.csv");
+  core::write_file_whole(sweep.folder / "members.csv", csv.str(), "ensemble table");
   json correlations = json::object();
   for (std::size_t k = 0; k < design.parameters.size(); ++k) {
     std::vector<double> x;
@@ -1041,9 +1037,7 @@ void write_report(const Plan& plan, const json& records, const std::vector<json>
     for (const auto& plot : sweep.at("plots")) md << "\n![" << fs::path(plot.get<std::string>()).filename().string() << "](" << relative_to(plot.get<std::string>(), plan.run_folder) << ")\n";
     if (sweep.contains("ensemble")) write_ensemble_section(md, sweep.at("ensemble"), plan.run_folder);
   }
-  const fs::path partial = plan.run_folder / "report.md.partial";
-  core::write_file(partial, md.str(), "pipeline report");
-  fs::rename(partial, plan.run_folder / "report.md");
+  core::write_file_whole(plan.run_folder / "report.md", md.str(), "pipeline report");
 }
 
 }  // namespace
@@ -1226,8 +1220,7 @@ json run_one_member(const Plan& plan, const PipelineRequest& request, const core
   const MemberOutcome outcome = run_member_here(sweep->cases[member], request, registry, log, run_log, spec.at("keys").get<std::map<std::string, std::string>>(),
                                                 spec.at("label").get<std::string>(), spec.at("rank").get<int>());
   const fs::path outcome_file = spec.at("outcome").get<std::string>();
-  core::write_json_file(outcome_file.string() + ".partial", outcome_to_json(outcome));
-  fs::rename(outcome_file.string() + ".partial", outcome_file);
+  core::write_file_whole(outcome_file, outcome_to_json(outcome).dump(2) + "\n", "member outcome");
   return outcome_to_json(outcome);
 }
 

@@ -35,15 +35,6 @@ std::string read_text(const fs::path& path) {
   return in ? std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()) : std::string();
 }
 
-/// Writes `text` to `path` whole or not at all: a reader sees the old file or the new one.
-void write_atomically(const fs::path& path, const std::string& text, const std::string& what) {
-  const fs::path partial = path.string() + ".partial";
-  core::write_file(partial, text, what);
-  std::error_code code;
-  fs::rename(partial, path, code);
-  if (code) throw Error(what + " '" + path.string() + "': cannot write it (" + code.message() + ")");
-}
-
 }  // namespace
 
 const char* status_name(MemberOutcome::Status status) {
@@ -111,7 +102,7 @@ RankCoordination::~RankCoordination() {
 
 void RankCoordination::beat() {
   const json content = {{"beat", ++beats_}, {"rank", rank_}, {"host", host_name()}, {"process", static_cast<long>(getpid())}};
-  write_atomically(folder_ / ("rank-" + std::to_string(rank_) + ".beat"), content.dump() + "\n", "rank heartbeat");
+  core::write_file_whole(folder_ / ("rank-" + std::to_string(rank_) + ".beat"), content.dump() + "\n", "rank heartbeat");
 }
 
 std::string RankCoordination::why_lost(int rank) {
@@ -141,7 +132,7 @@ fs::path RankCoordination::member_file(const std::string& ensemble, std::size_t 
 }
 
 void RankCoordination::mark_step_done(std::size_t step) const {
-  write_atomically(folder_ / ("step-" + std::to_string(step) + ".done"), "done\n", "pipeline step marker");
+  core::write_file_whole(folder_ / ("step-" + std::to_string(step) + ".done"), "done\n", "pipeline step marker");
 }
 
 void RankCoordination::wait_for_step(std::size_t step) {
@@ -185,7 +176,7 @@ std::optional<std::size_t> RankCoordination::claim_member(const std::string& ens
 }
 
 void RankCoordination::record_outcome(const std::string& ensemble, std::size_t member, const MemberOutcome& outcome) const {
-  write_atomically(member_file(ensemble, member, "outcome"), outcome_to_json(outcome).dump() + "\n", "member outcome");
+  core::write_file_whole(member_file(ensemble, member, "outcome"), outcome_to_json(outcome).dump() + "\n", "member outcome");
 }
 
 std::vector<std::optional<MemberOutcome>> RankCoordination::wait_for_members(const std::string& ensemble, const std::vector<bool>& skip,
@@ -222,7 +213,7 @@ std::vector<std::optional<MemberOutcome>> RankCoordination::wait_for_members(con
 }
 
 void RankCoordination::mark_run_done() const {
-  write_atomically(folder_ / "run.done", json{{"lost_ranks", lost_ranks_}}.dump() + "\n", "pipeline end marker");
+  core::write_file_whole(folder_ / "run.done", json{{"lost_ranks", lost_ranks_}}.dump() + "\n", "pipeline end marker");
 }
 
 bool RankCoordination::wait_for_run_end() {

@@ -18,6 +18,11 @@ namespace runout::core {
 /// \throws Error "WHAT 'PATH': cannot write it (REASON)".
 void write_file(const std::filesystem::path& path, std::string_view bytes, const std::string& what = "output");
 
+/// Replaces `path` with `bytes` whole or not at all: written to `path`.partial, then renamed,
+/// so a reader (another rank, a resumed run) sees the old file or the new one, never a part.
+/// \throws Error as write_file does, or if the rename fails (the partial file is removed).
+void write_file_whole(const std::filesystem::path& path, std::string_view bytes, const std::string& what = "output");
+
 /// "file not found" for `path`, naming the base a relative path was taken from (every path in a
 /// configuration file, a pipeline or on the command line is relative to the working folder).
 std::string not_found(const std::filesystem::path& path);
