@@ -71,25 +71,42 @@ TEST(JsonFile, CommandLineTextIsBoundedAndQuotedShort) {
 
 namespace {
 
+/// A file-size limit of `bytes` for this process while in scope (SIGXFSZ ignored, so that a
+/// write past it fails with EFBIG, as one on a full disk fails with ENOSPC).
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) : previous_handler_(signal(SIGXFSZ, SIG_IGN)) {
+    EXPECT_EQ(getrlimit(RLIMIT_FSIZE, &saved_), 0);
+    rlimit small = saved_;
+    small.rlim_cur = bytes;
+    EXPECT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  }
+  ~FileSizeLimit() {
+    setrlimit(RLIMIT_FSIZE, &saved_);
+    signal(SIGXFSZ, previous_handler_);
+  }
+  FileSizeLimit(const FileSizeLimit&) = delete;
+  FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+
+ private:
+  sighandler_t previous_handler_;
+  rlimit saved_{};
+};
+
 // A write that meets a full disk -- here a file-size limit of 4 kB, which fails the write
 // with EFBIG as ENOSPC would -- is an error naming the file and the reason, and leaves nothing.
 TEST(WriteFile, AFailedWriteNamesTheFileAndTheReasonAndLeavesNothing) {
   const auto folder = runout::test::temp_path("write_file_limit");
   const std::filesystem::path path = folder / "big.bin";
-  rlimit saved{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
-  const auto previous_handler = signal(SIGXFSZ, SIG_IGN);
-  rlimit small = saved;
-  small.rlim_cur = 4096;
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
   std::string message;
-  try {
-    runout::core::write_file(path, std::string(10000, 'x'), "test table");
-  } catch (const runout::Error& error) {
-    message = error.what();
+  {
+    const FileSizeLimit limit(4096);
+    try {
+      runout::core::write_file(path, std::string(10000, 'x'), "test table");
+    } catch (const runout::Error& error) {
+      message = error.what();
+    }
   }
-  setrlimit(RLIMIT_FSIZE, &saved);
-  signal(SIGXFSZ, previous_handler);
   EXPECT_EQ(message, "test table '" + path.string() + "': cannot write it (File too large)");
   EXPECT_FALSE(std::filesystem::exists(path));
   runout::core::write_file(path, std::string(10000, 'x'));
@@ -101,15 +118,10 @@ TEST(WriteFile, AWholeWriteThatFailsKeepsTheEarlierFile) {
   const auto folder = runout::test::temp_path("write_file_whole");
   const std::filesystem::path path = folder / "table.csv";
   runout::core::write_file_whole(path, "first\n", "test table");
-  rlimit saved{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
-  const auto previous_handler = signal(SIGXFSZ, SIG_IGN);
-  rlimit small = saved;
-  small.rlim_cur = 4096;
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
-  EXPECT_THROW(runout::core::write_file_whole(path, std::string(10000, 'x'), "test table"), runout::Error);
-  setrlimit(RLIMIT_FSIZE, &saved);
-  signal(SIGXFSZ, previous_handler);
+  {
+    const FileSizeLimit limit(4096);
+    EXPECT_THROW(runout::core::write_file_whole(path, std::string(10000, 'x'), "test table"), runout::Error);
+  }
   std::ifstream in(path);
   EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), "first\n");
   EXPECT_FALSE(std::filesystem::exists(path.string() + ".partial"));
