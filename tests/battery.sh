@@ -110,5 +110,112 @@ if [[ $got -ne 1 ]] || ! grep -q "cannot write it (File too large)" stderr.txt |
   sed 's/^/    /' stderr.txt | head -5
 fi
 
+# Never lose a user's file (docs/architecture.md, "Ownership"). Each case checks the exit code,
+# the one line and the bytes of every user file before and after.
+# check NAME CONDITION-COMMAND...: counts a case that fails when the command fails.
+check() {
+  local name=$1
+  shift
+  cases=$((cases + 1))
+  if ! "$@"; then
+    failures=$((failures + 1))
+    echo "FAIL: $name"
+    sed 's/^/    /' stderr.txt | head -5
+  fi
+}
+# fingerprint FILES...: their content digests, to compare before and after.
+fingerprint() { md5sum "$@" 2> /dev/null; }
+one_line_with() { [[ $(wc -l < stderr.txt) -eq 1 ]] && grep -qF -- "$1" stderr.txt; }
+
+# A stage publishing into the folder of another keeps that stage's files, its own inputs first.
+rm -rf shared && "$runout" site --cell-size-m 50 -o shared > /dev/null 2>&1
+before=$(fingerprint shared/bedrock.tif shared/fill_thickness.tif)
+"$runout" terrain --dem shared/bedrock.tif --tolerance-m 2 -o shared > stdout.txt 2> stderr.txt
+check "terrain into the site's folder keeps the site's rasters" test $? -eq 0 -a "$(fingerprint shared/bedrock.tif shared/fill_thickness.tif)" = "$before"
+before=$(fingerprint shared/terrain.h5)
+(cd shared && "$runout" fill --terrain terrain.h5 --thickness fill_thickness.tif --dx-m 50 --materials "$table" -o .) > stdout.txt 2> stderr.txt
+check "fill into the terrain's folder keeps terrain.h5" test $? -eq 0 -a "$(fingerprint shared/terrain.h5)" = "$before" -a -f shared/particles.h5
+rm -rf sim1 && "$runout" --threads 1 simulate -c simulate.json -o sim1 > /dev/null 2>&1
+before=$(fingerprint sim1/final_particles.h5 sim1/energy.csv sim1/simulate.json sim1/snapshots.pvd)
+"$runout" post --simulate sim1 --particles fill/particles.h5 --terrain terrain/terrain.h5 -o sim1 > stdout.txt 2> stderr.txt
+check "post into the run's folder keeps the run" test $? -eq 0 -a -f sim1/post.json -a \
+  "$(fingerprint sim1/final_particles.h5 sim1/energy.csv sim1/simulate.json sim1/snapshots.pvd)" = "$before"
+# A folder with a user's files is refused (one line naming a file), and shared only when told.
+rm -rf mine && mkdir mine && echo "my notes" > mine/readme.txt && cp site/bedrock.tif mine/my_dem.tif
+before=$(fingerprint mine/readme.txt mine/my_dem.tif)
+"$runout" terrain --dem mine/my_dem.tif --tolerance-m 2 -o mine > stdout.txt 2> stderr.txt
+check "a folder with a user's files is refused" test $? -eq 2
+check "... in one line naming one" one_line_with "output 'mine': holds 'my_dem.tif' and 1 other files, which runout did not write"
+"$runout" --share-folder terrain --dem mine/my_dem.tif --tolerance-m 2 -o mine > stdout.txt 2> stderr.txt
+check "--share-folder writes beside a user's files" test $? -eq 0 -a -f mine/terrain.h5 -a "$(fingerprint mine/readme.txt mine/my_dem.tif)" = "$before"
+# A pipeline keeps a user's files in a stage folder, with --force too, and its own file.
+cat > small.json <<JSON
+{"name": "small", "output": "small_run", "stages": [
+  {"name": "site", "stage": "site", "options": {"cell_size_m": 50}},
+  {"name": "terrain", "stage": "terrain", "options": {"dem": "{site}/bedrock.tif", "tolerance_m": 2}}]}
+JSON
+rm -rf mydata && mkdir -p mydata/terrain && echo "field notes" > mydata/terrain/field_notes.txt
+before=$(fingerprint mydata/terrain/field_notes.txt)
+"$runout" pipeline run small.json -o mydata --force > stdout.txt 2> stderr.txt
+check "a pipeline refuses a stage folder with a user's file" test $? -eq 2 -a "$(fingerprint mydata/terrain/field_notes.txt)" = "$before"
+check "... in one line naming it" one_line_with "holds 'field_notes.txt'"
+rm -rf mine_run && mkdir mine_run && printf '{"name": "mine", "output": "mine_run", "stages": [{"name": "site", "stage": "site", "options": {"cell_size_m": 50}}]}\n' > mine_run/pipeline.json
+before=$(fingerprint mine_run/pipeline.json)
+"$runout" pipeline run mine_run/pipeline.json > stdout.txt 2> stderr.txt
+check "a pipeline file in its own run folder is never replaced" test $? -eq 2 -a "$(fingerprint mine_run/pipeline.json)" = "$before"
+check "... in one line" one_line_with "is the pipeline.json this run writes into its run folder"
+"$runout" pipeline run small.json > stdout.txt 2> stderr.txt && "$runout" pipeline run small.json --set terrain.tolerance_m=3 > stdout.txt 2> stderr.txt
+check "a pipeline reruns a changed stage into its own folder" test $? -eq 0 -a -f small_run/terrain/terrain.h5 -a -f small_run/report.md
+# Labels that leave their folder or share one.
+for label in '..' '.' '' '../up' 'sweep.csv'; do
+  printf '{"name": "x", "output": "run", "stages": [{"name": "site", "stage": "site", "options": {"cell_size_m": 50}},
+    {"name": "sweep", "stage": "sweep", "options": {"stages": ["site"], "cases": [{"label": "%s", "set": {"site.cell_size_m": 40}}]}}]}\n' "$label" > label.json
+  expect 2 "label" run -- "$runout" pipeline validate label.json
+done
+# One run at a time per folder: a live holder refuses, a dead one's lock is taken over.
+rm -rf locked && mkdir locked
+sleep 60 &
+holder=$!
+printf 'pid %s\nhost %s\nsince now\nholder a test\n' "$holder" "$(hostname)" > locked/.runout-lock
+"$runout" terrain --dem site/bedrock.tif --tolerance-m 2 -o locked > stdout.txt 2> stderr.txt
+check "a folder in use is refused" test $? -eq 2
+check "... naming its holder" one_line_with "output 'locked': in use by process $holder"
+kill "$holder" && wait "$holder" 2> /dev/null
+"$runout" terrain --dem site/bedrock.tif --tolerance-m 2 -o locked > stdout.txt 2> stderr.txt
+check "a stale lock is taken over" test $? -eq 0 -a ! -e locked/.runout-lock
+check "... with a line saying so" grep -qF "took over the stale lock of process $holder" stderr.txt
+# Bombs: a raster header of 1e6 x 1e6 cells, a FIFO as an input or a configuration.
+printf 'ncols 1000000\nnrows 1000000\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n1 2 3\n' > huge.asc
+expect 2 "1000000 x 1000000 cells would need about" out -- "$runout" terrain --dem huge.asc --assign-crs EPSG:32649 -o out
+rm -f fifo.tif fifo.json && mkfifo fifo.tif fifo.json
+expect 2 "input 'fifo.tif': is not a regular file" out -- timeout -k 5 20 "$runout" terrain --dem fifo.tif -o out
+expect 2 "'fifo.json': is not a regular file" out -- timeout -k 5 20 "$runout" terrain -c fifo.json -o out
+expect 2 "'fifo.json': is not a regular file" run -- timeout -k 5 20 "$runout" pipeline run fifo.json
+# --threads within sane bounds, printed readably.
+expect 2 "from 0 (all cores) to" out -- "$runout" --threads 2000 terrain --dem site/bedrock.tif -o out
+expect 2 "got '-3'" out -- "$runout" --threads -3 terrain --dem site/bedrock.tif -o out
+# SIGINT ends a simulation with one line saying what was kept; a changed input then starts over.
+rm -rf interrupted fill_copy && cp -r fill fill_copy
+sed 's|fill/particles.h5|fill_copy/particles.h5|; s|"end_time_s": 1.0|"end_time_s": 600.0|' simulate.json > simulate_long.json
+"$runout" --threads 1 simulate -c simulate_long.json -o interrupted > stdout.txt 2> stderr.txt &
+run=$!
+for _ in $(seq 100); do grep -q "simulate:" stderr.txt 2> /dev/null && break; sleep 0.1; done
+kill -INT "$run"
+wait "$run"
+got=$?
+check "SIGINT ends a run with exit 130" test "$got" -eq 130 -a -f interrupted/.simulate-work/checkpoint.h5 -a ! -e interrupted/.runout-lock
+check "... and one line saying how to resume" sh -c "tail -n 1 stderr.txt | grep -qF 'interrupted by SIGINT; the last checkpoint'"
+# The particles file at the same path, made again at another spacing.
+"$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 60 --materials "$table" -o fill_other > /dev/null 2>&1
+cp fill_other/particles.h5 fill_copy/particles.h5
+"$runout" --threads 1 simulate -c simulate_long.json -o interrupted > stdout.txt 2> stderr.txt &
+run=$!
+for _ in $(seq 100); do grep -q "starting over\|resuming\|error" stderr.txt 2> /dev/null && break; sleep 0.1; done
+kill -TERM "$run"
+wait "$run"
+got=$?
+check "a changed particles.h5 starts the run over" grep -qF "was made from other input files (particles changed since): starting over" stderr.txt
+check "SIGTERM ends a run with exit 143" test "$got" -eq 143
+
 echo "battery: $cases cases, $failures failed"
 [[ $failures -eq 0 ]]

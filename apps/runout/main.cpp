@@ -5,6 +5,7 @@
 #include <sys/prctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <filesystem>
 #include <CLI/CLI.hpp>
@@ -15,9 +16,11 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "runout/core/error.hpp"
+#include "runout/core/interrupt.hpp"
 #include "runout/core/json_file.hpp"
 #include "runout/core/log.hpp"
 #include "runout/core/stage.hpp"
@@ -47,6 +50,24 @@ std::string defaults_text(const runout::core::OptionSpec& spec) {
   if (!spec.default_value.is_null()) text += " [default: " + spec.default_value.dump() + "]";
   if (spec.required) text += " (required)";
   return text;
+}
+
+/// The most threads --threads takes: four per core of this machine. More only slow a run down
+/// (2000 on 2 cores ran 100 times slower) and are surely a typing slip.
+int max_threads() { return 4 * static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+
+/// CLI11's check of --threads, with its bounds in plain numbers.
+std::string thread_count_check(const std::string& text) {
+  std::size_t used = 0;
+  long value = -1;
+  try {
+    value = std::stol(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || value < 0 || value > max_threads())
+    return "must be a whole number from 0 (all cores) to " + std::to_string(max_threads()) + " (4 per core here), got '" + text + "'";
+  return "";
 }
 
 /// Everything one subcommand collects from the command line.
@@ -121,6 +142,9 @@ nlohmann::json build_config(const StageCommand& command, std::string& source) {
 int guarded(const std::string& prefix, const std::function<int()>& work) {
   try {
     return work();
+  } catch (const runout::Interrupted& e) {
+    std::cerr << "runout " << e.what() << '\n';  // "runout simulate: interrupted by SIGINT; the last checkpoint ..."
+    return 128 + e.signal_number();  // as a shell reports a program ended by that signal
   } catch (const runout::ConfigError& e) {
     std::cerr << prefix << "error: " << e.what() << '\n';
     return kExitUsage;
@@ -175,8 +199,9 @@ bool ready_for_members(runout::pipeline::PipelineRequest& request, const std::st
   std::error_code code;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", code);
   if (!running || code) return true;
-  request.member_command = {self.string(), "--threads", std::to_string(request.threads), "--log-level", log_level, "pipeline", "run",
-                            request.file.string()};
+  request.member_command = {self.string(), "--threads", std::to_string(request.threads), "--log-level", log_level};
+  if (request.share_folder) request.member_command.push_back("--share-folder");
+  request.member_command.insert(request.member_command.end(), {"pipeline", "run", request.file.string()});
   for (const auto& assignment : request.overrides) request.member_command.insert(request.member_command.end(), {"--set", assignment});
   if (!request.output.empty()) request.member_command.insert(request.member_command.end(), {"--output", request.output.string()});
   if (request.force) request.member_command.push_back("--force");
@@ -207,6 +232,8 @@ int main(int argc, char** argv) {
   // Under mpirun, every rank runs this program; MPI is initialised before the command line is
   // read (MPI_Init may take its own arguments out of it) and finalised when main returns.
   const std::unique_ptr<runout::app::MpiProcesses> mpi = runout::app::MpiProcesses::start_if_launched(argc, argv);
+  // SIGINT / SIGTERM end a run at its next step with a line saying what was kept.
+  runout::core::install_interrupt_handlers();
   runout::core::StageRegistry registry;
   runout::pipeline::register_all_stages(registry);
   runout::io::initialise_gdal();
@@ -218,7 +245,12 @@ int main(int argc, char** argv) {
   int threads = 0;
   app.add_flag("--info", print_info, "Print compiled-in features and registered stages as JSON");
   app.add_option("-v,--log-level", log_level, "debug, info, warning, error or quiet")->capture_default_str();
-  app.add_option("--threads", threads, "Threads a stage may use; 0 = all cores (or OMP_NUM_THREADS)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  bool share_folder = false;
+  app.add_option("--threads", threads, "Threads a stage may use; 0 = all cores (or OMP_NUM_THREADS)")
+      ->check(CLI::Validator(thread_count_check, "0.." + std::to_string(max_threads())))
+      ->capture_default_str();
+  app.add_flag("--share-folder", share_folder,
+               "Write into output folders that hold files runout did not write (they are never removed or replaced)");
 
   std::vector<StageCommand> commands(registry.stages().size());
   std::size_t index = 0;
@@ -276,6 +308,7 @@ int main(int argc, char** argv) {
   if (pipeline_app->parsed()) {
     pipeline_request.output = pipeline_output;
     pipeline_request.threads = threads;
+    pipeline_request.share_folder = share_folder;
     pipeline_request.processes = mpi.get();
     if (!ready_for_members(pipeline_request, log_level, pipeline_run->parsed())) return kExitFailure;
     const int code = run_pipeline_command(pipeline_request, registry, log_level, pipeline_validate->parsed());
@@ -301,7 +334,7 @@ int main(int argc, char** argv) {
     runout::core::Log log(runout::core::parse_log_level(log_level));
     std::string source;
     const nlohmann::json config = build_config(*chosen, source);
-    runout::core::RunContext context{log, threads, source};
+    runout::core::RunContext context{log, threads, source, share_folder};
     log.debug(runout::version_line());
     if (chosen->dry_run) {
       chosen->stage->plan(config, source);

@@ -1,5 +1,7 @@
 add_library(runout_core
   src/files.cpp
+  src/folder_lock.cpp
+  src/interrupt.cpp
   src/json_file.cpp
   src/log.cpp
   src/options.cpp

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -65,6 +66,37 @@ void write_file_whole(const std::filesystem::path& path, std::string_view bytes,
     std::filesystem::remove(partial, ignored);
     throw Error(what + " '" + path.string() + "': cannot write it (" + code.message() + ")");
   }
+}
+
+std::string folder_name_for_label(const std::string& label, const std::string& where, const std::vector<std::string>& reserved) {
+  std::string shown;  // the label on one line: control characters as \xNN
+  for (const char c : label) {
+    const auto byte = static_cast<unsigned char>(c);
+    char escaped[8];
+    std::snprintf(escaped, sizeof escaped, "\\x%02x", byte);
+    shown += byte < 0x20 || byte == 0x7f ? std::string(escaped) : std::string(1, c);
+  }
+  const auto refuse = [&](const std::string& why) { throw ConfigError(where + ": the label '" + shown + "' " + why); };
+  if (label.empty()) throw ConfigError(where + ": the label is empty (it names the case's folder)");
+  if (label == "." || label == "..") refuse("names a folder that is not the case's own");
+  if (label.front() == '.') refuse("starts with a dot (names starting with one are runout's bookkeeping)");
+  for (const char c : label) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x20 || byte == 0x7f) refuse("holds a control character");
+  }
+  std::string name = label;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '-' && c != '_' && c != '=') c = '_';
+  for (const auto& taken : reserved)
+    if (name == taken) refuse("is the name of a file written beside the cases' folders");
+  return name;
+}
+
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (const char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
 }
 
 std::uint64_t fingerprint(std::string_view text, std::uint64_t hash) {

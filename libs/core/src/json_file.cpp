@@ -22,6 +22,9 @@ struct TooDeep {};
 nlohmann::json read_json_file(const std::filesystem::path& path) {
   std::error_code code;
   if (std::filesystem::is_directory(path, code)) throw InputDataError("'" + path.string() + "': is a folder, not a JSON file");
+  // A FIFO or a device would block the read for ever, or never end.
+  if (std::filesystem::exists(path, code) && !std::filesystem::is_regular_file(path, code))
+    throw InputDataError("'" + path.string() + "': is not a regular file (a FIFO, a device or a socket)");
   std::ifstream stream(path);
   if (!stream) throw InputDataError("'" + path.string() + "': cannot open (missing or unreadable)");
   const auto bound_depth = [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {

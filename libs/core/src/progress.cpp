@@ -1,5 +1,7 @@
 #include "runout/core/progress.hpp"
 
+#include "runout/core/interrupt.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -65,6 +67,8 @@ std::string ProgressReporter::line(double done, std::string_view detail) const {
 }
 
 void ProgressReporter::update(double done, std::string_view detail) {
+  // Long work reports progress from its main loop: the place where a stop asked for is heard.
+  throw_if_interrupted(label_);
   const auto now = std::chrono::steady_clock::now();
   if (std::chrono::duration<double>(now - last_print_).count() < interval_s_) return;
   last_print_ = now;

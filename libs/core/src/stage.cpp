@@ -1,6 +1,7 @@
 #include "runout/core/stage.hpp"
 
 #include <stdexcept>
+#include <system_error>
 
 #include "runout/core/error.hpp"
 #include "runout/core/json_file.hpp"
@@ -33,10 +34,26 @@ void finish_stage(OutputFolder& folder, nlohmann::json& summary, Log& log, const
 
 }  // namespace
 
+std::vector<std::filesystem::path> input_paths(const OptionSet& options, const nlohmann::json& config) {
+  std::vector<std::filesystem::path> inputs;
+  for (const auto& spec : options.specs())
+    if (spec.type == OptionType::path && spec.name != "output" && config.contains(spec.name) && config.at(spec.name).is_string())
+      inputs.emplace_back(config.at(spec.name).get<std::string>());
+  return inputs;
+}
+
 nlohmann::json Stage::run(const nlohmann::json& config, RunContext& context) const {
   const auto start = std::chrono::steady_clock::now();
   const std::unique_ptr<StagePlan> plan = this->plan(config, context.config_source);
-  OutputFolder folder(plan->output_folder());
+  OutputRules rules{name(), input_paths(options(), config), context.share_folder, &context.log};
+  // Inputs are files or folders: a FIFO given as a DEM blocked the stage for ever.
+  for (const auto& input : rules.inputs) {
+    std::error_code code;
+    const auto status = std::filesystem::status(input, code);
+    if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status) && !std::filesystem::is_directory(status))
+      throw InputDataError(name() + ": input '" + input.string() + "': is not a regular file (a FIFO, a device or a socket)");
+  }
+  OutputFolder folder(plan->output_folder(), rules);
   nlohmann::json summary = summary_header(name(), context);
   summary.update(plan->execute(context, folder));
   finish_stage(folder, summary, context.log, name(), start);

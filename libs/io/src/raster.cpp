@@ -8,9 +8,12 @@
 #include <gdalwarper.h>
 #include <ogr_spatialref.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cstdio>
 #include <memory>
 
 #include "runout/core/error.hpp"
@@ -172,6 +175,25 @@ DatasetPtr translate_in_memory(GDALDataset* source, std::vector<std::string> arg
 
 /// A warning naming where the raster's corners lie outside its CRS's area of use; empty when
 /// they lie inside.
+/// Refuses a raster whose cells cannot fit in this machine's memory, before any is read: a
+/// header of 1e6 x 1e6 cells (a few bytes of ASCII grid, or a 460 kB sparse GeoTIFF) had ended
+/// in std::bad_alloc, and a 20000^2 one grew to 7.9 GB first. A cell costs about 16 bytes by
+/// the time a stage holds it (the float read, the doubles of a height field or a TIN's grid).
+void check_raster_size(GDALDataset& dataset, const std::string& where) {
+  constexpr double kBytesPerCell = 16.0;
+  const double columns = dataset.GetRasterXSize(), rows = dataset.GetRasterYSize(), need = columns * rows * kBytesPerCell;
+  const double pages = static_cast<double>(sysconf(_SC_PHYS_PAGES)), page = static_cast<double>(sysconf(_SC_PAGE_SIZE));
+  const double memory = pages > 0 && page > 0 ? pages * page : 0.0;
+  if (memory > 0.0 && need > 0.8 * memory) {
+    char message[320];
+    std::snprintf(message, sizeof message,
+                  ": %.0f x %.0f cells would need about %.3g GB, more than 80%% of this machine's %.3g GB of memory; crop or coarsen it "
+                  "first (gdal_translate -srcwin or -tr)",
+                  columns, rows, need / 1e9, memory / 1e9);
+    throw InputDataError(where + message);
+  }
+}
+
 std::string corners_outside_area_of_use(GDALDataset& dataset, const double transform[6], const std::string& wkt, const std::string& where) {
   const double columns = dataset.GetRasterXSize(), rows = dataset.GetRasterYSize();
   const auto corner = [&](double column, double row) {
@@ -239,6 +261,7 @@ Raster read_elevation_raster(const fs::path& path, const std::string& role, cons
     throw InputDataError(where + ": is a folder, not a raster file");
   DatasetPtr dataset(GDALDataset::Open(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
   if (!dataset) throw InputDataError(where + ": not a raster GDAL can read" + last_gdal_message());
+  check_raster_size(*dataset, where);
   if (dataset->GetRasterCount() < options.band || options.band < 1)
     throw InputDataError(where + ": has " + std::to_string(dataset->GetRasterCount()) + " band(s), band " +
                          std::to_string(options.band) + " requested");

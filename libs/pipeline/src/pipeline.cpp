@@ -30,6 +30,7 @@
 
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
+#include "runout/core/interrupt.hpp"
 #include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
 #include "runout/core/version.hpp"
@@ -66,6 +67,26 @@ const char* const ensemble_type = "ensemble";
 
 /// A pipeline step that runs a chain of earlier stages once per case.
 bool is_sweep_like(const std::string& type) { return type == sweep_type || type == ensemble_type; }
+
+/// The owner of the pipeline's own files (report, log, keys, sweep tables) in its manifests.
+const std::string kOwner = "pipeline";
+
+/// `path`, made a file of the pipeline's (core::claim_file) before it is written: a user's file
+/// of that name is never replaced.
+fs::path owned(const fs::path& path) {
+  std::error_code code;
+  fs::create_directories(path.parent_path(), code);
+  core::claim_file(path.parent_path(), kOwner, path.filename().string());
+  return path;
+}
+
+/// The names the pipeline writes beside the cases' folders of a sweep or an ensemble.
+const std::vector<std::string>& sweep_file_names() {
+  static const std::vector<std::string> names{"sweep.csv", "sweep.json", "members.csv", "ensemble.json", "sweep_L_M.png",
+                                              "sweep_peak_kinetic_energy.png", "sweep_speed_error.png", "pipeline.json",
+                                              "pipeline.log", "report.md"};
+  return names;
+}
 
 /// Checks that `object` has only `allowed` keys, `required` among them, of the JSON types given.
 void check_keys(const json& object, const std::string& where, const std::map<std::string, json::value_t>& allowed,
@@ -320,11 +341,9 @@ PlannedSweep plan_sweep(const core::StageRegistry& registry, const std::string& 
     bool unchanged = true;
     for (const auto& stage_name : chain) unchanged = unchanged && case_options.at(stage_name) == raw_options.at(stage_name);
     sweep.same_as_pipeline.push_back(unchanged);
-    // Labels become folder names: keep them to safe characters. Two cases of one folder
-    // would overwrite each other's results.
-    std::string folder_name = sweep.labels[c];
-    for (char& ch : folder_name)
-      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '-' && ch != '_' && ch != '=') ch = '_';
+    // Labels become folder names, only through the one function that keeps them inside the
+    // sweep's folder. Two cases of one folder would overwrite each other's results.
+    const std::string folder_name = core::folder_name_for_label(sweep.labels[c], case_where, sweep_file_names());
     for (std::size_t before = 0; before < c; ++before) {
       if (sweep.labels[before] == sweep.labels[c])
         throw ConfigError(case_where + ": the label '" + sweep.labels[c] + "' is the same as case " + std::to_string(before) + "'s");
@@ -500,7 +519,7 @@ std::string stage_key(const PlannedStage& stage, const std::map<std::string, std
 
 class RunLog {
  public:
-  RunLog(const fs::path& path, core::Log& log) : path_(path), file_(path, std::ios::app), log_(log) {}
+  RunLog(const fs::path& path, core::Log& log) : path_(owned(path)), file_(path, std::ios::app), log_(log) {}
   const fs::path& path() const { return path_; }
   void line(const std::string& message) {
     log_.info(message);
@@ -519,8 +538,9 @@ class RunLog {
 /// Runs one planned stage unless its last successful run had the same key and its folder still
 /// holds what that run wrote; returns its record. `keys` gains the stage's key joined with the
 /// digest of its outputs, so a stage reading them reruns whenever they change.
-json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, core::Log& log, int threads, bool force, RunLog& run_log,
-               std::map<std::string, std::string>& keys, const std::string& label) {
+json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, core::Log& log, int threads, bool force, bool share_folder,
+               RunLog& run_log, std::map<std::string, std::string>& keys, const std::string& label) {
+  core::throw_if_interrupted("pipeline: " + label, "; rerun the pipeline to go on from here");
   const std::string key = stage_key(stage, keys);
   const fs::path key_file = stage.folder / ".pipeline-key";
   const fs::path summary_file = stage.folder / (stage.type + ".json");
@@ -535,7 +555,7 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
   std::string why_not;
   std::optional<std::string> digest;
   if (previous == key && !force) {
-    digest = core::OutputFolder::published_digest(stage.folder, &why_not);
+    digest = core::OutputFolder::published_digest(stage.folder, stage.type, &why_not);
     if (digest && *digest != previous_digest) {
       why_not = "its outputs were rewritten outside this pipeline";
       digest.reset();
@@ -547,19 +567,19 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
     record["status"] = "reused";
     record["seconds"] = 0.0;
   } else {
-    // A folder left by other options, or by a run outside the pipeline, is stale: remove it.
-    // A folder without a summary under the same key is a killed run: keep it, to resume.
-    if (fs::exists(stage.folder) && (force || (!previous.empty() && previous != key) || fs::exists(summary_file)))
-      fs::remove_all(stage.folder);
+    // A folder left by other options, or by a run outside the pipeline, is stale: the stage
+    // starts over (its publication replaces what it wrote there before, and nothing else). A
+    // folder without a summary under the same key is a killed run: it resumes.
+    const bool start_over = force || (!previous.empty() && previous != key) || fs::exists(summary_file);
     run_log.line("pipeline: " + label + ": running " + stage.type);
     const auto start = Clock::now();
-    core::RunContext context{log, threads, "pipeline stage " + label};
+    core::RunContext context{log, threads, "pipeline stage " + label, share_folder, start_over};
     registry.get(stage.type).run(stage.options, context);
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     // The stage hashed its files as it published them: the manifest is enough here.
-    digest = core::OutputFolder::published_digest(stage.folder, &why_not, core::OutputFolder::Verify::manifest);
+    digest = core::OutputFolder::published_digest(stage.folder, stage.type, &why_not, core::OutputFolder::Verify::manifest);
     if (!digest) throw Error("pipeline: " + label + ": its outputs in '" + stage.folder.string() + "' are not whole: " + why_not);
-    core::write_file_whole(key_file, key + "\n" + *digest + "\n", "pipeline key");
+    core::write_owned_file(key_file, kOwner, key + "\n" + *digest + "\n", "pipeline key");
     run_log.line("pipeline: " + label + ": done in " + std::to_string(seconds) + " s");
     record["status"] = "ran";
     record["seconds"] = seconds;
@@ -615,7 +635,8 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
       if (record.at("stage") == "post") figures = record.value("figures", json::object());
     }
     json row = {{"case", sweep.labels[c]}, {"value", sweep.values[c]}, {"wall_seconds", seconds}};
-    csv << sweep.labels[c] << "," << (sweep.values[c].is_null() ? "" : sweep.values[c].dump()) << "," << seconds;
+    csv << core::csv_field(sweep.labels[c]) << "," << (sweep.values[c].is_null() ? "" : core::csv_field(sweep.values[c].dump())) << ","
+        << seconds;
     for (const auto& column : sweep_columns()) {
       const double v = number_or_nan(figures, column[1]);
       row[column[0]] = std::isfinite(v) ? json(v) : json(nullptr);
@@ -634,7 +655,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     }
     rows.push_back(row);
   }
-  core::write_file_whole(sweep.folder / "sweep.csv", csv.str(), "sweep table");
+  core::write_owned_file(sweep.folder / "sweep.csv", kOwner, csv.str(), "sweep table");
   json plots = json::array();
   const auto finite = [](const post::PlotSeries& s) { return std::any_of(s.y.begin(), s.y.end(), [](double v) { return std::isfinite(v); }); };
   // The published figures, drawn as points only: a paper's values are samples, not a curve.
@@ -653,7 +674,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     post::LinePlot plot{"L_M against " + sweep.parameter_label, sweep.parameter_label, "L_M [m]", {lm, lm_deposit}, {}, true};
     if (auto s = published_series("L_M_m", "L_M")) plot.series.push_back(*s);
     if (auto s = published_series("L_M_deposit_m", "L_M of the deposit")) plot.series.push_back(*s);
-    post::write_line_plot_png(sweep.folder / "sweep_L_M.png", plot);
+    post::write_line_plot_png(owned(sweep.folder / "sweep_L_M.png"), plot);
     plots.push_back((sweep.folder / "sweep_L_M.png").string());
   }
   if (!energy.x.empty() && finite(energy)) {
@@ -663,7 +684,7 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     plot.log_y = std::all_of(energy.y.begin(), energy.y.end(), [](double v) { return !std::isfinite(v) || v > 0.0; });
     if (auto s = published_series("peak_kinetic_energy_J", "peak E_k")) plot.series.push_back(*s);
     if (!plot.log_y) plot.y_from_zero = true;
-    post::write_line_plot_png(sweep.folder / "sweep_peak_kinetic_energy.png", plot);
+    post::write_line_plot_png(owned(sweep.folder / "sweep_peak_kinetic_energy.png"), plot);
     plots.push_back((sweep.folder / "sweep_peak_kinetic_energy.png").string());
   }
   if (sweep.reference) {
@@ -710,12 +731,12 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     post::LinePlot plot{"Speed against error (reference: " + sweep.labels[r] + ")", "wall time of the case [s]", "error [%]",
                         {lm_error, hm_error, iou_error}, {}, true};
     for (std::size_t c = 0; c < rows.size(); ++c) plot.notes.push_back({lm_error.x[c], lm_error.y[c], sweep.labels[c]});
-    post::write_line_plot_png(sweep.folder / "sweep_speed_error.png", plot);
+    post::write_line_plot_png(owned(sweep.folder / "sweep_speed_error.png"), plot);
     plots.push_back((sweep.folder / "sweep_speed_error.png").string());
   }
   const json summary = {{"stage", "sweep"}, {"name", sweep.name}, {"parameter", sweep.parameter}, {"label", sweep.parameter_label}, {"rows", rows}, {"plots", plots},
                         {"reference", sweep.reference ? json(sweep.labels[*sweep.reference]) : json(nullptr)}};
-  core::write_json_file(sweep.folder / "sweep.json", summary);
+  core::write_json_file(owned(sweep.folder / "sweep.json"), summary);
   return summary;
 }
 
@@ -766,7 +787,7 @@ void write_ensemble_maps(const PlannedSweep& sweep, const io::GridGeometry& grid
     map.clear_note = drawn.clear_note;
     map.outline_label = drawn.outline_label;
     map.simulated_outline = post::threshold_rings(grid, crs_wkt, map.thickness, map.threshold_m);
-    post::write_deposit_map_png(sweep.folder / drawn.file, map);
+    post::write_deposit_map_png(owned(sweep.folder / drawn.file), map);
   }
 }
 
@@ -815,7 +836,7 @@ json write_probability_maps(const PlannedSweep& sweep, const std::vector<std::ve
   const auto write = [&](const char* file, const std::vector<std::vector<float>>& bands, const std::vector<std::string>& names) {
     std::vector<const std::vector<float>*> pointers;
     for (const auto& band : bands) pointers.push_back(&band);
-    io::write_geotiff(sweep.folder / file, grid, first.crs_wkt, pointers, names);
+    io::write_geotiff(owned(sweep.folder / file), grid, first.crs_wkt, pointers, names);
     files.push_back((sweep.folder / file).string());
   };
   // Each band is drawn too: the exceedances as probabilities (clear where no member passed the
@@ -885,14 +906,14 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
   std::ostringstream csv;
   csv.precision(10);
   csv << "member,status";
-  for (const auto& p : design.parameters) csv << "," << p.label;
+  for (const auto& p : design.parameters) csv << "," << core::csv_field(p.label);
   csv << ",wall_seconds";
   for (const auto& column : sweep_columns()) csv << "," << column[0] << "_" << column[2];
   csv << "\n";
   for (std::size_t m = 0; m < rows.size(); ++m) {
     const auto failure = member_failure(records[m]);
     csv << sweep.labels[m] << "," << (failure ? failure->at("status").get<std::string>() : "ran");
-    for (const json& value : sweep.member_values[m]) csv << "," << (value.is_string() ? value.get<std::string>() : value.dump());
+    for (const json& value : sweep.member_values[m]) csv << "," << core::csv_field(value.is_string() ? value.get<std::string>() : value.dump());
     csv << "," << rows[m].at("wall_seconds").get<double>();
     for (const auto& column : sweep_columns()) {
       csv << ",";
@@ -900,7 +921,7 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
     }
     csv << "\n";
   }
-  core::write_file_whole(sweep.folder / "members.csv", csv.str(), "ensemble table");
+  core::write_owned_file(sweep.folder / "members.csv", kOwner, csv.str(), "ensemble table");
   json correlations = json::object();
   for (std::size_t k = 0; k < design.parameters.size(); ++k) {
     std::vector<double> x;
@@ -932,7 +953,7 @@ json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<js
                          {"sampling", sampling}, {"members", design.members}, {"seed", design.seed}, {"parameters", parameters},
                          {"rank_correlations", correlations}, {"table", (sweep.folder / "members.csv").string()},
                          {"probability_maps", write_probability_maps(sweep, records)}};
-  core::write_json_file(sweep.folder / "ensemble.json", summary);
+  core::write_json_file(owned(sweep.folder / "ensemble.json"), summary);
   return summary;
 }
 
@@ -1037,7 +1058,7 @@ void write_report(const Plan& plan, const json& records, const std::vector<json>
     for (const auto& plot : sweep.at("plots")) md << "\n![" << fs::path(plot.get<std::string>()).filename().string() << "](" << relative_to(plot.get<std::string>(), plan.run_folder) << ")\n";
     if (sweep.contains("ensemble")) write_ensemble_section(md, sweep.at("ensemble"), plan.run_folder);
   }
-  core::write_file_whole(plan.run_folder / "report.md", md.str(), "pipeline report");
+  core::write_owned_file(plan.run_folder / "report.md", kOwner, md.str(), "pipeline report");
 }
 
 }  // namespace
@@ -1062,7 +1083,7 @@ MemberOutcome run_member_here(const std::vector<PlannedStage>& chain, const Pipe
   for (const auto& stage : chain) {
     if (stage.pipeline_own) continue;  // run by the pipeline before the ensemble: its key is in `keys`
     try {
-      run_stage(stage, registry, log, request.threads, request.force, run_log, keys, label + " " + stage.name);
+      run_stage(stage, registry, log, request.threads, request.force, request.share_folder, run_log, keys, label + " " + stage.name);
     } catch (const Error& e) {
       run_log.line("pipeline: " + label + " " + stage.name + ": failed, the ensemble goes on: " + e.what());
       return {MemberOutcome::Status::failed, stage.name, e.what(), rank};
@@ -1092,7 +1113,7 @@ MemberOutcome run_member_in_process(const PlannedSweep& sweep, std::size_t step,
   const fs::path spec = case_folder / ".member.json", outcome_file = case_folder / ".member-outcome.json";
   std::error_code code;
   fs::remove(outcome_file, code);
-  core::write_json_file(spec, {{"step", step}, {"member", member}, {"keys", keys}, {"label", label}, {"rank", rank},
+  core::write_json_file(owned(spec), {{"step", step}, {"member", member}, {"keys", keys}, {"label", label}, {"rank", rank},
                                {"log", run_log.path().string()}, {"outcome", outcome_file.string()}});
   std::vector<std::string> arguments = request.member_command;
   arguments.insert(arguments.end(), {"--member", spec.string()});
@@ -1171,7 +1192,7 @@ std::vector<json> member_records(const std::vector<PlannedStage>& chain, const M
       break;
     }
     // The member's run took --force already: here its stages are only found done.
-    stages.push_back(run_stage(stage, registry, log, request.threads, false, run_log, keys, label + " " + stage.name));
+    stages.push_back(run_stage(stage, registry, log, request.threads, false, request.share_folder, run_log, keys, label + " " + stage.name));
   }
   return stages;
 }
@@ -1200,8 +1221,8 @@ std::vector<std::vector<json>> run_cases(const PlannedSweep& sweep, std::size_t 
       stages = member_records(sweep.cases[c], outcome, registry, log, request, run_log, case_keys, case_label);
     } else {
       for (const auto& stage : sweep.cases[c])
-        stages.push_back(run_stage(stage, registry, log, request.threads, request.force && !stage.pipeline_own, run_log, case_keys,
-                                   case_label + " " + stage.name));
+        stages.push_back(run_stage(stage, registry, log, request.threads, request.force && !stage.pipeline_own, request.share_folder, run_log,
+                                   case_keys, case_label + " " + stage.name));
     }
     case_records.push_back(stages);
   }
@@ -1220,8 +1241,45 @@ json run_one_member(const Plan& plan, const PipelineRequest& request, const core
   const MemberOutcome outcome = run_member_here(sweep->cases[member], request, registry, log, run_log, spec.at("keys").get<std::map<std::string, std::string>>(),
                                                 spec.at("label").get<std::string>(), spec.at("rank").get<int>());
   const fs::path outcome_file = spec.at("outcome").get<std::string>();
-  core::write_file_whole(outcome_file, outcome_to_json(outcome).dump(2) + "\n", "member outcome");
+  core::write_owned_file(outcome_file, kOwner, outcome_to_json(outcome).dump(2) + "\n", "member outcome");
   return outcome_to_json(outcome);
+}
+
+/// Every folder the plan writes into: the run folder, the stages', the sweeps' and their cases'.
+std::vector<fs::path> planned_folders(const Plan& plan) {
+  std::vector<fs::path> folders{plan.run_folder};
+  for (const auto& step : plan.steps) {
+    if (const auto* stage = std::get_if<PlannedStage>(&step)) {
+      folders.push_back(stage->folder);
+      continue;
+    }
+    const auto& sweep = std::get<PlannedSweep>(step);
+    folders.push_back(sweep.folder);
+    folders.insert(folders.end(), sweep.case_folders.begin(), sweep.case_folders.end());
+    for (const auto& stages : sweep.cases)
+      for (const auto& stage : stages)
+        if (!stage.pipeline_own) folders.push_back(stage.folder);
+  }
+  return folders;
+}
+
+/// Readies the run folder before anything runs: creates it, takes its lock (held for the run),
+/// and refuses a run whose folders hold files runout did not write (unless the request shares
+/// them) or whose pipeline file is one this run writes.
+/// \throws InputDataError naming the folder and a file.
+void claim_run_folders(const Plan& plan, const PipelineRequest& request, core::Log& log, std::optional<core::FolderLock>& lock) {
+  std::error_code code;
+  fs::create_directories(plan.run_folder, code);
+  if (code) throw InputDataError("output '" + plan.run_folder.string() + "': cannot create folder (" + code.message() + ")");
+  for (const char* name : {"pipeline.json", "report.md", "pipeline.log"})
+    if (core::same_file(request.file, plan.run_folder / name))
+      throw InputDataError("pipeline '" + request.file.string() + "': is the " + name +
+                           " this run writes into its run folder; copy it elsewhere to run it");
+  std::string stale_note;
+  lock.emplace(plan.run_folder, "runout pipeline run " + request.file.string(), &stale_note);
+  if (!stale_note.empty()) log.warning(stale_note);
+  if (!request.share_folder)
+    for (const auto& folder : planned_folders(plan)) core::refuse_foreign_files(folder);
 }
 
 json run_pipeline(const PipelineRequest& request, const core::StageRegistry& registry, core::Log& log) {
@@ -1230,8 +1288,9 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   if (!request.member_spec.empty()) return run_one_member(plan, request, registry, log);
   const int rank = request.processes ? request.processes->rank() : 0;
   const bool spread = request.processes && request.processes->size() > 1;
-  fs::create_directories(plan.run_folder);
-  if (rank == 0) core::write_json_file(plan.run_folder / "pipeline.json", plan.effective);
+  std::optional<core::FolderLock> lock;
+  if (rank == 0) claim_run_folders(plan, request, log, lock);
+  if (rank == 0) core::write_json_file(owned(plan.run_folder / "pipeline.json"), plan.effective);
   RunLog run_log(plan.run_folder / (rank == 0 ? std::string("pipeline.log") : "pipeline.rank-" + std::to_string(rank) + ".log"), log);
   run_log.line("pipeline: " + plan.effective.at("name").get<std::string>() + " into " + plan.run_folder.string() + " (" + version_line() + ")");
   // Spread over ranks, they work together through files in the run folder, not through MPI: a
@@ -1242,35 +1301,43 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   json records = json::array();
   std::map<std::string, json> stage_records;  // of the pipeline's own stages, by name
   std::vector<json> sweeps;
-  for (std::size_t step_index = 0; step_index < plan.steps.size(); ++step_index) {
-    const auto& step = plan.steps[step_index];
-    if (const auto* stage = std::get_if<PlannedStage>(&step)) {
-      // Spread over ranks, rank 0 runs the stage and the others, once it is done, find it done
-      // (reused), which gives them its key for the members after it. An error on rank 0 stops
-      // every rank (the app's MPI_Abort).
-      if (spread && rank != 0) ranks->wait_for_step(step_index);
-      // (--force is rank 0's to act on: the others only pick up the stage's key.)
-      records.push_back(run_stage(*stage, registry, log, request.threads, request.force && rank == 0, run_log, keys, stage->name));
-      if (spread && rank == 0) ranks->mark_step_done(step_index);
-      stage_records[stage->name] = records.back();
-      continue;
+  // A stop asked for (SIGINT, SIGTERM) ends the run at the next point that checks, with a line
+  // in the log saying where and that a rerun goes on from there.
+  try {
+    for (std::size_t step_index = 0; step_index < plan.steps.size(); ++step_index) {
+      const auto& step = plan.steps[step_index];
+      if (const auto* stage = std::get_if<PlannedStage>(&step)) {
+        // Spread over ranks, rank 0 runs the stage and the others, once it is done, find it done
+        // (reused), which gives them its key for the members after it. An error on rank 0 stops
+        // every rank (the app's MPI_Abort).
+        if (spread && rank != 0) ranks->wait_for_step(step_index);
+        // (--force is rank 0's to act on: the others only pick up the stage's key.)
+        records.push_back(
+            run_stage(*stage, registry, log, request.threads, request.force && rank == 0, request.share_folder, run_log, keys, stage->name));
+        if (spread && rank == 0) ranks->mark_step_done(step_index);
+        stage_records[stage->name] = records.back();
+        continue;
+      }
+      const PlannedSweep& sweep = std::get<PlannedSweep>(step);
+      const auto sweep_start = Clock::now();
+      std::vector<std::optional<MemberOutcome>> outcomes;
+      if (spread && sweep.ensemble) {
+        run_claimed_members(sweep, step_index, *ranks, request, registry, log, run_log, keys);
+        if (rank == 0)
+          outcomes = ranks->wait_for_members("step-" + std::to_string(step_index), sweep.same_as_pipeline, [&](const std::string& what) { run_log.line("pipeline: " + sweep.name + ": " + what); });
+      }
+      if (spread && rank != 0) continue;  // rank 0 runs sweeps and gathers the ensemble's members
+      const auto case_records = run_cases(sweep, step_index, spread && sweep.ensemble ? &outcomes : nullptr, request, registry, log, run_log, keys, stage_records);
+      sweeps.push_back(sweep.ensemble ? gather_ensemble(sweep, case_records, gather_sweep(sweep, case_records)) : gather_sweep(sweep, case_records));
+      if (sweep.ensemble && !sweeps.back()["ensemble"]["failed_members"].empty())
+        run_log.line("pipeline: " + sweep.name + ": " + std::to_string(sweeps.back()["ensemble"]["failed_members"].size()) + " of " +
+                     std::to_string(sweep.cases.size()) + " members failed or were lost (ensemble.json lists why); a rerun tries them again");
+      records.push_back({{"name", sweep.name}, {"stage", sweep.ensemble ? ensemble_type : sweep_type}, {"folder", sweep.folder.string()}, {"status", "ran"},
+                         {"seconds", std::chrono::duration<double>(Clock::now() - sweep_start).count()}});
     }
-    const PlannedSweep& sweep = std::get<PlannedSweep>(step);
-    const auto sweep_start = Clock::now();
-    std::vector<std::optional<MemberOutcome>> outcomes;
-    if (spread && sweep.ensemble) {
-      run_claimed_members(sweep, step_index, *ranks, request, registry, log, run_log, keys);
-      if (rank == 0)
-        outcomes = ranks->wait_for_members("step-" + std::to_string(step_index), sweep.same_as_pipeline, [&](const std::string& what) { run_log.line("pipeline: " + sweep.name + ": " + what); });
-    }
-    if (spread && rank != 0) continue;  // rank 0 runs sweeps and gathers the ensemble's members
-    const auto case_records = run_cases(sweep, step_index, spread && sweep.ensemble ? &outcomes : nullptr, request, registry, log, run_log, keys, stage_records);
-    sweeps.push_back(sweep.ensemble ? gather_ensemble(sweep, case_records, gather_sweep(sweep, case_records)) : gather_sweep(sweep, case_records));
-    if (sweep.ensemble && !sweeps.back()["ensemble"]["failed_members"].empty())
-      run_log.line("pipeline: " + sweep.name + ": " + std::to_string(sweeps.back()["ensemble"]["failed_members"].size()) + " of " +
-                   std::to_string(sweep.cases.size()) + " members failed or were lost (ensemble.json lists why); a rerun tries them again");
-    records.push_back({{"name", sweep.name}, {"stage", sweep.ensemble ? ensemble_type : sweep_type}, {"folder", sweep.folder.string()}, {"status", "ran"},
-                       {"seconds", std::chrono::duration<double>(Clock::now() - sweep_start).count()}});
+  } catch (const Interrupted& stop) {
+    run_log.line("pipeline: stopped: " + std::string(stop.what()));
+    throw;
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   if (spread && rank != 0) {
@@ -1282,7 +1349,7 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   write_report(plan, records, sweeps, seconds);
   json effective = plan.effective;
   effective["run"] = {{"stages", records}, {"seconds", seconds}, {"report", (plan.run_folder / "report.md").string()}};
-  core::write_json_file(plan.run_folder / "pipeline.json", effective);
+  core::write_json_file(owned(plan.run_folder / "pipeline.json"), effective);
   run_log.line("pipeline: done in " + std::to_string(seconds) + " s; report " + (plan.run_folder / "report.md").string());
   if (spread) {
     ranks->mark_run_done();

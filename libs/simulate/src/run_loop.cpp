@@ -1,5 +1,7 @@
 #include "run_loop.hpp"
 
+#include "runout/core/interrupt.hpp"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -25,7 +27,7 @@ namespace {
 
 json progress_json(const Progress& progress, const std::string& fingerprint, int threads) {
   return {{"phase", progress.phase}, {"next_snapshot", progress.next_snapshot}, {"relaxation", progress.relaxation},
-          {"energy", progress.energy}, {"fingerprint", fingerprint}, {"threads", threads}};
+          {"energy", progress.energy}, {"audit", progress.audit}, {"fingerprint", fingerprint}, {"threads", threads}};
 }
 
 /// Writes `path` through a temporary name so that it is either complete or absent: a failed
@@ -60,6 +62,84 @@ json displacement_figures(const sph::Particles& p, const std::vector<Vec3>& star
     ++count;
   }
   return {{"max_m", largest}, {"mean_m", count > 0 ? sum / static_cast<double>(count) : 0.0}, {"max_horizontal_m", largest_horizontal}};
+}
+
+double gravity_work(const sph::Particles& p, const std::vector<Vec3>& start, const Vec3& gravity) {
+  double work = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.kind[i] != sph::ParticleKind::soil) continue;
+    const Vec3& x0 = start[p.id[i]];
+    work += p.mass[i] * (gravity[0] * (p.position[i][0] - x0[0]) + gravity[1] * (p.position[i][1] - x0[1]) +
+                         gravity[2] * (p.position[i][2] - x0[2]));
+  }
+  return work;
+}
+
+namespace {
+
+constexpr double kAuditShareOfWork = 0.05, kAuditShareOfLargestRelease = 0.01;
+
+double gravity_magnitude(const Scene& scene) {
+  const Vec3& g = scene.settings.gravity;
+  return std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+}
+
+/// From the highest start to the bottom of the domain [m].
+double scene_relief(const Scene& scene) {
+  double top = -INFINITY;
+  for (const auto& x0 : scene.start_position) top = std::max(top, x0[2]);
+  return std::max(0.0, top - scene.domain.min[2]);
+}
+
+}  // namespace
+
+double energy_audit_allowance(const Scene& scene) {
+  double mass = 0.0;
+  for (const double m : scene.input.mass) mass += m;
+  return kAuditShareOfLargestRelease * mass * gravity_magnitude(scene) * scene_relief(scene);
+}
+
+void audit_sample(json& audit, double time, double kinetic, double work, double allowance) {
+  const double excess = kinetic - (work + kAuditShareOfWork * std::abs(work) + allowance);
+  audit["samples"] = audit.value("samples", 0) + 1;
+  if (excess > audit.value("worst_excess_J", 0.0))
+    audit.update({{"worst_excess_J", excess}, {"time_s", time}, {"kinetic_energy_J", kinetic}, {"gravity_work_J", work}});
+}
+
+json energy_audit(const json& audit, const json& energy, const Scene& scene, core::Log& log) {
+  const double relief = scene_relief(scene), speed_bound = std::sqrt(2.0 * gravity_magnitude(scene) * relief);
+  double peak_speed = 0.0, peak_speed_time = 0.0;
+  for (const auto& sample : energy)
+    if (sample[2].get<double>() > peak_speed) {
+      peak_speed = sample[2].get<double>();
+      peak_speed_time = sample[0].get<double>();
+    }
+  const bool energy_broken = audit.value("worst_excess_J", 0.0) > 0.0, speed_broken = peak_speed > speed_bound;
+  char line[400];
+  if (energy_broken) {
+    const double kinetic = audit.at("kinetic_energy_J"), work = audit.at("gravity_work_J");
+    std::snprintf(line, sizeof line,
+                  "simulate: energy from nowhere: at t = %.4g s the kinetic energy was %.4g J where gravity had done %.4g J of work "
+                  "(allowed: 1.05 times it plus %.3g J); check the terrain for steps and the materials' densities and stiffness",
+                  audit.at("time_s").get<double>(), kinetic, work, energy_audit_allowance(scene));
+    log.warning(line);
+  }
+  if (speed_broken) {
+    std::snprintf(line, sizeof line,
+                  "simulate: a particle reached %.4g m/s at t = %.4g s, faster than free fall over the scene's relief of %.4g m (%.4g m/s)",
+                  peak_speed, peak_speed_time, relief, speed_bound);
+    log.warning(line);
+  }
+  return {{"samples_checked", audit.value("samples", 0)},
+          {"kinetic_exceeds_gravity_work", energy_broken},
+          {"worst", energy_broken ? json{{"time_s", audit.at("time_s")}, {"kinetic_energy_J", audit.at("kinetic_energy_J")},
+                                         {"gravity_work_J", audit.at("gravity_work_J")}}
+                                  : json(nullptr)},
+          {"allowed", "E_k <= 1.05 W_g + 0.01 m g H"},
+          {"relief_m", relief},
+          {"free_fall_speed_m_s", speed_bound},
+          {"peak_speed_m_s", peak_speed},
+          {"speed_exceeds_free_fall", speed_broken}};
 }
 
 std::vector<std::pair<std::string, std::vector<double>>> derived_fields(const sph::Particles& p,
@@ -98,6 +178,7 @@ SimulationRun::SimulationRun(const SceneSettings& settings, Scene& scene, const 
       fingerprint_(identity.dump()),
       threads_(threads > 0 ? threads : omp_get_max_threads()) {
   omp_set_num_threads(threads_);
+  audit_allowance_ = energy_audit_allowance(scene_);
   // Snapshot times: every interval from 0, and the end time.
   const double end_time = settings.end_time, interval = settings.snapshot_interval;
   const auto intervals = static_cast<std::size_t>(std::floor(end_time / interval + 1e-9));
@@ -111,21 +192,42 @@ std::string SimulationRun::snapshot_name(std::size_t k) {
   return name;
 }
 
-void SimulationRun::open_work_folder() {
+void SimulationRun::open_work_folder(bool start_over) {
   std::error_code code;
-  if (fs::exists(checkpoint_path_)) {
+  if (fs::exists(checkpoint_path_) && start_over)
+    log_.info("simulate: discarding the interrupted run in " + work_.string() + " (this stage starts over)");
+  if (fs::exists(checkpoint_path_) && !start_over && settings_.resume) {
     std::string metadata;
     sph::SolverState state = read_checkpoint(checkpoint_path_, &metadata);
     const json saved = json::parse(metadata, nullptr, false);
-    const bool same = !saved.is_discarded() && saved.value("fingerprint", std::string()) == fingerprint_;
-    if (settings_.resume && !same)
+    // The identity is the configuration and the digests of the input files' content: a change
+    // of configuration is the user's to decide on, a changed input file makes the checkpoint
+    // another run's (a terrain.h5 lowered by 30 m at the same path had resumed).
+    const json saved_identity = saved.is_discarded() ? json() : json::parse(saved.value("fingerprint", std::string()), nullptr, false);
+    const json identity = json::parse(fingerprint_);
+    const auto configuration_of = [](json id) {
+      if (id.is_object()) {
+        id.erase("inputs");
+        id.erase("particles_file");  // the size and time of releases before the digests
+      }
+      return id;
+    };
+    if (saved_identity.is_discarded() || configuration_of(saved_identity) != configuration_of(identity))
       throw ConfigError(where_ + ": output '" + settings_.output.string() +
-                        "' holds an interrupted run of another configuration or particle file; set resume = false to discard it");
-    if (settings_.resume) {
+                        "' holds an interrupted run of another configuration; set resume = false to discard it");
+    std::string changed;
+    for (const auto& [name, digest] : identity.at("inputs").items())
+      if (!saved_identity.contains("inputs") || saved_identity.at("inputs").value(name, json()) != digest)
+        changed += (changed.empty() ? "" : ", ") + name;
+    if (!changed.empty())
+      log_.warning("simulate: the checkpoint in " + work_.string() + " was made from other input files (" + changed +
+                   " changed since): starting over");
+    else {
       progress_.phase = saved.at("phase").get<std::string>();
       progress_.next_snapshot = saved.at("next_snapshot").get<std::size_t>();
       progress_.relaxation = saved.at("relaxation");
       progress_.energy = saved.value("energy", json::array());
+      progress_.audit = saved.value("audit", json::object());
       if (saved.at("threads").get<int>() != threads_)
         log_.warning("simulate: resuming with " + std::to_string(threads_) + " threads where the run had " +
                      std::to_string(saved.at("threads").get<int>()) + ": the continuation is valid but not bit-identical");
@@ -230,9 +332,17 @@ void SimulationRun::advance(sph::Solver& solver, double target, double offset, c
     if (first_dt_ == 0.0) first_dt_ = status.dt;
     // The kinetic-energy history E_k(t) of the run (docs/model.md's runout metrics).
     if (std::string_view(phase) == "run" &&
-        (progress_.energy.empty() || status.time >= progress_.energy.back()[0].get<double>() + end_time / 1000.0))
+        (progress_.energy.empty() || status.time >= progress_.energy.back()[0].get<double>() + end_time / 1000.0)) {
       progress_.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
+      audit_sample(progress_.audit, status.time, status.kinetic_energy, gravity_work(solver.particles(), scene_.start_position, scene_.settings.gravity),
+                   audit_allowance_);
+    }
     check_step(solver, remaining, phase);
+    if (core::interrupt_signal() != 0) {
+      // Asked to stop: keep this step as the checkpoint, so nothing run so far is lost.
+      write_checkpoint(solver);
+      core::throw_if_interrupted("simulate", checkpoint_note() + "; rerun the same command to resume from it");
+    }
     char detail[160];
     std::snprintf(detail, sizeof detail, "%s t = %.4g s, step %llu, dt %.3g s, %.3g steps/s", phase, status.time,
                   static_cast<unsigned long long>(status.steps), status.dt,

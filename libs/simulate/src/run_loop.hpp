@@ -32,21 +32,47 @@ struct Progress {
   std::size_t next_snapshot = 0;
   nlohmann::json relaxation = nlohmann::json::object();  ///< figures of the finished relaxation
   nlohmann::json energy = nlohmann::json::array();       ///< [t, E_k, largest speed] of the run, about every end_time / 1000
+  /// The energy audit so far (summary.hpp's energy_audit): the samples checked and the worst
+  /// excess of E_k over the work of gravity with its time, E_k and work [J, s, J, J].
+  nlohmann::json audit = nlohmann::json::object();
 };
 
 /// Displacement figures of the soil from `start` (indexed by id): largest, mean, largest
 /// horizontal [m].
 nlohmann::json displacement_figures(const sph::Particles& p, const std::vector<sph::Vec3>& start);
 
+/// The work gravity has done on the soil since `start` (indexed by id): the potential energy
+/// its fall released, sum m g . (x - x0) [J].
+double gravity_work(const sph::Particles& p, const std::vector<sph::Vec3>& start, const sph::Vec3& gravity);
+
+/// The energy audit: the run checked against two conservation bounds. A mass started at rest
+/// gains kinetic energy only from gravity, and every other force (friction, viscosity,
+/// plasticity) takes energy out or stores it elastically: E_k(t) <= W_g(t), the work of gravity,
+/// at every sample of the energy history. Allowed beyond it: 5% of W_g, plus 1% of the largest
+/// release the scene allows (total mass x g x relief), for the elastic energy of the geostatic
+/// start and the sampling. And no particle moves faster than free fall over the scene's relief,
+/// sqrt(2 g H), H from the highest start to the bottom of the domain. (A DEM with a 500 m step
+/// had thrown a particle 202 m up at 126 m/s and ended with E_k = 1.52 W_g, silently.)
+/// The allowance beyond 1.05 W_g: 1% of total mass x g x relief [J].
+double energy_audit_allowance(const Scene& scene);
+/// Adds one sample (t [s], E_k [J], W_g [J]) to the running audit `audit`.
+void audit_sample(nlohmann::json& audit, double time, double kinetic, double work, double allowance);
+/// The audit's figures for simulate.json, from the running audit and the energy history's
+/// largest speeds, with a warning in `log` for each bound broken.
+nlohmann::json energy_audit(const nlohmann::json& audit, const nlohmann::json& energy, const Scene& scene, core::Log& log);
+
 /// One run of a scene, from its work folder to the solver at the end time.
 class SimulationRun {
  public:
-  /// \param identity the configuration that a checkpoint must match to be resumed.
+  /// \param identity the configuration, and under "inputs" the digests of the input files, that
+  /// a checkpoint must match to be resumed.
   SimulationRun(const SceneSettings& settings, Scene& scene, const nlohmann::json& identity, int threads, core::Log& log,
                 std::string where);
   /// Opens the work folder: resumes the checkpoint found there if it is of this configuration
-  /// and resume is on, else starts afresh. \throws ConfigError for another run's checkpoint.
-  void open_work_folder();
+  /// and these input files, resume is on and `start_over` is not asked for, else starts afresh
+  /// (with a line saying why where the input files changed).
+  /// \throws ConfigError for a checkpoint of another configuration.
+  void open_work_folder(bool start_over);
   /// Relaxes (unless a resumed run is past it) and runs to the end time, writing each snapshot
   /// into the work folder. Returns the solver at the end.
   std::unique_ptr<sph::Solver> run();
@@ -87,6 +113,9 @@ class SimulationRun {
   std::string fingerprint_;
   int threads_ = 1;
   Progress progress_;
+  /// What the audit allows beyond the work of gravity: 1% of the largest release the scene can
+  /// make, total mass x g x relief [J] (summary.hpp, energy_audit).
+  double audit_allowance_ = 0.0;
   std::optional<sph::SolverState> resumed_state_;
   std::optional<double> resumed_from_;
   std::vector<double> snapshot_times_;

@@ -196,6 +196,11 @@ void attach_terrain(Scene& scene, const SceneSettings& settings, const TriangleM
   for (int d = 0; d < 2; ++d)
     if (std::abs(mesh.origin[d] - input.origin[d]) > 1e-6)
       throw InputDataError(scene.in_file + ": its origin differs from " + in_terrain + "'s (fill the particles on this terrain)");
+  // Particles over a terrain lie in its CRS: one without a CRS (hand-edited) had run to the end
+  // and been refused only by post. Particles of a lab scene, without a terrain, need none.
+  if (input.crs_wkt.empty() && !mesh.crs_wkt.empty())
+    throw InputDataError(scene.in_file + ": states no CRS (its crs_wkt attribute is empty), where " + in_terrain + " is in '" +
+                         io::describe_crs(mesh.crs_wkt).name + "' (fill the particles on this terrain)");
   if (!input.crs_wkt.empty() && !mesh.crs_wkt.empty() && !io::same_crs(input.crs_wkt, mesh.crs_wkt))
     throw InputDataError(scene.in_file + ": its CRS '" + io::describe_crs(input.crs_wkt).name + "' is not " + in_terrain + "'s '" +
                          io::describe_crs(mesh.crs_wkt).name + "' (fill the particles on this terrain)");
@@ -257,6 +262,19 @@ void check_initial_state(const Scene& scene, const SceneSettings& settings, core
                            format_number(mean) + " kg/m^3, more than 2% from the " + format_number(reference) +
                            " kg/m^3 of their material in /materials (" + material.model_name +
                            "): give the material the particles' density, or make the particles with fill");
+  }
+  // Pore water cannot carry more than the whole weight above it: a pore pressure beyond the total
+  // vertical stress leaves a tensile effective stress, which no cohesionless soil holds at rest
+  // (a Drucker-Prager material of 1 kg/m^3 under the default water table had u_f = -3.2e5 Pa
+  // against sigma_zz = -318 Pa, and ran with more kinetic energy than gravity released).
+  // Tolerance: 1% of the stress and 10 Pa, for the round-off of a state computed near the surface.
+  for (std::size_t n = 0; n < input.size(); ++n) {
+    const double total_vertical = input.stress[n][2], pore = input.pore_pressure[n];
+    if (pore < total_vertical - (0.01 * std::abs(total_vertical) + 10.0))
+      throw InputDataError(scene.in_file + ": particle " + std::to_string(n) + " carries a pore pressure of " + format_number(pore) +
+                           " Pa beyond its total vertical stress of " + format_number(total_vertical) +
+                           " Pa: a state that cannot be at rest (a tensile effective stress); check the material's density and the "
+                           "water table the fill used");
   }
   bool has_static_pore_pressure = false;
   for (std::size_t n = 0; n < input.size(); ++n)

@@ -6,6 +6,7 @@
 #include <memory>
 #include <system_error>
 
+#include "runout/core/files.hpp"
 #include "run_loop.hpp"
 #include "scene_assembly.hpp"
 #include "scene_config.hpp"
@@ -29,15 +30,13 @@ class SimulatePlan final : public core::StagePlan {
   json execute(core::RunContext& context, core::OutputFolder& folder) override {
     Scene scene;
     assemble_scene(scene, settings_, context.log, where_);
-    // A checkpoint resumes only the run of the same options and the same particle file.
+    // A checkpoint resumes only the run of the same options and the same input files' content.
     json identity = config_;
     identity.erase("resume");
-    std::error_code code;
-    identity["particles_file"] = {
-        {"bytes", fs::file_size(settings_.particles_path, code)},
-        {"modified", static_cast<long long>(fs::last_write_time(settings_.particles_path, code).time_since_epoch().count())}};
+    identity["inputs"] = {{"particles", core::hex(core::file_digest(settings_.particles_path))}};
+    if (settings_.terrain_path) identity["inputs"]["terrain"] = core::hex(core::file_digest(*settings_.terrain_path));
     SimulationRun run(settings_, scene, identity, context.threads, context.log, where_);
-    run.open_work_folder();
+    run.open_work_folder(context.start_over);
     const std::unique_ptr<sph::Solver> solver = run.run();
     return publish_run(folder, run, *solver, scene, settings_, config_, context.log);
   }

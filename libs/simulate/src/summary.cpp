@@ -1,7 +1,9 @@
 #include "summary.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <tuple>
 
 #include "runout/core/files.hpp"
 #include "runout/core/units.hpp"
@@ -190,6 +192,7 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
                   departed, departed_volume, 100.0 * departed_volume / volume);
     log.warning(line);
   }
+  const json audit = energy_audit(progress.audit, progress.energy, scene, log);
   const json material_list = material_figures(solver, scene, at_floor_total);
   const std::size_t soil_count = scene.input.size();
   const double soil_particle_steps = static_cast<double>(status.steps) * static_cast<double>(soil_count);
@@ -219,7 +222,8 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
                   {"final_kinetic_energy_J", status.kinetic_energy},
                   {"final_max_speed_m_s", status.max_speed},
                   {"displacement", displacement_figures(solver.particles(), scene.start_position)},
-                  {"particles_outside_domain", outside}});
+                  {"particles_outside_domain", outside},
+                  {"energy_audit", audit}});
   const json summary = {
       {"inputs",
        {{"particles", {{"path", settings.particles_path}, {"particles", soil_count}, {"dx_m", scene.dx}}},

@@ -27,3 +27,18 @@ class InputDataError : public Error {
 };
 
 }  // namespace runout
+
+namespace runout {
+
+/// The run was asked to stop (SIGINT, SIGTERM): what was kept and how to go on is in the
+/// message; `main` exits with 128 + the signal's number, as a shell does for a killed program.
+class Interrupted : public Error {
+ public:
+  Interrupted(const std::string& message, int signal_number) : Error(message), signal_number_(signal_number) {}
+  int signal_number() const { return signal_number_; }
+
+ private:
+  int signal_number_;
+};
+
+}  // namespace runout

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace runout::core {
 
@@ -26,6 +27,20 @@ void write_file_whole(const std::filesystem::path& path, std::string_view bytes,
 /// "file not found" for `path`, naming the base a relative path was taken from (every path in a
 /// configuration file, a pipeline or on the command line is relative to the working folder).
 std::string not_found(const std::filesystem::path& path);
+
+/// The folder name a label (a sweep's case, an ensemble's member) is given: the label with
+/// characters other than letters, digits and `. - _ =` made `_` (a path separator too: "K_s /
+/// 100" is a label's text, and its folder stays inside the sweep's). The one way a label becomes
+/// a folder, so none can leave its parent or collide with what runout writes beside it.
+/// \throws ConfigError "WHERE: the label 'LABEL' ..." for an empty label, `.`, `..`, one that
+/// starts with a dot (`../x`; names starting with one are runout's bookkeeping), one holding a
+/// control character, or one whose folder name is one of `reserved` (the files written beside
+/// the case folders).
+std::string folder_name_for_label(const std::string& label, const std::string& where, const std::vector<std::string>& reserved);
+
+/// `text` as one CSV field (RFC 4180): quoted, with quotes doubled, where it holds a comma, a
+/// quote or a line break.
+std::string csv_field(const std::string& text);
 
 /// FNV-1a, 64 bits, of `text`: a stable fingerprint (std::hash is not promised to be stable).
 std::uint64_t fingerprint(std::string_view text, std::uint64_t hash = 14695981039346656037ull);

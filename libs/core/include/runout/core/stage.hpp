@@ -24,6 +24,11 @@ struct RunContext {
   Log& log;
   int threads = 0;              ///< OpenMP threads the stage may use; 0 = OpenMP's default (all cores)
   std::string config_source;    ///< where the configuration came from, for messages
+  /// Write into an output folder that holds files runout did not write (never touching them).
+  bool share_folder = false;
+  /// Discard an interrupted run's work left in the output folder (a checkpoint) instead of
+  /// resuming it: a pipeline's --force, or a stage whose options changed since.
+  bool start_over = false;
 };
 
 /// A stage's configuration parsed into its typed form and checked as a whole (every key, every
@@ -63,6 +68,10 @@ class Stage {
   /// runtime failure.
   nlohmann::json run(const nlohmann::json& config, RunContext& context) const;
 };
+
+/// The files and folders a stage's configuration names to read (the values of its path options
+/// but `output`): its publication never replaces or removes them.
+std::vector<std::filesystem::path> input_paths(const OptionSet& options, const nlohmann::json& config);
 
 /// The stage whose plan is a `TPlan`, made from the configuration checked against `options`
 /// (defaults filled in) and its source: `TPlan(const nlohmann::json&, const std::string&)`.

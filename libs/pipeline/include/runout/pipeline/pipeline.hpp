@@ -43,6 +43,8 @@ struct PipelineRequest {
   std::filesystem::path output;        ///< run folder; empty: the file's "output"
   int threads = 0;
   bool force = false;                  ///< run every stage, even those unchanged since their last run
+  /// Write into run and stage folders that hold files runout did not write (never touching them).
+  bool share_folder = false;
   /// The processes to spread an ensemble's members over; nullptr: this one alone. Rank 0 runs
   /// every other step and gathers; the result does not depend on their number.
   ProcessGroup* processes = nullptr;
