@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -33,6 +34,7 @@ void write_column(const fs::path& path, int nx, int ny, int nz, std::int32_t mat
                   double water_density = 0.0) {
   runout::ParticleSet set;
   set.lattice_spacing = kDx;
+  set.crs_wkt = runout::io::crs_wkt_from_epsg(32633);  // write_flat_terrain's, for the scenes over it
   const double height = nz * kDx, k0 = 0.5;
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
@@ -125,6 +127,65 @@ TEST(RunoutSimulateApp, CollapsesAColumnAndWritesEverything) {
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("ETA"), std::string::npos);
   EXPECT_NE(text.find("steps/s"), std::string::npos);
+}
+
+// Energy balance, a conservation law every run checks: a column started at rest gains kinetic
+// energy only from gravity's work (friction and plasticity take energy out), and no particle
+// outruns free fall. A column whose stress is 100 times the geostatic one holds elastic energy
+// it turns into motion at once (measured: 0.92 J at t = 4 ms, where gravity has done no work
+// and the column's whole fall of m g H / 2 can release about 0.2 J): E_k beyond the work of
+// gravity, reported as energy from nowhere (the audit's allowance of 5% of the work plus 1% of
+// m g H covers the elastic energy of a geostatic start alone).
+TEST(RunoutSimulateApp, EveryRunAuditsItsEnergyAgainstTheWorkOfGravity) {
+  const auto folder = runout::test::temp_path("simulate_app_energy");
+  write_column(folder / "particles.h5", 6, 4, 8);
+  json config = scene_config(folder / "particles.h5", folder / "out", 0.1);
+  auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto audit = json::parse(std::ifstream(folder / "out" / "simulate.json"))["figures"]["energy_audit"];
+  EXPECT_GE(audit["samples_checked"].get<int>(), 100);
+  EXPECT_FALSE(audit["kinetic_exceeds_gravity_work"].get<bool>()) << audit.dump();
+  EXPECT_FALSE(audit["speed_exceeds_free_fall"].get<bool>()) << audit.dump();
+  EXPECT_EQ(result.errors.find("energy from nowhere"), std::string::npos);
+
+  auto particles = runout::io::read_particles_hdf5(folder / "particles.h5");
+  for (auto& stress : particles.stress)
+    for (double& component : stress) component *= 100.0;
+  runout::io::write_particles_hdf5(folder / "stressed.h5", particles, "test");
+  config = scene_config(folder / "stressed.h5", folder / "stressed", 0.1);
+  result = runout::test::run_runout({"simulate", "-c", write_config(folder, "stressed.json", config).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto stressed = json::parse(std::ifstream(folder / "stressed" / "simulate.json"))["figures"]["energy_audit"];
+  EXPECT_TRUE(stressed["kinetic_exceeds_gravity_work"].get<bool>()) << stressed.dump();
+  EXPECT_NE(result.errors.find("energy from nowhere"), std::string::npos) << result.errors;
+}
+
+// Particle files that lie are refused as they are read, naming the particle and the field (a
+// density of 0 had been blamed on /end_time_s, -2000 reported as "more than 2^31 cells", a mass
+// of 1e300 as a divergence at step 1; a positive pore pressure and a NaN m0 were accepted), and
+// an initial state whose pore water carries more than the whole weight above it is refused.
+TEST(RunoutSimulateApp, ParticleFilesThatLieAreRefusedNamingTheParticleAndTheField) {
+  const auto folder = runout::test::temp_path("simulate_app_lies");
+  write_column(folder / "particles.h5", 3, 2, 3);
+  const auto good = runout::io::read_particles_hdf5(folder / "particles.h5");
+  const auto out = folder / "out";
+  const auto expect_refused = [&](const std::function<void(runout::ParticleSet&)>& lie, const std::vector<std::string>& fragments) {
+    auto particles = good;
+    lie(particles);
+    runout::io::write_particles_hdf5(folder / "lie.h5", particles, "test");
+    runout::test::expect_input_error(
+        {"simulate", "-c", write_config(folder, "lie.json", scene_config(folder / "lie.h5", out, 0.01)).string()}, fragments, out);
+  };
+  expect_refused([](auto& p) { p.pore_pressure[4] = 5.0; }, {"particle 4: pore_pressure is 5", "<= 0 Pa"});
+  expect_refused([](auto& p) { p.initial_solid_fraction[2] = std::nan(""); }, {"particle 2: initial_solid_fraction is nan"});
+  expect_refused([](auto& p) { p.density[1] = 0.0; }, {"particle 1: density is 0", "above 0"});
+  expect_refused([](auto& p) { p.density[1] = -2000.0; }, {"particle 1: density is -2000"});
+  expect_refused([](auto& p) { p.stress[3][2] = -1e300; }, {"particle 3: stress zz is -1e+300", "1e12 Pa"});
+  expect_refused([](auto& p) { p.mass[0] = 1e300; }, {"particle 0: mass is 1e+300", "density times its volume"});
+  write_column(folder / "flooded.h5", 3, 2, 3, 0, kDensity, 3000.0);  // water heavier than the soil
+  runout::test::expect_input_error(
+      {"simulate", "-c", write_config(folder, "flooded.json", scene_config(folder / "flooded.h5", out, 0.01)).string()},
+      {"carries a pore pressure of", "beyond its total vertical stress", "cannot be at rest"}, out);
 }
 
 // A collapsing column whose front runs past the domain's open face x = 0.07 m: the particles

@@ -119,8 +119,18 @@ inline std::string read_string_attribute(hid_t object, const char* name, const s
   Handle attribute(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
   Handle type(H5Aget_type(attribute.get()), H5Tclose);
   if (H5Tget_class(type.get()) != H5T_STRING) throw InputDataError(where + ": attribute '" + std::string(name) + "' is not a string");
-  std::string value(H5Tget_size(type.get()), '\0');
   Handle memory_type(H5Tcopy(H5T_C_S1), H5Tclose);
+  H5Tset_cset(memory_type.get(), H5Tget_cset(type.get()));  // h5py writes UTF-8
+  if (H5Tis_variable_str(type.get()) > 0) {
+    // A variable-length string (h5py's default for str attributes): HDF5 allocates the text.
+    H5Tset_size(memory_type.get(), H5T_VARIABLE);
+    char* text = nullptr;
+    check(H5Aread(attribute.get(), memory_type.get(), &text), where + ": cannot read attribute " + name);
+    std::string value = text != nullptr ? text : "";
+    H5free_memory(text);
+    return value;
+  }
+  std::string value(H5Tget_size(type.get()), '\0');
   H5Tset_size(memory_type.get(), value.size());
   check(H5Aread(attribute.get(), memory_type.get(), value.data()), where + ": cannot read attribute " + name);
   value.resize(value.find('\0') == std::string::npos ? value.size() : value.find('\0'));

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "hdf5_support.hpp"
+#include "runout/io/crs.hpp"
 #include "runout/core/files.hpp"
 
 namespace runout::io {
@@ -45,6 +46,44 @@ void unflatten(const std::vector<double>& flat, std::vector<std::array<T, N>>& o
 }
 }  // namespace
 
+namespace {
+/// Checks every particle against the schema (docs/formats/particles_h5.md) as it is read, naming
+/// the particle and the field: one with density 0 or a stress of -1e300 had been blamed on
+/// /end_time_s, a density of -2000 reported as "more than 2^31 cells", a mass of 1e300 as a
+/// divergence at step 1, and a positive pore pressure or a NaN m0 accepted.
+void check_particle_schema(const ParticleSet& particles, const std::string& where) {
+  // No soil or rock holds a stress beyond 1 TPa (diamond's strength is ~0.1 TPa) [Pa].
+  constexpr double kLargestStressPa = 1e12;
+  // Density of any earth material lies far inside this range [kg/m^3].
+  constexpr double kLargestDensity = 1e5;
+  const auto refuse = [&](std::size_t i, const std::string& field, double value, const std::string& why) {
+    std::ostringstream message;
+    message << where << ": particle " << i << ": " << field << " is " << value << "; " << why;
+    throw InputDataError(message.str());
+  };
+  static const char* const kStressNames[6] = {"stress xx", "stress yy", "stress zz", "stress xy", "stress yz", "stress zx"};
+  for (std::size_t i = 0; i < particles.position.size(); ++i) {
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(particles.position[i][k])) refuse(i, "position " + std::string(1, "xyz"[k]), particles.position[i][k], "must be finite");
+    const std::pair<const char*, double> positive[] = {{"volume", particles.volume[i]}, {"mass", particles.mass[i]}, {"density", particles.density[i]}};
+    for (const auto& [field, value] : positive)
+      if (!(value > 0.0) || !std::isfinite(value)) refuse(i, field, value, "must be a finite number above 0");
+    if (particles.density[i] > kLargestDensity) refuse(i, "density", particles.density[i], "beyond any earth material (at most 1e5 kg/m^3)");
+    // Mass is density times volume, give or take the density's change in a run (a few %).
+    const double ratio = particles.mass[i] / (particles.density[i] * particles.volume[i]);
+    if (!(ratio > 0.5 && ratio < 2.0))
+      refuse(i, "mass", particles.mass[i], "its density times its volume is " + std::to_string(particles.density[i] * particles.volume[i]) + " kg");
+    for (int k = 0; k < 6; ++k)
+      if (!(std::abs(particles.stress[i][k]) <= kLargestStressPa))
+        refuse(i, kStressNames[k], particles.stress[i][k], "must be finite and within 1e12 Pa");
+    const double pore = particles.pore_pressure[i];
+    if (!std::isfinite(pore) || pore > 0.0) refuse(i, "pore_pressure", pore, "must be finite and <= 0 Pa (compression negative)");
+    const double m0 = particles.initial_solid_fraction[i];
+    if (!(m0 >= 0.0 && m0 < 1.0)) refuse(i, "initial_solid_fraction", m0, "must be from 0 to below 1");
+  }
+}
+}  // namespace
+
 ParticleSet read_particles_hdf5(const fs::path& path) {
   const std::string where = "particle file '" + path.string() + "'";
   Handle file(open_checked(path, "runout-particles", kParticleFormatVersion, where), H5Fclose);
@@ -52,6 +91,13 @@ ParticleSet read_particles_hdf5(const fs::path& path) {
   const auto origin = read_numeric_attribute<double>(file.get(), "origin", H5T_NATIVE_DOUBLE, 3, where);
   particles.origin = {origin[0], origin[1], origin[2]};
   particles.crs_wkt = read_string_attribute(file.get(), "crs_wkt", where);
+  if (!particles.crs_wkt.empty()) {
+    try {
+      describe_crs(particles.crs_wkt);
+    } catch (const Error& e) {
+      throw InputDataError(where + ": its crs_wkt attribute is not a CRS (" + e.what() + ")");
+    }
+  }
   particles.lattice_spacing = read_numeric_attribute<double>(file.get(), "lattice_spacing_m", H5T_NATIVE_DOUBLE, 1, where)[0];
   if (H5Aexists(file.get(), "material_table") > 0) particles.material_table = read_string_attribute(file.get(), "material_table", where);
   std::vector<double> flat;
@@ -71,15 +117,7 @@ ParticleSet read_particles_hdf5(const fs::path& path) {
                              particles.initial_solid_fraction.size() == count && particles.material.size() == count &&
                              particles.pore_pressure.size() == count;
   if (!lengths_agree) throw InputDataError(where + ": datasets have different lengths");
-  for (std::size_t i = 0; i < count; ++i) {
-    bool finite = std::isfinite(particles.volume[i]) && std::isfinite(particles.mass[i]) &&
-                  std::isfinite(particles.density[i]) && std::isfinite(particles.pore_pressure[i]);
-    for (const double x : particles.position[i]) finite = finite && std::isfinite(x);
-    for (const double s : particles.stress[i]) finite = finite && std::isfinite(s);
-    if (!finite) throw InputDataError(where + ": particle " + std::to_string(i) + " has a non-finite value");
-    if (!(particles.volume[i] > 0) || !(particles.mass[i] > 0))
-      throw InputDataError(where + ": particle " + std::to_string(i) + " has no volume or mass");
-  }
+  check_particle_schema(particles, where);
   return particles;
 }
 

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "hdf5_support.hpp"
+#include "runout/io/crs.hpp"
 #include "runout/core/error.hpp"
 
 namespace runout::io {
@@ -32,6 +33,13 @@ TriangleMesh read_terrain_hdf5(const fs::path& path) {
   const auto origin = read_numeric_attribute<double>(file.get(), "origin", H5T_NATIVE_DOUBLE, 3, where);
   mesh.origin = {origin[0], origin[1], origin[2]};
   mesh.crs_wkt = read_string_attribute(file.get(), "crs_wkt", where);
+  if (!mesh.crs_wkt.empty()) {
+    try {
+      describe_crs(mesh.crs_wkt);
+    } catch (const Error& e) {
+      throw InputDataError(where + ": its crs_wkt attribute is not a CRS (" + e.what() + ")");
+    }
+  }
   std::vector<double> coordinates;
   const std::size_t vertex_count = read_dataset(file.get(), "vertices", H5T_NATIVE_DOUBLE, 3, coordinates, where);
   std::vector<std::uint32_t> indices;
