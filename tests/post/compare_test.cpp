@@ -121,4 +121,27 @@ TEST(EnsembleMaps, ExceedanceAndPercentilesByHand) {
   EXPECT_THROW(runout::post::exceedance_probability({{1.0f}, {1.0f, 2.0f}}, 0.5), std::invalid_argument);
 }
 
+// A reference larger than the run: its cells beyond the simulation's grid are misses, not
+// ignored. The grids above, and beyond them three reference cells of 50 m^2 holding 2 m, 0.3 m
+// and NoData: the 2 m one is in the reference's footprint. FN = 100 + 50 = 150 m^2, so
+// IoU = 200 / 450 = 0.4444 and the hit rate 200 / 350; over the union (450 m^2, area-weighted)
+// the differences sum to 220 - 100 = 120 m^3: bias 0.2667 m, RMSE sqrt((364 + 200) / 450) =
+// 1.1195 m, MAE (380 + 100) / 450 = 1.0667 m; the reference volume gains 2.3 x 50 = 115 m^3.
+TEST(RasterComparison, AReferenceBeyondTheGridCountsAsMissed) {
+  const double nan = std::nan("");
+  const std::vector<double> simulated = {2, 1, 0, 0, 3, 0.2, 0, 0, 4};
+  const std::vector<float> reference = {1, 0, 0, 0, 2, 1, 0, 0, static_cast<float>(nan)};
+  const runout::post::ReferenceBeyondGrid beyond{{2.0, 0.3, nan}, 50.0};
+  const auto c = runout::post::compare_rasters(simulated, reference, 100.0, 0.5, 0.5, beyond);
+  EXPECT_NEAR(c.false_negative, 150.0, 1e-12);
+  EXPECT_NEAR(c.reference_area_beyond_grid, 50.0, 1e-12);
+  EXPECT_NEAR(c.reference_area, 350.0, 1e-12);
+  EXPECT_NEAR(c.intersection_over_union, 200.0 / 450.0, 1e-12);
+  EXPECT_NEAR(c.hit_rate, 200.0 / 350.0, 1e-12);
+  EXPECT_NEAR(c.thickness_bias, 120.0 / 450.0, 1e-7);
+  EXPECT_NEAR(c.thickness_rmse, std::sqrt(564.0 / 450.0), 1e-7);
+  EXPECT_NEAR(c.thickness_mae, 480.0 / 450.0, 1e-7);
+  EXPECT_NEAR(c.reference_volume, 515.0, 1e-5);
+}
+
 }  // namespace

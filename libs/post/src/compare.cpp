@@ -44,10 +44,16 @@ OutlineComparison compare_outlines(const std::string& simulated_wkt, const std::
 namespace runout::post {
 
 RasterComparison compare_rasters(const std::vector<double>& simulated, const std::vector<float>& reference, double cell_area,
-                                 double simulated_threshold, double reference_threshold) {
+                                 double simulated_threshold, double reference_threshold, const ReferenceBeyondGrid& beyond) {
   if (simulated.size() != reference.size()) throw std::invalid_argument("raster comparison: the two grids differ in size");
   RasterComparison c;
-  double union_cells = 0, sum = 0, sum_squares = 0, sum_absolute = 0;
+  double union_area = 0, sum = 0, sum_squares = 0, sum_absolute = 0;  // area-weighted over the union [m^2, m^3, m^4, m^3]
+  const auto add_difference = [&](double difference, double area) {
+    union_area += area;
+    sum += difference * area;
+    sum_squares += difference * difference * area;
+    sum_absolute += std::abs(difference) * area;
+  };
   for (std::size_t k = 0; k < simulated.size(); ++k) {
     const double s = std::isnan(simulated[k]) ? 0.0 : simulated[k];
     if (std::isnan(reference[k])) {
@@ -64,12 +70,18 @@ RasterComparison compare_rasters(const std::vector<double>& simulated, const std
     c.true_positive += in_simulated && in_reference ? cell_area : 0.0;
     c.false_positive += in_simulated && !in_reference ? cell_area : 0.0;
     c.false_negative += !in_simulated && in_reference ? cell_area : 0.0;
-    ++union_cells;
-    sum += s - r;
-    sum_squares += (s - r) * (s - r);
-    sum_absolute += std::abs(s - r);
+    add_difference(s - r, cell_area);
   }
   if (c.compared_cells == 0) throw std::invalid_argument("raster comparison: the reference covers no cell of the deposit's grid");
+  // Beyond the grid the simulation has no deposit: the reference's cells there are misses.
+  for (const double r : beyond.thickness) {
+    if (std::isnan(r)) continue;
+    c.reference_volume += r * beyond.cell_area;
+    if (r < reference_threshold) continue;
+    c.false_negative += beyond.cell_area;
+    c.reference_area_beyond_grid += beyond.cell_area;
+    add_difference(-r, beyond.cell_area);
+  }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   c.simulated_area = c.true_positive + c.false_positive;
   c.reference_area = c.true_positive + c.false_negative;
@@ -77,9 +89,9 @@ RasterComparison compare_rasters(const std::vector<double>& simulated, const std
   c.intersection_over_union = united > 0 ? c.true_positive / united : nan;
   c.hit_rate = c.reference_area > 0 ? c.true_positive / c.reference_area : nan;
   c.false_alarm_ratio = c.simulated_area > 0 ? c.false_positive / c.simulated_area : nan;
-  c.thickness_bias = union_cells > 0 ? sum / union_cells : nan;
-  c.thickness_rmse = union_cells > 0 ? std::sqrt(sum_squares / union_cells) : nan;
-  c.thickness_mae = union_cells > 0 ? sum_absolute / union_cells : nan;
+  c.thickness_bias = union_area > 0 ? sum / union_area : nan;
+  c.thickness_rmse = union_area > 0 ? std::sqrt(sum_squares / union_area) : nan;
+  c.thickness_mae = union_area > 0 ? sum_absolute / union_area : nan;
   return c;
 }
 

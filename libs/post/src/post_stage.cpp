@@ -507,7 +507,8 @@ json raster_comparison_json(const RasterComparison& c) {
           {"thickness_rmse_m", number(c.thickness_rmse)},
           {"thickness_mae_m", number(c.thickness_mae)},
           {"simulated_volume_m3", c.simulated_volume},
-          {"reference_volume_m3", c.reference_volume}};
+          {"reference_volume_m3", c.reference_volume},
+          {"reference_area_beyond_grid_m2", c.reference_area_beyond_grid}};
 }
 
 /// The final deposit and, with snapshots, the maximum thickness over time against the
@@ -518,9 +519,22 @@ json compare_with_reference(const ReferenceRaster& reference, const Deposit& dep
   const std::vector<double> aligned_values(aligned.begin(), aligned.end());
   footprint = threshold_rings(deposit.grid, reference.raster.crs_wkt, aligned_values, reference.threshold);
   const double cell_area = deposit.grid.cell_width * deposit.grid.cell_height;
+  // The reference's cells whose centres lie beyond the deposit's grid: compared as misses.
+  ReferenceBeyondGrid beyond;
+  const io::GridGeometry& own = reference.raster.grid;
+  beyond.cell_area = own.cell_width * own.cell_height;
+  const double west = deposit.grid.origin_x, east = west + deposit.grid.columns * deposit.grid.cell_width;
+  const double north = deposit.grid.origin_y, south = north - deposit.grid.rows * deposit.grid.cell_height;
+  for (int row = 0; row < own.rows; ++row)
+    for (int column = 0; column < own.columns; ++column) {
+      const double x = own.origin_x + (column + 0.5) * own.cell_width, y = own.origin_y - (row + 0.5) * own.cell_height;
+      if (x >= west && x < east && y <= north && y > south) continue;
+      beyond.thickness.push_back(reference.raster.values[static_cast<std::size_t>(row) * static_cast<std::size_t>(own.columns) +
+                                                         static_cast<std::size_t>(column)]);
+    }
   const auto compare = [&](const std::vector<double>& simulated) {
     try {
-      return compare_rasters(simulated, aligned, cell_area, deposit.threshold, reference.threshold);
+      return compare_rasters(simulated, aligned, cell_area, deposit.threshold, reference.threshold, beyond);
     } catch (const std::invalid_argument& e) {
       throw InputDataError("reference_raster '" + reference.input.at("path").get<std::string>() + "': " + e.what());
     }

@@ -53,13 +53,26 @@ struct RasterComparison {
   double thickness_rmse = 0;           ///< root mean square of the same [m]
   double thickness_mae = 0;            ///< mean absolute difference over the union [m]
   double simulated_volume = 0, reference_volume = 0;  ///< over the compared cells [m^3]
+  /// The reference's footprint beyond the simulation's grid, counted as missed [m^2].
+  double reference_area_beyond_grid = 0;
+};
+
+/// The reference's cells that lie beyond the simulation's grid (their centres outside it): each
+/// one's thickness [m] and the area of one cell [m^2]. Beyond the grid the simulation has no
+/// deposit, so a reference cell there above its threshold is a miss; leaving them out had read
+/// an IoU of 0.777 where the same rasters on the reference's whole grid give 0.726.
+struct ReferenceBeyondGrid {
+  std::vector<double> thickness;
+  double cell_area = 0;
 };
 
 /// \param[in] simulated, reference thickness per cell [m] of the same grid; NaN in `reference`
 /// marks a cell beyond its extent (left out and counted), NaN in `simulated` is no deposit.
 /// \param[in] cell_area [m^2]. A cell is in a footprint at or above its threshold [m].
+/// \param[in] beyond the reference beyond the grid: the comparison is over the union of both
+/// footprints, and the means over the union are weighted by area.
 /// \throws std::invalid_argument if the sizes differ or no cell is compared.
 RasterComparison compare_rasters(const std::vector<double>& simulated, const std::vector<float>& reference, double cell_area,
-                                 double simulated_threshold, double reference_threshold);
+                                 double simulated_threshold, double reference_threshold, const ReferenceBeyondGrid& beyond = {});
 
 }  // namespace runout::post
