@@ -197,25 +197,44 @@ expect 2 "got '-3'" out -- "$runout" --threads -3 terrain --dem site/bedrock.tif
 # SIGINT ends a simulation with one line saying what was kept; a changed input then starts over.
 rm -rf interrupted fill_copy && cp -r fill fill_copy
 sed 's|fill/particles.h5|fill_copy/particles.h5|; s|"end_time_s": 1.0|"end_time_s": 600.0|' simulate.json > simulate_long.json
-"$runout" --threads 1 simulate -c simulate_long.json -o interrupted > stdout.txt 2> stderr.txt &
-run=$!
-for _ in $(seq 100); do grep -q "simulate:" stderr.txt 2> /dev/null && break; sleep 0.1; done
-kill -INT "$run"
-wait "$run"
-got=$?
+# signal_when SIGNAL PATTERN COMMAND...: runs COMMAND in the background (stderr to stderr.txt),
+# sends SIGNAL once stderr shows PATTERN (or after 10 s), and sets `got` to its exit code.
+signal_when() {
+  local signal=$1 pattern=$2
+  shift 2
+  "$@" > stdout.txt 2> stderr.txt &
+  local run=$!
+  for _ in $(seq 100); do grep -q "$pattern" stderr.txt 2> /dev/null && break; sleep 0.1; done
+  kill "-$signal" "$run"
+  wait "$run"
+  got=$?
+}
+signal_when INT "simulate:" "$runout" --threads 1 simulate -c simulate_long.json -o interrupted
 check "SIGINT ends a run with exit 130" test "$got" -eq 130 -a -f interrupted/.simulate-work/checkpoint.h5 -a ! -e interrupted/.runout-lock
 check "... and one line saying how to resume" sh -c "tail -n 1 stderr.txt | grep -qF 'interrupted by SIGINT; the last checkpoint'"
 # The particles file at the same path, made again at another spacing.
 "$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 60 --materials "$table" -o fill_other > /dev/null 2>&1
 cp fill_other/particles.h5 fill_copy/particles.h5
-"$runout" --threads 1 simulate -c simulate_long.json -o interrupted > stdout.txt 2> stderr.txt &
-run=$!
-for _ in $(seq 100); do grep -q "starting over\|resuming\|error" stderr.txt 2> /dev/null && break; sleep 0.1; done
-kill -TERM "$run"
-wait "$run"
-got=$?
+signal_when TERM "starting over\|resuming\|error" "$runout" --threads 1 simulate -c simulate_long.json -o interrupted
 check "a changed particles.h5 starts the run over" grep -qF "was made from other input files (particles changed since): starting over" stderr.txt
 check "SIGTERM ends a run with exit 143" test "$got" -eq 143
+
+# A pipeline stopped by SIGINT records it in its log, keeps the simulation's checkpoint and
+# goes on from it when rerun.
+cat > long.json <<JSON
+{"name": "long", "output": "long_run", "stages": [
+  {"name": "site", "stage": "site", "options": {"cell_size_m": 50}},
+  {"name": "terrain", "stage": "terrain", "options": {"dem": "{site}/bedrock.tif", "tolerance_m": 2}},
+  {"name": "fill", "stage": "fill", "options": {"terrain": "{terrain}/terrain.h5", "thickness": "{site}/fill_thickness.tif", "dx_m": 50,
+   "materials": [$(cat "$materials")]}},
+  {"name": "simulate", "stage": "simulate", "options": {"particles": "{fill}/particles.h5", "terrain": "{terrain}/terrain.h5", "end_time_s": 600}}]}
+JSON
+rm -rf long_run
+signal_when INT "simulate: first time step" "$runout" --threads 1 pipeline run long.json
+check "SIGINT ends a pipeline with exit 130" test "$got" -eq 130 -a ! -e long_run/.runout-lock -a -f long_run/simulate/.simulate-work/checkpoint.h5
+check "... and its log says where" grep -qF "pipeline: stopped: simulate: interrupted by SIGINT" long_run/pipeline.log
+signal_when TERM "resuming the run phase" "$runout" --threads 1 pipeline run long.json
+check "the rerun resumes the simulation" grep -qF "resuming the run phase" stderr.txt
 
 echo "battery: $cases cases, $failures failed"
 [[ $failures -eq 0 ]]

@@ -193,7 +193,8 @@ class FillPlan final : public core::StagePlan {
   /// The top and base of the source by the way the options give them, and the water table's
   /// raster.
   void read_surfaces(SourceGeometry& source, const TriangleMesh& terrain, json& inputs, core::Log& log) const;
-  /// The fill's materials: the options' one, and one per zone with the zone's m0 and angle.
+  /// The source's zones: each a polygon whose particles take the material id k + 1 (their m0
+  /// and friction come from that material's entry in the table).
   void read_zones(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const;
   void set_lattice_and_water(SourceGeometry& source, const TriangleMesh& terrain) const;
   json summary(const SourceGeometry& source, const FillStatistics& stats, const ParticleSet& particles, const json& inputs,

@@ -16,7 +16,7 @@
 /// failing point takes the flow stress of Eq. 39 (yield stress along the deviatoric strain
 /// rate plus the pore fluid's viscous stress).
 ///
-/// Choices this implementation makes where the paper is silent (docs/materials/dilatancy.md):
+/// Choices this implementation makes where the paper is silent (docs/dilatancy.md):
 /// - K_f of Eq. 32 is K_m (docs/model.md).
 /// - Eq. 39 divides by the shear rate gamma_dot. Below `shear_rate_floor` the strain-rate
 ///   direction is noise, so a failing point then keeps the direction of its trial deviator
