@@ -32,6 +32,7 @@
 #include "runout/io/crs.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/pipeline/pipeline.hpp"
+#include "runout/io/polygons.hpp"
 #include "runout/terrain/polygon.hpp"
 #include "runout/terrain/terrain_stage.hpp"
 #include "support.hpp"
@@ -172,7 +173,7 @@ TEST(Fuzz, PolygonReader) {
   for (const char* name : {"data/demo/frasse_source.geojson", "data/shenzhen_probes/fill_south_of_lip_crest.geojson"})
     seeds.push_back(contents(runout::test::source_path(name)));
   const std::string utm = runout::io::crs_wkt_from_epsg(32649);
-  fuzz("polygons", seeds, kJsonTokens, ".geojson", [&](const fs::path& file) { runout::terrain::read_polygon_rings(file, "polygon", utm); });
+  fuzz("polygons", seeds, kJsonTokens, ".geojson", [&](const fs::path& file) { runout::io::read_polygon_rings(file, "polygon", utm); });
 }
 
 TEST(Fuzz, RasterMetadata) {

@@ -20,6 +20,13 @@ double ProgressReporter::elapsed_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
 }
 
+std::string format_figure(double value) {
+  if (!std::isfinite(value)) return "—";
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, std::abs(value) >= 1e5 || (std::abs(value) < 1e-2 && value != 0) ? "%.3g" : "%.4g", value);
+  return buffer;
+}
+
 std::string format_duration(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   char text[32];

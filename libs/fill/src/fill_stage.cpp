@@ -18,6 +18,7 @@
 #include "runout/io/vector.hpp"
 #include "runout/io/vtk_writer.hpp"
 #include "runout/material/material_table.hpp"
+#include "runout/io/polygons.hpp"
 #include "runout/terrain/polygon.hpp"
 
 namespace runout::fill {
@@ -245,7 +246,7 @@ FillMaterial FillPlan::fill_material(std::size_t k) const {
 void FillPlan::read_source_polygon(SourceGeometry& source, const TriangleMesh& terrain, json& inputs) const {
   if (!options_.polygon_path) return;
   const std::string& path = *options_.polygon_path;
-  std::vector<terrain::Ring> rings = terrain::read_polygon_rings(path, "source_polygon", terrain.crs_wkt, assign_crs_wkt_);
+  std::vector<terrain::Ring> rings = io::read_polygon_rings(path, "source_polygon", terrain.crs_wkt, assign_crs_wkt_);
   Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
   for (auto& ring : rings) {
     for (auto& p : ring) {

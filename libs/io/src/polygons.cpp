@@ -4,11 +4,13 @@
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
 
 #include "runout/core/error.hpp"
+#include "runout/io/vector.hpp"
 
 namespace runout::io {
 
@@ -243,6 +245,30 @@ std::size_t write_threshold_outline(const std::filesystem::path& path, const cha
   out.reset();
   if (to_file) staged_in_memory.publish(path, "outline");
   return count;
+}
+
+std::vector<PlanRing> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt,
+                                         const std::string& assign_crs_wkt) {
+  VectorReadOptions options;
+  options.target_crs_wkt = crs_wkt;
+  options.assign_crs_wkt = assign_crs_wkt;
+  const io::VectorData data = read_vector(path, role, options);
+  std::vector<PlanRing> rings;
+  for (const auto& feature : data.features) {
+    const bool closed_lines = feature.kind == GeometryKind::line &&
+                              std::all_of(feature.parts.begin(), feature.parts.end(), [](const auto& part) {
+                                return part.size() >= 4 && part.front()[0] == part.back()[0] && part.front()[1] == part.back()[1];
+                              });
+    if (feature.kind != GeometryKind::polygon && !closed_lines)
+      throw InputDataError(role + " '" + path.string() + "': feature " + std::to_string(feature.feature_id) +
+                           " is neither a polygon nor a closed line");
+    for (const auto& part : feature.parts) {
+      PlanRing ring;
+      for (const auto& point : part) ring.push_back({point[0], point[1]});
+      rings.push_back(std::move(ring));
+    }
+  }
+  return rings;
 }
 
 }  // namespace runout::io

@@ -5,8 +5,18 @@
 #include <stdexcept>
 
 #include "runout/io/polygons.hpp"
+#include "runout/io/vector.hpp"
 
 namespace runout::post {
+
+std::optional<std::string> read_deposit_outline(const std::filesystem::path& post_folder) {
+  const std::filesystem::path file = post_folder / "deposit_outline.gpkg";
+  if (!std::filesystem::exists(file)) return std::nullopt;
+  std::vector<std::vector<std::array<double, 3>>> rings;
+  for (const auto& feature : io::read_vector(file, "deposit outline", {}).features)
+    for (const auto& part : feature.parts) rings.push_back(part);
+  return io::polygon_wkt_of_rings(rings);
+}
 
 OutlineComparison compare_outlines(const std::string& simulated_wkt, const std::string& surveyed_wkt, double study_area, double step) {
   if (!(step > 0)) throw std::invalid_argument("outline comparison: the sampling step must be positive");

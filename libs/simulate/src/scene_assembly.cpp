@@ -13,6 +13,7 @@
 #include "runout/io/particle_file.hpp"
 #include "runout/io/raster.hpp"
 #include "runout/io/terrain_file.hpp"
+#include "runout/io/polygons.hpp"
 #include "runout/terrain/polygon.hpp"
 
 namespace runout::simulate {
@@ -37,7 +38,7 @@ sph::FrictionZones friction_zones(const json& list, const sph::BasalFriction& ou
     if (!entry.contains("polygons") || !entry["polygons"].is_string()) throw ConfigError(at + "/polygons: required path of a vector file");
     zones.laws.push_back(friction_law(entry, at));
     const std::string path = entry["polygons"].get<std::string>();
-    std::vector<terrain::Ring> rings = terrain::read_polygon_rings(path, "friction zone " + std::to_string(k), mesh.crs_wkt);
+    std::vector<terrain::Ring> rings = io::read_polygon_rings(path, "friction zone " + std::to_string(k), mesh.crs_wkt);
     if (rings.empty()) throw InputDataError("friction zone " + std::to_string(k) + " '" + path + "': holds no polygon");
     for (auto& ring : rings)
       for (auto& point : ring) {

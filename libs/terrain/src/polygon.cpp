@@ -74,30 +74,6 @@ double PolygonSet::area() const {
   return total;
 }
 
-std::vector<Ring> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt,
-                                     const std::string& assign_crs_wkt) {
-  io::VectorReadOptions options;
-  options.target_crs_wkt = crs_wkt;
-  options.assign_crs_wkt = assign_crs_wkt;
-  const io::VectorData data = io::read_vector(path, role, options);
-  std::vector<Ring> rings;
-  for (const auto& feature : data.features) {
-    const bool closed_lines = feature.kind == io::GeometryKind::line &&
-                              std::all_of(feature.parts.begin(), feature.parts.end(), [](const auto& part) {
-                                return part.size() >= 4 && part.front()[0] == part.back()[0] && part.front()[1] == part.back()[1];
-                              });
-    if (feature.kind != io::GeometryKind::polygon && !closed_lines)
-      throw InputDataError(role + " '" + path.string() + "': feature " + std::to_string(feature.feature_id) +
-                           " is neither a polygon nor a closed line");
-    for (const auto& part : feature.parts) {
-      Ring ring;
-      for (const auto& point : part) ring.push_back({point[0], point[1]});
-      rings.push_back(std::move(ring));
-    }
-  }
-  return rings;
-}
-
 namespace {
 
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;

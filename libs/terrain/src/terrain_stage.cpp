@@ -18,6 +18,7 @@
 #include "runout/io/vector.hpp"
 #include "runout/io/vtk_writer.hpp"
 #include "runout/terrain/nodata.hpp"
+#include "runout/io/polygons.hpp"
 #include "runout/terrain/polygon.hpp"
 #include "runout/terrain/tin_builder.hpp"
 
@@ -306,11 +307,11 @@ void TerrainPlan::read_points_lines_and_polygons(TerrainInputs& inputs) const {
     inputs.summary["breaklines"] = {{"path", *path}, {"lines", inputs.breaklines.size()}};
   }
   if (const auto path = core::optional_text(config_, "aoi")) {
-    inputs.aoi_rings = read_polygon_rings(*path, "aoi", inputs.crs_wkt);
+    inputs.aoi_rings = io::read_polygon_rings(*path, "aoi", inputs.crs_wkt);
     inputs.summary["aoi"] = {{"path", *path}, {"rings", inputs.aoi_rings.size()}, {"area_m2", PolygonSet(inputs.aoi_rings).area()}};
   }
   if (refine_path_) {
-    inputs.refine_rings = read_polygon_rings(*refine_path_, "refine", inputs.crs_wkt);
+    inputs.refine_rings = io::read_polygon_rings(*refine_path_, "refine", inputs.crs_wkt);
     inputs.summary["refine"] = {
         {"path", *refine_path_}, {"rings", inputs.refine_rings.size()}, {"area_m2", PolygonSet(inputs.refine_rings).area()}};
   }

@@ -40,4 +40,8 @@ class ProgressReporter {
 /// Formats a duration in seconds as "42 s", "3 min 05 s" or "2 h 10 min".
 std::string format_duration(double seconds);
 
+/// A figure for people (a report, a map's title): 4 significant digits, or 3 in scientific
+/// notation from 1e5 up and below 1e-2; "—" for a value that is not finite.
+std::string format_figure(double value);
+
 }  // namespace runout::core

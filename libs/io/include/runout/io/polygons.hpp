@@ -60,6 +60,13 @@ struct PolygonFeature {
   std::vector<std::pair<std::string, std::variant<long long, double, std::string>>> attributes;
 };
 
+/// Rings of the polygons of a vector file, in the CRS `crs_wkt` (world coordinates). Closed
+/// lines count as rings: boundaries often come as a KML LineString that returns to its start.
+/// \param[in] assign_crs_wkt the CRS of a file that states none (empty: none assigned).
+/// \throws InputDataError naming `role` and the file for any other geometry.
+std::vector<PlanRing> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt,
+                                         const std::string& assign_crs_wkt = "");
+
 /// Writes `features` as layer `layer` of a new vector file at `path` by GDAL's `driver_name`
 /// ("GPKG", "GeoJSON"), in the CRS given by `crs` (WKT or "EPSG:n"); encoded in memory and
 /// published with one checked write. \throws Error "WHAT 'PATH': ..." if GDAL or the write

@@ -11,6 +11,8 @@
 /// distance between the two outlines' boundaries.
 
 #include <array>
+#include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,11 @@ struct OutlineComparison {
 /// the boundaries are sampled at most this far apart (every vertex included) for the distances.
 /// \throws std::invalid_argument for WKT that is not a valid polygon or multipolygon.
 OutlineComparison compare_outlines(const std::string& simulated_wkt, const std::string& surveyed_wkt, double study_area, double step);
+
+/// The deposit outline a post stage wrote into `post_folder` (deposit_outline.gpkg) as WKT in
+/// its CRS; nothing if that folder holds none.
+/// \throws InputDataError if the file is there but cannot be read as polygons.
+std::optional<std::string> read_deposit_outline(const std::filesystem::path& post_folder);
 
 /// Comparison of a simulated thickness raster with a reference raster on the same grid (another
 /// model's deposit or maximum thickness, or a DEM of difference): the footprints at a

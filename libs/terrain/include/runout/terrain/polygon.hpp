@@ -35,13 +35,6 @@ class PolygonSet {
   std::vector<Ring> rings_;  ///< open rings (last vertex != first)
 };
 
-/// Rings of the polygons of a vector file, in the CRS `crs_wkt` (world coordinates). Closed
-/// lines count as rings: boundaries often come as a KML LineString that returns to its start.
-/// \param[in] assign_crs_wkt the CRS of a file that states none (empty: none assigned).
-/// \throws InputDataError naming `role` and the file for any other geometry.
-std::vector<Ring> read_polygon_rings(const std::filesystem::path& path, const std::string& role, const std::string& crs_wkt,
-                                     const std::string& assign_crs_wkt = "");
-
 /// Two polylines that cross or touch, with where.
 struct PolylineCrossing {
   std::size_t first_line = 0;

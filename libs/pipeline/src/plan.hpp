@@ -1,0 +1,104 @@
+#pragma once
+/// \file
+/// The pipeline's plan, inside libs/pipeline: every stage, sweep and ensemble as it will run,
+/// made once from the file, its includes and overrides and the stages' own checks (plan.cpp).
+/// pipeline.cpp carries it out (stages, members, ranks); report.cpp writes the sweeps' and
+/// ensembles' tables and the report.
+
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "runout/core/stage.hpp"
+#include "runout/pipeline/ensemble.hpp"
+#include "runout/pipeline/pipeline.hpp"
+
+namespace runout::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const char* const sweep_type = "sweep";
+/// An ensemble is a sweep whose cases are drawn from distributions (runout/pipeline/ensemble.hpp).
+const char* const ensemble_type = "ensemble";
+
+/// A pipeline step that runs a chain of earlier stages once per case.
+inline bool is_sweep_like(const std::string& type) { return type == sweep_type || type == ensemble_type; }
+
+/// The owner of the pipeline's own files (report, log, keys, sweep tables) in its manifests.
+const std::string kOwner = "pipeline";
+
+/// `path`, made a file of the pipeline's (core::claim_file) before it is written: a user's file
+/// of that name is never replaced.
+std::filesystem::path owned(const std::filesystem::path& path);
+
+/// One stage as it will run: its type, folder and complete options.
+struct PlannedStage {
+  std::string name, type;
+  fs::path folder;
+  json options;                          ///< with "output" and every placeholder resolved
+  /// `options` with the stage's defaults filled in, for the reuse key: a default that changes
+  /// between builds of one release (fill's k0_on did) must not leave a stale result "reused".
+  json options_with_defaults;
+  std::vector<std::string> inputs;       ///< files read that no stage of the pipeline writes
+  std::vector<std::string> upstream;     ///< names of the stages whose folders it reads
+  /// In a sweep's case: the pipeline's own stage, which the case's options leave unchanged and
+  /// which reads no stage the case changes. The case reads its folder and never runs it again.
+  bool pipeline_own = false;
+};
+
+/// A sweep: cases of overrides over a chain of earlier stages.
+struct PlannedSweep {
+  std::string name;
+  fs::path folder;
+  std::string parameter;                 ///< for numeric sweeps ("fill.dx_m"), else ""
+  std::string parameter_label;           ///< its short name in labels, folders and plots ("m0"); default: the parameter
+  std::vector<std::string> labels;
+  std::vector<json> values;              ///< the parameter's value per case (null for named cases)
+  std::optional<std::size_t> reference;  ///< the case the others' errors are measured against
+  /// Published values to draw beside the cases' (a paper's figures): label, parameter values,
+  /// and any of L_M_m, L_M_deposit_m, peak_kinetic_energy_J as lists of the same length (null
+  /// where the source gives none).
+  json published = nullptr;
+  std::vector<std::vector<PlannedStage>> cases;
+  std::vector<fs::path> case_folders;    ///< per case: the folder of its own stages
+  /// Per case: its overrides leave every stage of the chain as the pipeline's own, so its
+  /// results are those stages' (run once, not twice).
+  std::vector<bool> same_as_pipeline;
+  /// For an ensemble: the design its members were drawn from and each member's values.
+  std::optional<EnsembleDesign> ensemble;
+  std::vector<std::vector<json>> member_values;
+  std::vector<double> thickness_thresholds, speed_thresholds;  ///< of the exceedance maps [m], [m/s]
+};
+
+struct Plan {
+  json effective;
+  fs::path run_folder;
+  std::vector<std::variant<PlannedStage, PlannedSweep>> steps;
+};
+
+/// The plan of `request`'s pipeline. \throws ConfigError / InputDataError naming the file and key.
+Plan make_plan(const PipelineRequest& request, const core::StageRegistry& registry);
+
+/// Every folder the plan writes into: the run folder, the stages', the sweeps' and their cases'.
+std::vector<fs::path> planned_folders(const Plan& plan);
+
+/// The record of the stage a member's chain stopped at, if it failed or its rank was lost.
+std::optional<json> member_failure(const std::vector<json>& member);
+
+/// Gathers the post figures of every case into sweep.csv / sweep.json and the sweep's plots;
+/// returns sweep.json's content.
+json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records);
+
+/// An ensemble's table (members.csv), design, rank correlations and maps (ensemble.json), from
+/// `summary`, its sweep's.
+json gather_ensemble(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records, json summary);
+
+/// report.md: what ran, the figures of every post stage with its pictures, every sweep's table.
+void write_report(const Plan& plan, const json& records, const std::vector<json>& sweeps, double seconds);
+
+}  // namespace runout::pipeline
