@@ -80,10 +80,9 @@ int main(int argc, char** argv) {
     settings.smoothing_length = 1.2 * kDx;
     settings.kernel = runout::sph::KernelType::cubic_spline;
     settings.particle_spacing = kDx;
-    runout::sph::Solver solver(std::move(particles), {&soil}, {}, settings);
     runout::sph::BasalFriction friction;
     friction.static_angle_rad = friction.weakened_angle_rad = 25.0 * 3.141592653589793 / 180.0;
-    solver.attach_terrain(&terrain, friction);
+    runout::sph::Solver solver(std::move(particles), {&soil}, {}, settings, runout::sph::TerrainContact(terrain, friction));
     solver.step();
     const auto warm = solver.status().timings;
     const auto start = std::chrono::steady_clock::now();

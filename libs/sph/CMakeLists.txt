@@ -5,6 +5,7 @@ add_library(runout_sph
   src/cell_list.cpp
   src/particles.cpp
   src/solver.cpp
+  src/terrain_contact.cpp
   src/terrain_surface.cpp
   src/wall_particles.cpp)
 add_library(runout::sph ALIAS runout_sph)

@@ -106,10 +106,9 @@ SlopeRun release(double solid_fraction, double duration, bool dilatancy = true, 
   settings.smoothing_length = 1.3 * kDx;
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.particle_spacing = kDx;
-  runout::sph::Solver solver(std::move(particles), {&model}, {}, settings);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = radians(30.0);
-  solver.attach_terrain(&terrain, friction);
+  runout::sph::Solver solver(std::move(particles), {&model}, {}, settings, runout::sph::TerrainContact(terrain, friction));
   solver.set_domain(domain);
 
   SlopeRun run;

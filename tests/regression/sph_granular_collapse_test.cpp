@@ -105,10 +105,9 @@ CollapseRun run_collapse(double dx) {
   settings.smoothing_length = 1.3 * dx;
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.particle_spacing = dx;
-  runout::sph::Solver solver(std::move(scene.particles), {&soil}, scene.walls, settings);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = phi;  // delta = phi
-  solver.attach_terrain(&bed, friction);
+  runout::sph::Solver solver(std::move(scene.particles), {&soil}, scene.walls, settings, runout::sph::TerrainContact(bed, friction));
   // Lube et al.'s collapses end within about 3 sqrt(H0 / g) (0.3 s here); run twice that.
   const double end_time = 6.0 * std::sqrt(kHeight / kGravity);
   // Failure surface, early in the collapse (t = 0.3 sqrt(H0 / g), the wedge moving, the rest

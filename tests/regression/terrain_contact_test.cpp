@@ -92,12 +92,12 @@ BlockRun slide(double theta_deg, double friction_deg, double pore_ratio, int nx,
                                                  runout::material::shear_from_young(1e6, 0.3), kDensity, radians(40.0), 0.0);
   const runout::material::ConstitutiveModel* model = &block;
   if (material == Block::granular) model = &granular;
-  runout::sph::Solver solver(std::move(particles), {model}, {}, settings);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = radians(friction_deg);
-  solver.attach_terrain(&terrain, friction);
-  if (zones != nullptr) solver.set_friction_zones(*zones);
-  if (walls_near_flow) solver.make_terrain_walls_near_soil(runout::sph::TerrainWallLattice::over(domain, kDx, 3, kDensity));
+  std::optional<runout::sph::TerrainWallLattice> lattice;
+  if (walls_near_flow) lattice = runout::sph::TerrainWallLattice::over(domain, kDx, 3, kDensity);
+  runout::sph::Solver solver(std::move(particles), {model}, {}, settings,
+                             runout::sph::TerrainContact(terrain, friction, zones ? std::optional(*zones) : std::nullopt, lattice));
 
   const auto centre = [&]() {
     const auto& p = solver.particles();

@@ -120,11 +120,10 @@ HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.particle_spacing = kDx;
   settings.cfl = courant;
-  runout::sph::Solver solver(std::move(particles), {&soil}, {}, settings);
-  solver.set_domain(domain);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = friction.weakened_angle_rad = 25.0 * std::numbers::pi / 180.0;
-  solver.attach_terrain(&surface, friction);
+  runout::sph::Solver solver(std::move(particles), {&soil}, {}, settings, runout::sph::TerrainContact(surface, friction));
+  solver.set_domain(domain);
 
   // Total mechanical energy: kinetic + gravitational + the elastic strain energy the stress
   // stores, V (p^2 / (2 K) + J2 / (2 G)) (the blob starts unstressed). Without the last term a

@@ -89,31 +89,31 @@ runout::sph::Solver release(const Scene& scene, Friction friction_law, Walls wal
   settings.kernel = runout::sph::KernelType::cubic_spline;
   settings.particle_spacing = kDx;
   settings.viscosity = model.dynamic_viscosity();
-  runout::sph::Solver solver(std::move(particles), {&model}, {}, settings);
   runout::sph::BasalFriction friction;
   friction.static_angle_rad = radians(25.0);
   friction.weakened_angle_rad = friction_law == Friction::constant ? friction.static_angle_rad : radians(15.0);
   friction.weakening_speed = 1.0;
-  solver.attach_terrain(&scene.terrain, friction);
+  std::optional<runout::sph::FrictionZones> zones;
   if (friction_law == Friction::zones) {
     // A 10 deg zone downslope of x = 3 m across the whole width.
-    runout::sph::FrictionZones zones;
+    zones.emplace();
     runout::sph::BasalFriction low = friction;
     low.static_angle_rad = low.weakened_angle_rad = radians(10.0);
-    zones.laws = {friction, low};
-    zones.west = -2.0;
-    zones.north = 3.0;
-    zones.cell = 0.5;
-    zones.columns = 60;
-    zones.rows = 8;
-    zones.law_index.assign(60 * 8, 0);
-    for (int row = 0; row < zones.rows; ++row)
-      for (int column = 0; column < zones.columns; ++column)
-        if (zones.west + (column + 0.5) * zones.cell > 3.0) zones.law_index[row * zones.columns + column] = 1;
-    solver.set_friction_zones(std::move(zones));
+    zones->laws = {friction, low};
+    zones->west = -2.0;
+    zones->north = 3.0;
+    zones->cell = 0.5;
+    zones->columns = 60;
+    zones->rows = 8;
+    zones->law_index.assign(60 * 8, 0);
+    for (int row = 0; row < zones->rows; ++row)
+      for (int column = 0; column < zones->columns; ++column)
+        if (zones->west + (column + 0.5) * zones->cell > 3.0) zones->law_index[row * zones->columns + column] = 1;
   }
-  if (walls == Walls::near_flow)
-    solver.make_terrain_walls_near_soil(runout::sph::TerrainWallLattice::over(scene.domain, kDx, 3, density));
+  std::optional<runout::sph::TerrainWallLattice> lattice;
+  if (walls == Walls::near_flow) lattice = runout::sph::TerrainWallLattice::over(scene.domain, kDx, 3, density);
+  runout::sph::Solver solver(std::move(particles), {&model}, {}, settings,
+                             runout::sph::TerrainContact(scene.terrain, friction, std::move(zones), lattice));
   solver.set_domain(scene.domain);
   return solver;
 }

@@ -356,10 +356,11 @@ void SimulationRun::advance(sph::Solver& solver, double target, double offset, c
 std::unique_ptr<sph::Solver> SimulationRun::make_solver(const sph::Particles& particles,
                                                         const std::vector<const material::ConstitutiveModel*>& models,
                                                         const sph::SolverSettings& settings) const {
-  auto solver = std::make_unique<sph::Solver>(particles, models, settings_.walls, settings);
-  if (scene_.terrain) solver->attach_terrain(&*scene_.terrain, settings_.friction);
-  if (scene_.zones) solver->set_friction_zones(*scene_.zones);
-  if (scene_.terrain && settings_.terrain_walls_near_flow) solver->make_terrain_walls_near_soil(*scene_.terrain_wall_lattice);
+  std::optional<sph::TerrainContact> contact;
+  if (scene_.terrain)
+    contact.emplace(*scene_.terrain, settings_.friction, scene_.zones,
+                    settings_.terrain_walls_near_flow ? scene_.terrain_wall_lattice : std::nullopt);
+  auto solver = std::make_unique<sph::Solver>(particles, models, settings_.walls, settings, std::move(contact));
   solver->set_domain(scene_.domain);
   return solver;
 }

@@ -32,50 +32,11 @@ constexpr double kMinimumMomentDeterminant = 1e-3;
 
 }  // namespace
 
-double BasalFriction::coefficient(double speed) const {
-  const double strong = std::tan(static_angle_rad), weak = std::tan(weakened_angle_rad);
-  return weak + (strong - weak) / (1.0 + speed / weakening_speed);
-}
-
-const BasalFriction& FrictionZones::at(double x, double y) const {
-  const double column = std::floor((x - west) / cell), row = std::floor((north - y) / cell);
-  if (!(column >= 0.0 && column < columns && row >= 0.0 && row < rows)) return laws[0];
-  return laws[law_index[static_cast<std::size_t>(row) * static_cast<std::size_t>(columns) + static_cast<std::size_t>(column)]];
-}
-
-void Solver::set_friction_zones(FrictionZones zones) {
-  if (started_) throw std::logic_error("sph solver: set the friction zones before the first step");
-  if (terrain_ == nullptr) throw std::logic_error("sph solver: friction zones need the terrain");
-  if (zones.laws.empty() || zones.laws.size() > 256 || !(zones.cell > 0) || zones.columns <= 0 || zones.rows <= 0 ||
-      zones.law_index.size() != static_cast<std::size_t>(zones.columns) * static_cast<std::size_t>(zones.rows))
-    throw std::invalid_argument("sph solver: friction zones need 1-256 laws and a complete grid");
-  for (const auto& law : zones.laws)
-    if (!(law.weakening_speed > 0)) throw std::invalid_argument("sph solver: the weakening speed must be positive");
-  for (const auto index : zones.law_index)
-    if (index >= zones.laws.size()) throw std::invalid_argument("sph solver: a friction zone cell names no law");
-  friction_zones_ = std::move(zones);
-}
-
-void Solver::attach_terrain(const TerrainSurface* surface, BasalFriction friction) {
-  if (started_) throw std::logic_error("sph solver: attach the terrain before the first step");
-  if (!(settings_.particle_spacing > 0)) throw std::invalid_argument("sph solver: terrain contact needs the particle spacing");
-  if (!(friction.weakening_speed > 0)) throw std::invalid_argument("sph solver: the weakening speed must be positive");
-  terrain_ = surface;
-  friction_ = friction;
-}
-
-void Solver::make_terrain_walls_near_soil(const TerrainWallLattice& lattice) {
-  if (started_) throw std::logic_error("sph solver: choose how the terrain walls are made before the first step");
-  if (terrain_ == nullptr) throw std::logic_error("sph solver: terrain walls need the terrain");
-  if (!(lattice.spacing > 0) || lattice.layers < 1 || !(lattice.density > 0))
-    throw std::invalid_argument("sph solver: the terrain wall lattice needs a spacing, layers and a density");
-  terrain_wall_lattice_ = lattice;  // terrain walls the particles carry (a relaxation's) go at the first build
-}
-
 Solver::Solver(Particles particles, std::vector<const material::ConstitutiveModel*> models, std::vector<PlaneWall> walls,
-               SolverSettings settings)
-    : particles_(std::move(particles)), models_(std::move(models)), walls_(std::move(walls)), settings_(settings) {
+               SolverSettings settings, std::optional<TerrainContact> terrain)
+    : particles_(std::move(particles)), models_(std::move(models)), walls_(std::move(walls)), settings_(settings), terrain_(std::move(terrain)) {
   if (!(settings_.smoothing_length > 0)) throw std::invalid_argument("sph solver: smoothing length must be positive");
+  if (terrain_ && !(settings_.particle_spacing > 0)) throw std::invalid_argument("sph solver: terrain contact needs the particle spacing");
   for (std::size_t i = 0; i < particles_.size(); ++i)
     if (particles_.kind[i] == ParticleKind::soil && (particles_.material[i] >= models_.size() || models_[particles_.material[i]] == nullptr))
       throw std::invalid_argument("sph solver: particle " + std::to_string(i) + " has no constitutive model");
@@ -128,7 +89,7 @@ void Solver::update_neighbours(bool force) {
   const double radius = (2.0 + settings_.neighbour_skin) * h;
   // The wall flags of the last build still hold: walls are made and dropped only at builds.
   if (!force && lists_still_complete(particles_.position, positions_at_build_, wall_flags_, settings_.neighbour_skin * h)) return;
-  if (terrain_wall_lattice_) remake_terrain_walls(radius);
+  if (terrain_ && terrain_->makes_walls()) remake_terrain_walls(radius);
   // Reorder by cell for memory locality, then list neighbours on the reordered arrays.
   cells_.build(particles_.position, radius);
   const std::vector<std::uint32_t> order = cells_.cell_order();
@@ -144,54 +105,14 @@ void Solver::update_neighbours(bool force) {
 }
 
 void Solver::remake_terrain_walls(double radius) {
-  auto& p = particles_;
-  // Drop the terrain walls of the last build; the rest keep their order. (Wall particles carry
-  // no history: their stress, velocity and density are extrapolated from the soil each step.)
   std::vector<std::uint32_t> kept;
-  kept.reserve(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if (p.kind[i] != ParticleKind::wall || p.wall[i] != kTerrainWall) kept.push_back(static_cast<std::uint32_t>(i));
-  if (kept.size() != p.size()) {
-    p.permute(kept);
+  const std::uint64_t added = terrain_->remake_walls(particles_, radius, kept);
+  if (!kept.empty()) {
     std::vector<double> speeds(kept.size());
     for (std::size_t i = 0; i < kept.size(); ++i) speeds[i] = sound_speed_[kept[i]];
     sound_speed_.swap(speeds);
   }
-  // Plan cells of side `radius` that hold soil, grown by one cell: every column within
-  // `radius` in plan of a soil particle lies in them (a superset is harmless: walls that no
-  // soil lists stay inactive).
-  const auto cell_of = [&](double coordinate) { return static_cast<long long>(std::floor(coordinate / radius)); };
-  constexpr long long kBias = 1LL << 31;
-  const auto key = [&](long long column, long long row) {
-    return (static_cast<std::uint64_t>(row + kBias) << 32) | static_cast<std::uint64_t>(column + kBias);
-  };
-  std::vector<std::uint64_t> cells;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if (p.kind[i] == ParticleKind::soil) cells.push_back(key(cell_of(p.position[i][0]), cell_of(p.position[i][1])));
-  std::sort(cells.begin(), cells.end());
-  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
-  std::vector<std::uint64_t> grown;
-  grown.reserve(9 * cells.size());
-  for (const std::uint64_t cell : cells) {
-    const long long column = static_cast<long long>(cell & 0xFFFFFFFFULL) - kBias, row = static_cast<long long>(cell >> 32) - kBias;
-    for (long long dj = -1; dj <= 1; ++dj)
-      for (long long di = -1; di <= 1; ++di) grown.push_back(key(column + di, row + dj));
-  }
-  std::sort(grown.begin(), grown.end());
-  grown.erase(std::unique(grown.begin(), grown.end()), grown.end());
-  // The lattice columns whose centre (i + 1/2) dx lies in each cell, in the cells' order.
-  const TerrainWallLattice& lattice = *terrain_wall_lattice_;
-  const double dx = lattice.spacing;
-  const auto first_index = [&](long long cell) { return static_cast<long>(std::ceil(static_cast<double>(cell) * radius / dx - 0.5)); };
-  std::uint64_t added = 0;
-  for (const std::uint64_t cell : grown) {
-    const long long column = static_cast<long long>(cell & 0xFFFFFFFFULL) - kBias, row = static_cast<long long>(cell >> 32) - kBias;
-    const long i0 = std::max(lattice.first_column, first_index(column)), i1 = std::min(lattice.end_column, first_index(column + 1));
-    const long j0 = std::max(lattice.first_row, first_index(row)), j1 = std::min(lattice.end_row, first_index(row + 1));
-    for (long j = j0; j < j1; ++j)
-      for (long i = i0; i < i1; ++i) added += lattice.add_column(p, *terrain_, i, j);
-  }
-  sound_speed_.resize(p.size(), 0.0);
+  sound_speed_.resize(particles_.size(), 0.0);
   status_.terrain_wall_particles = added;
   status_.peak_terrain_wall_particles = std::max(status_.peak_terrain_wall_particles, added);
 }
@@ -218,7 +139,7 @@ void Solver::find_active_walls() {
       // build, not twice per step (the lookups were over a quarter of the walls' time on terrain).
       Vec3 normal = {0, 0, 1};
       TerrainSurface::Sample surface;
-      if (p.wall[w] == kTerrainWall && terrain_ != nullptr && terrain_->sample(p.position[w][0], p.position[w][1], surface))
+      if (p.wall[w] == kTerrainWall && terrain_ && terrain_->surface().sample(p.position[w][0], p.position[w][1], surface))
         normal = surface.normal;
       active_wall_normals_.push_back(normal);
     } else {
@@ -396,10 +317,7 @@ void Solver::accelerations() {
   auto& p = particles_;
   // The density weights per particle once, not per pair (a 3 x 3 divided by a scalar is nine divisions).
   density_weight_.resize(particles_.size());
-  if (terrain_ != nullptr) {
-    terrain_push_.resize(particles_.size());
-    in_contact_.resize(particles_.size());
-  }
+  if (terrain_) terrain_->resize(particles_.size());
   // The corrected gradient's momentum form (see SolverSettings::velocity_gradient_correction):
   // a_i = (1 / rho_i) sum_j V_j (sigma_i B_i + sigma_j B_j) grad_i W_ij, B = M^-T. The loop
   // below is written for sum_j m_j w_j S_j grad W with S = sigma, w = 1 / rho^2; the corrected
@@ -440,7 +358,7 @@ void Solver::accelerations() {
       const double mj = p.mass[j];
       const double factor = mj * cached;
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};  // m_j grad_i W_ij
-      const bool terrain_pair = terrain_ != nullptr && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall;
+      const bool terrain_pair = terrain_.has_value() && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall;
       double* sum = terrain_pair ? terrain_force : a;
       // The own-stress term's gradient sum: m_j grad W (plain), V_j grad W (corrected).
       double* gradient_sum = terrain_pair ? terrain_gradient : weighted_gradient;
@@ -473,7 +391,7 @@ void Solver::accelerations() {
       // axis-aligned lattice under a slope form a staircase whose gradient sum leans along
       // the slope; left in, that lean acts as a spurious basal shear.)
       TerrainSurface::Sample surface;
-      if (!terrain_->sample(xi[0], xi[1], surface)) surface.normal = {0, 0, 1};
+      if (!terrain_->surface().sample(xi[0], xi[1], surface)) surface.normal = {0, 0, 1};
       const Vec3& n = surface.normal;
       const Eigen::Vector3d normal(n[0], n[1], n[2]);
       // (A particle with terrain pairs keeps B = I, so the corrected form differs here only in
@@ -482,11 +400,9 @@ void Solver::accelerations() {
       double push = 0.0;
       for (int d = 0; d < 3; ++d) push += (terrain_force[d] + wi * normal_stress * terrain_gradient[d]) * n[d];
       for (int d = 0; d < 3; ++d) a[d] += push * n[d];
-      terrain_push_[i] = push;
-      in_contact_[i] = 1;
-    } else if (terrain_ != nullptr) {
-      terrain_push_[i] = 0.0;
-      in_contact_[i] = 0;
+      terrain_->record_push(static_cast<std::size_t>(i), push);
+    } else if (terrain_) {
+      terrain_->record_no_contact(static_cast<std::size_t>(i));
     }
     Vec3 total;
     for (int d = 0; d < 3; ++d)
@@ -506,7 +422,7 @@ void Solver::copy_state(SolverState& out) const {
   out.particles = particles_;
   out.status = status_;
   out.positions_at_build = positions_at_build_;
-  out.basal_push = smoothed_push_;
+  out.basal_push = terrain_ ? terrain_->smoothed_push() : std::vector<double>();
   out.basal_push.resize(particles_.size(), 0.0);  // empty before the first step or without terrain
   out.started = started_;
 }
@@ -562,7 +478,7 @@ void Solver::restore(SolverState state) {
   status_ = state.status;
   positions_at_build_ = std::move(state.positions_at_build);
   started_ = state.started;
-  if (terrain_ != nullptr) smoothed_push_ = std::move(state.basal_push);
+  if (terrain_) terrain_->restore_smoothed_push(std::move(state.basal_push));
   sound_speed_.assign(particles_.size(), 0.0);
   refresh_sound_speeds();
   // The lists of the interrupted run were built from positions_at_build on the same order.
@@ -622,110 +538,13 @@ void Solver::enforce_walls() {
 }
 
 void Solver::enforce_terrain() {
-  if (terrain_ == nullptr) return;
-  auto& p = particles_;
-  const auto count = static_cast<std::ptrdiff_t>(p.size());
-  std::uint64_t corrections = 0, violations = 0, outside = 0;
+  if (!terrain_) return;
   const double depth_unit = settings_.particle_spacing > 0.0 ? settings_.particle_spacing : settings_.smoothing_length;  // [m]
-  std::uint64_t depth_counts[5] = {0, 0, 0, 0, 0};
-#pragma omp parallel for schedule(dynamic, kChunk) reduction(+ : corrections, violations, outside, depth_counts[:5])
-  for (std::ptrdiff_t i = 0; i < count; ++i) {
-    if (p.kind[i] != ParticleKind::soil) continue;
-    Vec3& x = p.position[i];
-    TerrainSurface::Sample surface;
-    if (!terrain_->sample(x[0], x[1], surface)) {
-      ++outside;
-      continue;
-    }
-    double gap = x[2] - surface.height;
-    if (gap >= 0.0) continue;
-    ++corrections;
-    {
-      const double depth = -gap * surface.normal[2] / depth_unit;  // below the triangle's plane [dx]
-      std::size_t bin = 0;
-      while (bin < kTerrainDepthBounds.size() && depth >= kTerrainDepthBounds[bin]) ++bin;
-      ++depth_counts[bin];
-    }
-    // Back along the triangle's normal onto its plane (the shortest way out); where that lands
-    // over another triangle still below it (a valley), repeat; finally straight up.
-    for (int attempt = 0; attempt < 3 && gap < 0.0; ++attempt) {
-      const double depth = -gap * surface.normal[2];  // normal distance below the plane
-      for (int d = 0; d < 3; ++d) x[d] += depth * surface.normal[d];
-      if (!terrain_->sample(x[0], x[1], surface)) break;
-      gap = x[2] - surface.height;
-    }
-    if (!terrain_->sample(x[0], x[1], surface)) {
-      ++outside;
-      continue;
-    }
-    if (x[2] < surface.height) x[2] = surface.height;
-    const double normal_speed = dot(p.velocity[i], surface.normal);
-    if (normal_speed < 0.0)
-      for (int d = 0; d < 3; ++d) p.velocity[i][d] -= normal_speed * surface.normal[d];
-    TerrainSurface::Sample check;
-    if (terrain_->sample(x[0], x[1], check) && x[2] < check.height) ++violations;
-  }
-  status_.terrain_corrections += corrections;
-  for (std::size_t bin = 0; bin < 5; ++bin) status_.terrain_correction_depths[bin] += depth_counts[bin];
-  status_.terrain_violations += violations;
-  status_.off_terrain += outside;
-}
-
-template <typename TKernel>
-void Solver::smooth_terrain_push() {
-  if (terrain_ == nullptr) return;
-  // The per-particle push of a body several particles thick is noisy (positive and negative,
-  // summing to the weight); Coulomb friction on its positive part alone exceeded mu N. The
-  // Shepard average over the particle's neighbours in contact smooths it.
-  const double h = settings_.smoothing_length;
-  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
-  auto& p = particles_;
-  smoothed_push_.assign(particles_.size(), 0.0);
-#pragma omp parallel for schedule(dynamic, kChunk)
-  for (std::ptrdiff_t i = 0; i < count; ++i) {
-    if (p.kind[i] != ParticleKind::soil || !in_contact_[i]) continue;
-    double weight = volume_[i] * TKernel::value(0.0, h), sum = weight * terrain_push_[i];
-    for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
-      const std::uint32_t j = neighbours_.neighbours[k];
-      if (p.kind[j] != ParticleKind::soil || !in_contact_[j] || pair_factor_[k] == 0.0f) continue;
-      const Vec3 rij = {p.position[i][0] - p.position[j][0], p.position[i][1] - p.position[j][1], p.position[i][2] - p.position[j][2]};
-      const double w = volume_[j] * TKernel::value(std::sqrt(dot(rij, rij)), h);
-      weight += w;
-      sum += w * terrain_push_[j];
-    }
-    smoothed_push_[i] = weight > 0.0 ? sum / weight : 0.0;
-  }
-}
-
-void Solver::apply_basal_friction(double dt) {
-  if (terrain_ == nullptr || smoothed_push_.size() != particles_.size()) return;
-  auto& p = particles_;
-  const auto count = static_cast<std::ptrdiff_t>(p.size());
-#pragma omp parallel for schedule(dynamic, kChunk)
-  for (std::ptrdiff_t i = 0; i < count; ++i) {
-    if (p.kind[i] != ParticleKind::soil || !(smoothed_push_[i] > 0.0)) continue;
-    TerrainSurface::Sample surface;
-    if (!terrain_->sample(p.position[i][0], p.position[i][1], surface)) continue;
-    const Vec3& n = surface.normal;
-    // The normal force of the terrain on the particle is m times its push (the normal part of
-    // its terrain pairs' force, from the last momentum pass); the effective part of it leaves
-    // out the share the pore fluid carries, taken as the particle's ratio u_f / sigma_nn.
-    const Eigen::Vector3d normal(n[0], n[1], n[2]);
-    const double sigma_n = normal.dot(p.stress[i] * normal);
-    const double ratio = sigma_n < 0.0 ? std::clamp(p.pore_pressure[i] / sigma_n, 0.0, 1.0) : 0.0;
-    const double effective_push = smoothed_push_[i] * (1.0 - ratio);
-    Vec3& v = p.velocity[i];
-    const double along_normal = dot(v, n);
-    const Vec3 tangential = {v[0] - along_normal * n[0], v[1] - along_normal * n[1], v[2] - along_normal * n[2]};
-    const double speed = std::sqrt(dot(tangential, tangential));
-    if (speed == 0.0) continue;
-    // Coulomb: |tangential force| <= mu N over the half step; static friction stops the
-    // particle rather than reversing it.
-    const BasalFriction& law = friction_zones_.laws.empty() ? friction_ : friction_zones_.at(p.position[i][0], p.position[i][1]);
-    const double change = law.coefficient(speed) * effective_push * dt;
-    const double keep = change >= speed ? 0.0 : 1.0 - change / speed;
-    for (int d = 0; d < 3; ++d) v[d] = along_normal * n[d] + keep * tangential[d];
-  }
+  const TerrainGuardCounts counts = terrain_->enforce(particles_, depth_unit);
+  status_.terrain_corrections += counts.corrections;
+  for (std::size_t bin = 0; bin < 5; ++bin) status_.terrain_correction_depths[bin] += counts.depths[bin];
+  status_.terrain_violations += counts.violations;
+  status_.off_terrain += counts.outside;
 }
 
 double Solver::stable_dt() const { return time_step_limit().dt; }
@@ -818,7 +637,7 @@ double Solver::advance_one_step() {
       extrapolate_walls<Kernel>();
       rates_of_deformation<Kernel>();  // also caches the pairs' kernel gradients for the momentum pass
       accelerations<Kernel>();
-      smooth_terrain_push<Kernel>();
+      if (terrain_) terrain_->smooth_push<Kernel>(particles_, neighbours_, volume_, pair_factor_, settings_.smoothing_length);
       started_ = true;
     }
   });
@@ -838,7 +657,7 @@ double Solver::advance_one_step() {
   };
   half_kick();
   lap(timings.integration);
-  apply_basal_friction(0.5 * dt);
+  if (terrain_) terrain_->apply_friction(particles_, 0.5 * dt);
   lap(timings.contact);
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < count; ++i)
@@ -888,12 +707,12 @@ double Solver::advance_one_step() {
     lap(timings.walls);
     accelerations<Kernel>();
     lap(timings.momentum);
-    smooth_terrain_push<Kernel>();
+    if (terrain_) terrain_->smooth_push<Kernel>(particles_, neighbours_, volume_, pair_factor_, settings_.smoothing_length);
     lap(timings.contact);
   });
   half_kick();
   lap(timings.integration);
-  apply_basal_friction(0.5 * dt);
+  if (terrain_) terrain_->apply_friction(particles_, 0.5 * dt);
   lap(timings.contact);
   status_.time += dt;
   ++status_.steps;

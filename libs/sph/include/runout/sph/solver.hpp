@@ -36,8 +36,7 @@
 #include "runout/material/constitutive_model.hpp"
 #include "runout/sph/cell_list.hpp"
 #include "runout/sph/particles.hpp"
-#include "runout/sph/terrain_surface.hpp"
-#include "runout/sph/terrain_wall_lattice.hpp"
+#include "runout/sph/terrain_contact.hpp"
 
 namespace runout::sph {
 
@@ -46,30 +45,6 @@ struct PlaneWall {
   Vec3 point{};
   Vec3 normal{0, 0, 1};  ///< unit normal into the soil
   bool free_slip = true;
-};
-
-/// Coulomb friction of the terrain on the effective normal stress with velocity weakening
-/// (docs/model.md; Lucas, Mangeney & Ampuero 2014, doi:10.1038/ncomms4417):
-///   tau_b = -(sigma_n - u_f) mu(U),  mu(U) = mu_w + (mu_s - mu_w) / (1 + U / U_w),
-/// mu = tan(delta), U the particle's speed along the terrain.
-struct BasalFriction {
-  double static_angle_rad = 0.0;    ///< delta_s (the paper: 30 deg)
-  double weakened_angle_rad = 0.0;  ///< delta_w (the paper: 25 deg); = delta_s for none
-  double weakening_speed = 1.0;     ///< U_w [m/s]
-  /// mu(U).
-  double coefficient(double speed) const;
-};
-
-/// Basal friction that varies over the plan: a north-up grid whose cells hold the index of
-/// their law (0: `laws[0]`, the law outside every zone). Built by the scene from polygons.
-struct FrictionZones {
-  std::vector<BasalFriction> laws;
-  double west = 0.0, north = 0.0;  ///< grid corner [m]
-  double cell = 1.0;               ///< cell size [m]
-  int columns = 0, rows = 0;
-  std::vector<std::uint8_t> law_index;  ///< rows x columns, row 0 at the north edge
-  /// The law at (x, y); laws[0] off the grid.
-  const BasalFriction& at(double x, double y) const;
 };
 
 /// Kernel choice.
@@ -150,9 +125,6 @@ struct SolverTimings {
   double contact = 0.0;
 };
 
-/// Upper bounds of SolverStatus::terrain_correction_depths' bins but the last [dx].
-inline constexpr std::array<double, 4> kTerrainDepthBounds = {1e-3, 1e-2, 0.1, 0.5};
-
 /// Figures of the current state.
 struct SolverStatus {
   double time = 0.0;
@@ -171,7 +143,7 @@ struct SolverStatus {
   std::uint64_t departed = 0;             ///< soil particles that left the domain (frozen there)
   std::uint64_t density_limited = 0;      ///< particle-steps whose density was held at a bound (SolverSettings)
   /// Terrain wall particles made near the soil at the last list build, and the most held at
-  /// once (Solver::make_terrain_walls_near_soil; 0 when the caller made them all up front).
+  /// once (TerrainContact's walls near the soil; 0 when the caller made them all up front).
   std::uint64_t terrain_wall_particles = 0;
   std::uint64_t peak_terrain_wall_particles = 0;
   double kinetic_energy = 0.0;           ///< sum 1/2 m |v|^2 of soil [J]
@@ -209,10 +181,14 @@ class NonFiniteState : public std::runtime_error {
 class Solver {
  public:
   /// \param[in] models one per material index used by the soil particles (not owned).
+  /// \param[in] terrain the rigid terrain, with basal friction on the soil particles within one
+  /// particle spacing of it (docs/sph.md, "Terrain contact"). Its wall particles (wall index
+  /// kTerrainWall) take the normal part of the extrapolated stress only, so that the basal
+  /// shear is the friction law's alone.
   /// \throws std::invalid_argument for a missing smoothing length, a material index without
-  /// a model, or a non-unit wall normal.
+  /// a model, a non-unit wall normal, or a terrain without the particle spacing.
   Solver(Particles particles, std::vector<const material::ConstitutiveModel*> models, std::vector<PlaneWall> walls,
-         SolverSettings settings);
+         SolverSettings settings, std::optional<TerrainContact> terrain = std::nullopt);
 
   /// Advances one adaptive step; returns dt [s].
   /// \throws NonFiniteState if the step left a non-finite value in a soil particle.
@@ -244,24 +220,6 @@ class Solver {
   /// The limit that set the last step's dt (before any clamp to a target time).
   const TimeStepLimit& last_time_step_limit() const { return last_limit_; }
 
-  /// Makes `surface` (not owned) the rigid terrain, with basal friction on the soil particles
-  /// within one particle spacing of it (docs/sph.md, "Terrain contact"). Its wall particles
-  /// (wall index kTerrainWall) take the normal part of the extrapolated stress only, so that
-  /// the basal shear is the friction law's alone. Call before the first step.
-  void attach_terrain(const TerrainSurface* surface, BasalFriction friction);
-  /// Replaces the terrain's single friction law by laws that vary by zone. Call after
-  /// attach_terrain and before the first step. \throws std::invalid_argument for an empty or
-  /// inconsistent grid or a non-positive weakening speed.
-  void set_friction_zones(FrictionZones zones);
-  /// Makes the terrain's wall particles itself, on `lattice` (add_terrain_wall_particles's
-  /// columns), and only where the flow can reach them: at each neighbour-list build the
-  /// terrain walls are dropped and made anew in the columns within (2 + skin) h in plan of a
-  /// soil particle -- beyond that no list can hold them before the next build. Memory and list
-  /// work then scale with the flow, not with the DEM (a small fill on a large fine terrain made
-  /// millions of wall particles for a few thousand soil ones). Terrain walls among the
-  /// particles handed to the constructor (those of a relaxation run, say) are dropped at the
-  /// first build. Call after attach_terrain and before the first step.
-  void make_terrain_walls_near_soil(const TerrainWallLattice& lattice);
   /// Soil leaving `domain` is frozen there as ParticleKind::departed: what leaves the scene
   /// costs nothing and cannot fall for ever.
   void set_domain(const Box3& domain) { domain_ = domain; has_domain_ = true; }
@@ -285,8 +243,6 @@ class Solver {
   void constitutive_update(double dt);
   void enforce_walls();
   void enforce_terrain();
-  void apply_basal_friction(double dt);
-  template <typename TKernel> void smooth_terrain_push();
   void update_status();
   void compute_artificial_stress();
   void refresh_sound_speeds();
@@ -321,15 +277,9 @@ class Solver {
   /// deformation pass and read by the momentum pass (float: 4 bytes an entry keep a particle
   /// under 1 KB; its rounding, 6e-8, is far below the discretisation error).
   std::vector<float> pair_factor_;
-  const TerrainSurface* terrain_ = nullptr;
+  std::optional<TerrainContact> terrain_;
   Box3 domain_;
   bool has_domain_ = false;
-  std::vector<double> terrain_push_;  ///< normal acceleration from the terrain per particle [m/s^2], for friction
-  std::vector<double> smoothed_push_;  ///< its Shepard average over the contact layer, what friction acts on
-  std::vector<std::uint8_t> in_contact_;  ///< 1 where the particle has terrain wall neighbours
-  BasalFriction friction_;
-  std::optional<TerrainWallLattice> terrain_wall_lattice_;  ///< set: terrain walls made near the soil
-  FrictionZones friction_zones_;  ///< used where it has laws
   bool started_ = false;
 };
 

@@ -13,8 +13,8 @@
 namespace runout::sph {
 
 /// The lattice columns of add_terrain_wall_particles, to make the terrain's wall particles one
-/// column at a time (the solver makes only those within reach of soil: Solver::
-/// make_terrain_walls_near_soil). Column (i, j) stands at ((i + 1/2) dx, (j + 1/2) dx).
+/// column at a time (the solver makes only those within reach of soil: TerrainContact::
+/// remake_walls). Column (i, j) stands at ((i + 1/2) dx, (j + 1/2) dx).
 struct TerrainWallLattice {
   double spacing = 0.0;  ///< dx [m]
   int layers = 0;        ///< wall thickness in dx, along the surface's normal
