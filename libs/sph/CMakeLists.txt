@@ -3,6 +3,7 @@
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 add_library(runout_sph
   src/cell_list.cpp
+  src/pair_passes.cpp
   src/particles.cpp
   src/solver.cpp
   src/terrain_contact.cpp

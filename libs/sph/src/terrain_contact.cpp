@@ -7,17 +7,12 @@
 #include <stdexcept>
 
 #include "runout/sph/kernels.hpp"
+#include "solver_detail.hpp"
 
 namespace runout::sph {
 
-namespace {
-
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-/// Particles per OpenMP work item, dynamically scheduled, as in the solver's loops (solver.cpp).
-constexpr int kChunk = 256;
-
-}  // namespace
+using detail::dot;
+using detail::kChunk;
 
 double BasalFriction::coefficient(double speed) const {
   const double strong = std::tan(static_angle_rad), weak = std::tan(weakened_angle_rad);

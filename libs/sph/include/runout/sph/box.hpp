@@ -2,7 +2,7 @@
 /// \file
 /// An axis-aligned box, the region a scene's boundary particles and terrain cover.
 
-#include "runout/sph/cell_list.hpp"
+#include "runout/sph/vec3.hpp"
 
 namespace runout::sph {
 

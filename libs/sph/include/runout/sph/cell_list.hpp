@@ -9,13 +9,12 @@
 /// Why half-radius cells: with cells of one radius a particle checks 27 cells, 27 / (4 pi / 3)
 /// = 6.4 candidates per neighbour; with half-radius cells and the far cells skipped about 2.7.
 
-#include <array>
 #include <cstdint>
 #include <vector>
 
-namespace runout::sph {
+#include "runout/sph/vec3.hpp"
 
-using Vec3 = std::array<double, 3>;
+namespace runout::sph {
 
 /// Compressed neighbour lists: the neighbours of particle i are
 /// `neighbours[start[i]] .. neighbours[start[i + 1] - 1]`, in increasing index order,

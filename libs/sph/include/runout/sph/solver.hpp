@@ -36,6 +36,7 @@
 #include "runout/material/constitutive_model.hpp"
 #include "runout/sph/cell_list.hpp"
 #include "runout/sph/particles.hpp"
+#include "runout/sph/step_scratch.hpp"
 #include "runout/sph/terrain_contact.hpp"
 
 namespace runout::sph {
@@ -233,8 +234,24 @@ class Solver {
   void restore(SolverState state);
 
  private:
-  /// The step itself, without the check for non-finite values.
+  /// The step itself, without the check for non-finite values: its phases in the order of
+  /// the header's integrator, each timed (SolverTimings).
   double advance_one_step();
+  class PhaseClock;
+  /// Before the first step: lists, sound speeds, walls, rates, accelerations of the initial state.
+  template <typename TKernel> void evaluate_initial_state(PhaseClock& clock);
+  /// v += dt a for the soil (a half kick with dt / 2).
+  void kick(double dt);
+  /// x += dt v for the soil.
+  void drift(double dt);
+  /// Soil beyond the domain becomes ParticleKind::departed, frozen where it left.
+  void freeze_departed();
+  /// rho += dt d rho / dt, held within the density bounds (counted in status().density_limited).
+  void advance_density(double dt);
+  /// The terrain's friction over dt, on the smoothed push (TerrainContact).
+  void apply_basal_friction(double dt);
+  /// The terrain push's Shepard average for the next friction (TerrainContact).
+  template <typename TKernel> void smooth_terrain_push();
   template <typename TKernel> void rates_of_deformation();
   template <typename TKernel> void extrapolate_walls();
   template <typename TKernel> void accelerations();
@@ -265,18 +282,8 @@ class Solver {
   SolverState last_good_;  ///< the last good copy (SolverSettings::last_good_state_interval)
   void find_active_walls();
   std::vector<Vec3> positions_at_build_;
-  std::vector<double> sound_speed_;
   std::vector<double> density_floor_;  ///< [kg/m^3] per material index (SolverSettings::material_density_floor_ratio)
-  std::vector<material::Matrix3> artificial_stress_;  ///< R per particle
-  std::vector<double> density_weight_;                ///< 1 / rho^2 (plain gradient) or 1 / rho (corrected) per particle, for the momentum pass
-  std::vector<double> volume_;                        ///< m / rho per particle, for the deformation pass
-  /// B = M^-T per particle (Bonet & Lok), when corrected, from the deformation pass; the
-  /// momentum pass turns it into sigma B in place.
-  std::vector<material::Matrix3> gradient_correction_;
-  /// (dW/dr)/r of each neighbour-list entry at the current positions, written by the
-  /// deformation pass and read by the momentum pass (float: 4 bytes an entry keep a particle
-  /// under 1 KB; its rounding, 6e-8, is far below the discretisation error).
-  std::vector<float> pair_factor_;
+  StepScratch scratch_;
   std::optional<TerrainContact> terrain_;
   Box3 domain_;
   bool has_domain_ = false;
