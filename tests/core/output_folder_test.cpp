@@ -307,3 +307,32 @@ TEST(ClaimFile, AUsersFileOfThatNameIsRefused) {
 }
 
 }  // namespace
+
+namespace {
+
+// Ranks and member processes claim files in one run folder at once: every claim must stay (a
+// lost one had made the pipeline's own pipeline.log read as a user's file on the rerun).
+TEST(ClaimFile, ClaimsFromConcurrentProcessesAreAllKept) {
+  const fs::path folder = runout::test::temp_path("claim_file_concurrent");
+  constexpr int kProcesses = 4, kClaims = 50;
+  std::vector<pid_t> children;
+  for (int p = 0; p < kProcesses; ++p) {
+    const pid_t child = fork();
+    if (child == 0) {
+      for (int k = 0; k < kClaims; ++k)
+        runout::core::write_owned_file(folder / ("rank-" + std::to_string(p) + "-" + std::to_string(k) + ".log"), "pipeline", "x", "log");
+      _exit(0);
+    }
+    children.push_back(child);
+  }
+  for (const pid_t child : children) {
+    int status = 0;
+    waitpid(child, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  }
+  EXPECT_EQ(std::distance(fs::directory_iterator(folder), fs::directory_iterator()), kProcesses * kClaims + 2)
+      << "the files, the manifest and its lock";
+  EXPECT_TRUE(runout::core::foreign_files(folder).empty()) << runout::core::foreign_files(folder).front();
+}
+
+}  // namespace

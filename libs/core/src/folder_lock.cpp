@@ -4,10 +4,12 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <system_error>
+#include <thread>
 
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
@@ -45,7 +47,26 @@ LockHolder read_holder(const fs::path& path) {
   return holder;
 }
 
-bool process_runs(long pid) { return pid > 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH); }
+/// Whether process `pid` of this host runs: it exists and is not a zombie (a run killed a
+/// moment ago whose parent has not reaped it yet holds nothing).
+bool process_runs(long pid) {
+  if (pid <= 0 || (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)) return false;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(stat, line)) return true;  // no /proc: trust kill()
+  const auto close = line.rfind(')');  // the command may hold spaces and parentheses
+  return close == std::string::npos || close + 2 >= line.size() || line[close + 2] != 'Z';
+}
+
+/// Whether `pid` still runs after a grace of up to `grace_s` [s]: a run being killed (its
+/// children by PR_SET_PDEATHSIG, say) takes a moment to end and release its folder.
+bool still_runs_after(long pid, double grace_s) {
+  for (int waited = 0; waited < static_cast<int>(grace_s * 10.0); ++waited) {
+    if (!process_runs(pid)) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return process_runs(pid);
+}
 
 }  // namespace
 
@@ -72,7 +93,7 @@ FolderLock::FolderLock(fs::path folder, const std::string& holder, std::string* 
       outer = true;  // an outer lock of this process: it is released there
       continue;
     }
-    if (other.host == host && !process_runs(other.pid)) {
+    if (other.host == host && !still_runs_after(other.pid, 2.0)) {
       if (stale_note != nullptr)
         *stale_note = "output '" + folder.string() + "': took over the stale lock of process " + std::to_string(other.pid) +
                       " (" + other.holder + ", since " + other.since + "), which ended without releasing it";

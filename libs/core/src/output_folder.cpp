@@ -1,10 +1,13 @@
 #include "runout/core/output_folder.hpp"
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <system_error>
 
@@ -161,6 +164,18 @@ void refuse_foreign_files(const fs::path& folder) {
 }
 
 void claim_file(const fs::path& folder, const std::string& owner, const std::string& name) {
+  // Several processes claim files in one folder at once (the ranks' logs, the members' specs
+  // in the run folder): the manifest's read, change and rewrite under an advisory lock, or one
+  // claim overwrites another's.
+  const fs::path lock_path = folder / (OutputFolder::manifest_name(owner) + ".lock");
+  const int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock < 0) throw Error("output '" + lock_path.string() + "': cannot open (" + std::strerror(errno) + ")");
+  while (::flock(lock, LOCK_EX) != 0 && errno == EINTR) {
+  }
+  struct Unlock {
+    int fd;
+    ~Unlock() { ::close(fd); }  // closing releases the flock
+  } unlock{lock};
   std::vector<ManifestEntry> entries = read_manifest(folder, owner);
   if (std::any_of(entries.begin(), entries.end(), [&](const ManifestEntry& e) { return e.name == name; })) return;
   std::error_code code;

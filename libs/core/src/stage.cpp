@@ -43,8 +43,12 @@ std::vector<std::filesystem::path> input_paths(const OptionSet& options, const n
 }
 
 nlohmann::json Stage::run(const nlohmann::json& config, RunContext& context) const {
-  const auto start = std::chrono::steady_clock::now();
   const std::unique_ptr<StagePlan> plan = this->plan(config, context.config_source);
+  return run_plan(*plan, config, context);
+}
+
+nlohmann::json Stage::run_plan(StagePlan& plan, const nlohmann::json& config, RunContext& context) const {
+  const auto start = std::chrono::steady_clock::now();
   OutputRules rules{name(), input_paths(options(), config), context.share_folder, &context.log};
   // Inputs are files or folders: a FIFO given as a DEM blocked the stage for ever.
   for (const auto& input : rules.inputs) {
@@ -53,11 +57,11 @@ nlohmann::json Stage::run(const nlohmann::json& config, RunContext& context) con
     if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status) && !std::filesystem::is_directory(status))
       throw InputDataError(name() + ": input '" + input.string() + "': is not a regular file (a FIFO, a device or a socket)");
   }
-  OutputFolder folder(plan->output_folder(), rules);
+  OutputFolder folder(plan.output_folder(), rules);
   nlohmann::json summary = summary_header(name(), context);
-  summary.update(plan->execute(context, folder));
+  summary.update(plan.execute(context, folder));
   finish_stage(folder, summary, context.log, name(), start);
-  plan->after_publish();
+  plan.after_publish();
   return summary;
 }
 

@@ -67,6 +67,9 @@ class Stage {
   /// 	hrows ConfigError / InputDataError on bad input (before any output exists), Error on a
   /// runtime failure.
   nlohmann::json run(const nlohmann::json& config, RunContext& context) const;
+  /// What run() does once planned: executes `plan`, made by plan() from `config` (a pipeline
+  /// runs the plan its validation made), and publishes.
+  nlohmann::json run_plan(StagePlan& plan, const nlohmann::json& config, RunContext& context) const;
 };
 
 /// The files and folders a stage's configuration names to read (the values of its path options
