@@ -114,7 +114,7 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
     run_log.line("pipeline: " + label + ": running " + stage.type);
     const auto start = Clock::now();
     core::RunContext context{log, threads, "pipeline stage " + label, share_folder, start_over};
-    registry.get(stage.type).run(stage.options, context);
+    registry.get(stage.type).run_plan(*stage.plan, stage.options, context);
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     // The stage hashed its files as it published them: the manifest is enough here.
     digest = core::OutputFolder::published_digest(stage.folder, stage.type, &why_not, core::OutputFolder::Verify::manifest);

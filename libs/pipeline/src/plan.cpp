@@ -117,11 +117,11 @@ void collect_inputs(const core::Stage& stage, const json& options, const std::st
   }
 }
 
-/// Validates `options` of `stage` (the stage's own checks: unknown keys, types, bounds), with
-/// the JSON path of the pipeline file in the message.
-void validate_options(const core::Stage& stage, const json& options, const std::string& where) {
+/// The plan of `stage` from `options` (the stage's own checks: unknown keys, types, bounds),
+/// with the JSON path of the pipeline file in the message: the plan that runs.
+std::shared_ptr<core::StagePlan> validated_plan(const core::Stage& stage, const json& options, const std::string& where) {
   try {
-    stage.plan(options, where);  // the plan itself is made again when the stage runs
+    return stage.plan(options, where);
   } catch (const ConfigError& e) {
     // "file: /stages/2/options: /dx_m: ..." reads better as ".../options/dx_m: ...".
     std::string message = e.what();
@@ -145,7 +145,7 @@ PlannedStage plan_stage(const core::StageRegistry& registry, const std::string& 
   planned.folder = folder;
   planned.options = substitute(raw_options, folders, where);
   planned.options["output"] = folder.string();
-  validate_options(stage, planned.options, where);
+  planned.plan = validated_plan(stage, planned.options, where);
   planned.options_with_defaults = stage.options().validate(planned.options, where);
   collect_inputs(stage, planned.options, where, true, planned.inputs, run_folder);
   const std::string text = raw_options.dump();

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -41,6 +42,8 @@ struct PlannedStage {
   std::string name, type;
   fs::path folder;
   json options;                          ///< with "output" and every placeholder resolved
+  /// The stage's plan of `options`, made (and so checked) at validation: the one that runs.
+  std::shared_ptr<core::StagePlan> plan;
   /// `options` with the stage's defaults filled in, for the reuse key: a default that changes
   /// between builds of one release (fill's k0_on did) must not leave a stale result "reused".
   json options_with_defaults;
