@@ -157,6 +157,30 @@ int guarded(const std::string& prefix, const std::function<int()>& work) {
   }
 }
 
+/// One subcommand per registered stage in `app`, its flags from the stage's declared options;
+/// parsing fills `commands` (sized to the stages, and kept in place: the flags point into it).
+void add_stage_commands(CLI::App& app, const runout::core::StageRegistry& registry, std::vector<StageCommand>& commands) {
+  std::size_t index = 0;
+  for (const auto* stage : registry.stages()) {
+    StageCommand& command = commands[index++];
+    command.stage = stage;
+    command.app = app.add_subcommand(stage->name(), stage->description());
+    command.app->add_option("-c,--config", command.config_file, "JSON file with this stage's options");
+    command.app->add_option("--set", command.set_overrides, "Override an option: key=value (repeatable)");
+    command.app->add_flag("--schema", command.print_schema, "Print the JSON Schema of the options and exit");
+    command.app->add_flag("--dry-run", command.dry_run,
+                          "Check the whole configuration (every option and the options that need or exclude each other) and exit; "
+                          "reads no input file, writes nothing");
+    for (const auto& spec : stage->options().specs()) {
+      std::string names = "--" + flag_name(spec.name);
+      if (spec.name == "output") names = "-o," + names;
+      command.app->add_option_function<std::string>(
+          names, [&command, key = spec.name](const std::string& text) { command.flag_values[key] = text; },
+          defaults_text(spec));
+    }
+  }
+}
+
 /// `runout pipeline run|validate FILE`: stages chained by a JSON file (docs/pipelines.md).
 struct PipelineCommands {
   CLI::App *app = nullptr, *run = nullptr, *validate = nullptr;
@@ -253,25 +277,7 @@ int main(int argc, char** argv) {
                "Write into output folders that hold files runout did not write (they are never removed or replaced)");
 
   std::vector<StageCommand> commands(registry.stages().size());
-  std::size_t index = 0;
-  for (const auto* stage : registry.stages()) {
-    StageCommand& command = commands[index++];
-    command.stage = stage;
-    command.app = app.add_subcommand(stage->name(), stage->description());
-    command.app->add_option("-c,--config", command.config_file, "JSON file with this stage's options");
-    command.app->add_option("--set", command.set_overrides, "Override an option: key=value (repeatable)");
-    command.app->add_flag("--schema", command.print_schema, "Print the JSON Schema of the options and exit");
-    command.app->add_flag("--dry-run", command.dry_run,
-                          "Check the whole configuration (every option and the options that need or exclude each other) and exit; "
-                          "reads no input file, writes nothing");
-    for (const auto& spec : stage->options().specs()) {
-      std::string names = "--" + flag_name(spec.name);
-      if (spec.name == "output") names = "-o," + names;
-      command.app->add_option_function<std::string>(
-          names, [&command, key = spec.name](const std::string& text) { command.flag_values[key] = text; },
-          defaults_text(spec));
-    }
-  }
+  add_stage_commands(app, registry, commands);
 
   runout::pipeline::PipelineRequest pipeline_request;
   std::string pipeline_output;

@@ -37,6 +37,84 @@ const std::vector<std::array<const char*, 3>>& sweep_columns() {
   return columns;
 }
 
+/// The sweep's plots against a numeric parameter: L_M and the peak kinetic energy, with the
+/// published figures beside them; returns the files drawn.
+json plot_against_parameter(const PlannedSweep& sweep, const post::PlotSeries& lm, const post::PlotSeries& lm_deposit, post::PlotSeries energy) {
+  json plots = json::array();
+  const auto finite = [](const post::PlotSeries& s) { return std::any_of(s.y.begin(), s.y.end(), [](double v) { return std::isfinite(v); }); };
+  // The published figures, drawn as points only: a paper's values are samples, not a curve.
+  const auto published_series = [&](const char* key, const std::string& what) -> std::optional<post::PlotSeries> {
+    if (sweep.published.is_null() || !sweep.published.contains(key)) return std::nullopt;
+    post::PlotSeries series{sweep.published.at("label").get<std::string>() + ", " + what, {}, {}, true, false};
+    for (std::size_t k = 0; k < sweep.published.at("values").size(); ++k) {
+      const json& y = sweep.published.at(key)[k];
+      if (!y.is_number()) continue;
+      series.x.push_back(sweep.published.at("values")[k].get<double>());
+      series.y.push_back(y.get<double>());
+    }
+    return series;
+  };
+  if (!lm.x.empty() && finite(lm)) {
+    post::LinePlot plot{"L_M against " + sweep.parameter_label, sweep.parameter_label, "L_M [m]", {lm, lm_deposit}, {}, true};
+    if (auto s = published_series("L_M_m", "L_M")) plot.series.push_back(*s);
+    if (auto s = published_series("L_M_deposit_m", "L_M of the deposit")) plot.series.push_back(*s);
+    post::write_line_plot_png(owned(sweep.folder / "sweep_L_M.png"), plot);
+    plots.push_back((sweep.folder / "sweep_L_M.png").string());
+  }
+  if (!energy.x.empty() && finite(energy)) {
+    // Logarithmic: a bifurcation puts the peak energies of two branches orders of magnitude apart.
+    if (!sweep.published.is_null()) energy.label = "this run";
+    post::LinePlot plot{"Peak kinetic energy against " + sweep.parameter_label, sweep.parameter_label, "peak E_k [J]", {energy}, {}, false};
+    plot.log_y = std::all_of(energy.y.begin(), energy.y.end(), [](double v) { return !std::isfinite(v) || v > 0.0; });
+    if (auto s = published_series("peak_kinetic_energy_J", "peak E_k")) plot.series.push_back(*s);
+    if (!plot.log_y) plot.y_from_zero = true;
+    post::write_line_plot_png(owned(sweep.folder / "sweep_peak_kinetic_energy.png"), plot);
+    plots.push_back((sweep.folder / "sweep_peak_kinetic_energy.png").string());
+  }
+  return plots;
+}
+
+/// Speed against error: each case's wall time against its relative error in L_M and H_M and
+/// the IoU of its deposit outline with the reference case's, added to `rows`; returns the plot.
+std::string plot_speed_against_error(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records, json& rows) {
+  const std::size_t r = *sweep.reference;
+  const auto outline_of = [&](std::size_t c) -> std::optional<std::string> {
+    for (const auto& record : records[c])
+      if (record.at("stage") == "post") return post::read_deposit_outline(record.at("folder").get<std::string>());
+    return std::nullopt;
+  };
+  const auto reference_outline = outline_of(r);
+  post::PlotSeries lm_error{"L_M", {}, {}, true, false}, hm_error{"H_M", {}, {}, true, false}, iou_error{"1 - IoU of the deposit", {}, {}, true, false};
+  for (std::size_t c = 0; c < rows.size(); ++c) {
+    json& row = rows[c];
+    const auto relative = [&](const char* key) {
+      const json& mine = row.at(key);
+      const json& theirs = rows[r].at(key);
+      return mine.is_number() && theirs.is_number() && theirs.get<double>() != 0
+                 ? json(std::abs(mine.get<double>() - theirs.get<double>()) / std::abs(theirs.get<double>()))
+                 : json(nullptr);
+    };
+    row["L_M_error"] = relative("L_M_deposit");
+    row["H_M_error"] = relative("H_M");
+    row["deposit_iou_with_reference"] = nullptr;
+    if (const auto mine = outline_of(c); mine && reference_outline)
+      row["deposit_iou_with_reference"] = post::compare_outlines(*mine, *reference_outline, 0.0, 5.0).intersection_over_union;
+    const double seconds = row.at("wall_seconds").get<double>();
+    const auto add = [&](post::PlotSeries& series, const json& value, double scale) {
+      series.x.push_back(seconds);
+      series.y.push_back(value.is_number() ? scale * value.get<double>() : std::nan(""));
+    };
+    add(lm_error, row["L_M_error"], 100.0);
+    add(hm_error, row["H_M_error"], 100.0);
+    add(iou_error, row["deposit_iou_with_reference"].is_number() ? json(1.0 - row["deposit_iou_with_reference"].get<double>()) : json(nullptr), 100.0);
+  }
+  post::LinePlot plot{"Speed against error (reference: " + sweep.labels[r] + ")", "wall time of the case [s]", "error [%]",
+                      {lm_error, hm_error, iou_error}, {}, true};
+  for (std::size_t c = 0; c < rows.size(); ++c) plot.notes.push_back({lm_error.x[c], lm_error.y[c], sweep.labels[c]});
+  post::write_line_plot_png(owned(sweep.folder / "sweep_speed_error.png"), plot);
+  return (sweep.folder / "sweep_speed_error.png").string();
+}
+
 /// Gathers the post figures of every case into sweep.csv / sweep.json and, for a numeric
 /// parameter, plots L_M and the peak kinetic energy against it.
 json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>>& records) {
@@ -78,77 +156,8 @@ json gather_sweep(const PlannedSweep& sweep, const std::vector<std::vector<json>
     rows.push_back(row);
   }
   core::write_owned_file(sweep.folder / "sweep.csv", kOwner, csv.str(), "sweep table");
-  json plots = json::array();
-  const auto finite = [](const post::PlotSeries& s) { return std::any_of(s.y.begin(), s.y.end(), [](double v) { return std::isfinite(v); }); };
-  // The published figures, drawn as points only: a paper's values are samples, not a curve.
-  const auto published_series = [&](const char* key, const std::string& what) -> std::optional<post::PlotSeries> {
-    if (sweep.published.is_null() || !sweep.published.contains(key)) return std::nullopt;
-    post::PlotSeries series{sweep.published.at("label").get<std::string>() + ", " + what, {}, {}, true, false};
-    for (std::size_t k = 0; k < sweep.published.at("values").size(); ++k) {
-      const json& y = sweep.published.at(key)[k];
-      if (!y.is_number()) continue;
-      series.x.push_back(sweep.published.at("values")[k].get<double>());
-      series.y.push_back(y.get<double>());
-    }
-    return series;
-  };
-  if (!lm.x.empty() && finite(lm)) {
-    post::LinePlot plot{"L_M against " + sweep.parameter_label, sweep.parameter_label, "L_M [m]", {lm, lm_deposit}, {}, true};
-    if (auto s = published_series("L_M_m", "L_M")) plot.series.push_back(*s);
-    if (auto s = published_series("L_M_deposit_m", "L_M of the deposit")) plot.series.push_back(*s);
-    post::write_line_plot_png(owned(sweep.folder / "sweep_L_M.png"), plot);
-    plots.push_back((sweep.folder / "sweep_L_M.png").string());
-  }
-  if (!energy.x.empty() && finite(energy)) {
-    // Logarithmic: a bifurcation puts the peak energies of two branches orders of magnitude apart.
-    if (!sweep.published.is_null()) energy.label = "this run";
-    post::LinePlot plot{"Peak kinetic energy against " + sweep.parameter_label, sweep.parameter_label, "peak E_k [J]", {energy}, {}, false};
-    plot.log_y = std::all_of(energy.y.begin(), energy.y.end(), [](double v) { return !std::isfinite(v) || v > 0.0; });
-    if (auto s = published_series("peak_kinetic_energy_J", "peak E_k")) plot.series.push_back(*s);
-    if (!plot.log_y) plot.y_from_zero = true;
-    post::write_line_plot_png(owned(sweep.folder / "sweep_peak_kinetic_energy.png"), plot);
-    plots.push_back((sweep.folder / "sweep_peak_kinetic_energy.png").string());
-  }
-  if (sweep.reference) {
-    // Speed against error: each case's wall time against its relative error in L_M and H_M and
-    // the IoU of its deposit outline with the reference case's.
-    const std::size_t r = *sweep.reference;
-    const auto outline_of = [&](std::size_t c) -> std::optional<std::string> {
-      for (const auto& record : records[c])
-        if (record.at("stage") == "post") return post::read_deposit_outline(record.at("folder").get<std::string>());
-      return std::nullopt;
-    };
-    const auto reference_outline = outline_of(r);
-    post::PlotSeries lm_error{"L_M", {}, {}, true, false}, hm_error{"H_M", {}, {}, true, false}, iou_error{"1 - IoU of the deposit", {}, {}, true, false};
-    for (std::size_t c = 0; c < rows.size(); ++c) {
-      json& row = rows[c];
-      const auto relative = [&](const char* key) {
-        const json& mine = row.at(key);
-        const json& theirs = rows[r].at(key);
-        return mine.is_number() && theirs.is_number() && theirs.get<double>() != 0
-                   ? json(std::abs(mine.get<double>() - theirs.get<double>()) / std::abs(theirs.get<double>()))
-                   : json(nullptr);
-      };
-      row["L_M_error"] = relative("L_M_deposit");
-      row["H_M_error"] = relative("H_M");
-      row["deposit_iou_with_reference"] = nullptr;
-      if (const auto mine = outline_of(c); mine && reference_outline)
-        row["deposit_iou_with_reference"] = post::compare_outlines(*mine, *reference_outline, 0.0, 5.0).intersection_over_union;
-      const double seconds = row.at("wall_seconds").get<double>();
-      const auto add = [&](post::PlotSeries& series, const json& value, double scale) {
-        series.x.push_back(seconds);
-        series.y.push_back(value.is_number() ? scale * value.get<double>() : std::nan(""));
-      };
-      add(lm_error, row["L_M_error"], 100.0);
-      add(hm_error, row["H_M_error"], 100.0);
-      add(iou_error, row["deposit_iou_with_reference"].is_number() ? json(1.0 - row["deposit_iou_with_reference"].get<double>()) : json(nullptr), 100.0);
-    }
-    post::LinePlot plot{"Speed against error (reference: " + sweep.labels[r] + ")", "wall time of the case [s]", "error [%]",
-                        {lm_error, hm_error, iou_error}, {}, true};
-    for (std::size_t c = 0; c < rows.size(); ++c) plot.notes.push_back({lm_error.x[c], lm_error.y[c], sweep.labels[c]});
-    post::write_line_plot_png(owned(sweep.folder / "sweep_speed_error.png"), plot);
-    plots.push_back((sweep.folder / "sweep_speed_error.png").string());
-  }
+  json plots = !lm.x.empty() ? plot_against_parameter(sweep, lm, lm_deposit, energy) : json::array();
+  if (sweep.reference) plots.push_back(plot_speed_against_error(sweep, records, rows));
   const json summary = {{"stage", "sweep"}, {"name", sweep.name}, {"parameter", sweep.parameter}, {"label", sweep.parameter_label}, {"rows", rows}, {"plots", plots},
                         {"reference", sweep.reference ? json(sweep.labels[*sweep.reference]) : json(nullptr)}};
   core::write_json_file(owned(sweep.folder / "sweep.json"), summary);

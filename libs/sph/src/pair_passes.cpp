@@ -16,6 +16,40 @@ using detail::kChunk;
 using detail::kMinimumMomentDeterminant;
 using material::Matrix3;
 
+namespace {
+
+/// Monaghan's artificial viscosity of a pair, Pi_ij, for approaching pairs only: (-alpha c mu +
+/// beta mu^2) / rho_mean with mu = h v.x / (r^2 + 0.01 h^2), over one division. Computed for
+/// every pair and kept or dropped without a branch: half the pairs approach, unpredictably,
+/// and the mispredictions cost more. \param approach v_ij . x_ij; \param density_sum rho_i + rho_j.
+inline double artificial_viscosity(double approach, double r2, double h, double alpha, double beta, double speed, double density_sum) {
+  const double distance_term = r2 + 0.01 * h * h;
+  const double hv = h * approach;
+  return static_cast<double>(approach < 0.0) * 2.0 * hv * (-alpha * speed * distance_term + beta * hv) /
+         (distance_term * distance_term * density_sum);
+}
+
+/// The terrain's push on a particle: the normal part of its terrain pairs' force, added to `a`;
+/// returns it [m/s^2]. (Wall particles on the axis-aligned lattice under a slope form a
+/// staircase whose gradient sum leans along the slope; left in, that lean acts as a spurious
+/// basal shear.) A particle with terrain pairs keeps B = I, so the corrected form differs here
+/// only in its weights V_j / rho_i: `own_weight` is w_i, `force` the pairs' other terms,
+/// `gradient` their own-stress gradient sum.
+inline double add_terrain_push(const TerrainSurface& terrain, const Vec3& xi, const Matrix3& own_stress, double own_weight,
+                               const double (&force)[3], const double (&gradient)[3], double (&a)[3]) {
+  TerrainSurface::Sample surface;
+  if (!terrain.sample(xi[0], xi[1], surface)) surface.normal = {0, 0, 1};
+  const Vec3& n = surface.normal;
+  const Eigen::Vector3d normal(n[0], n[1], n[2]);
+  const double normal_stress = normal.dot(own_stress * normal);
+  double push = 0.0;
+  for (int d = 0; d < 3; ++d) push += (force[d] + own_weight * normal_stress * gradient[d]) * n[d];
+  for (int d = 0; d < 3; ++d) a[d] += push * n[d];
+  return push;
+}
+
+}  // namespace
+
 void Solver::compute_artificial_stress() {
   const auto count = static_cast<std::ptrdiff_t>(particles_.size());
   scratch_.artificial_stress.resize(particles_.size());
@@ -258,34 +292,14 @@ void Solver::accelerations() {
         for (int d = 0; d < 3; ++d) a[d] += term(d, 0) * grad[0] + term(d, 1) * grad[1] + term(d, 2) * grad[2];
       }
       const Vec3 vij = {vi[0] - p.velocity[j][0], vi[1] - p.velocity[j][1], vi[2] - p.velocity[j][2]};
-      const double approach = dot(vij, rij);
-      // Approaching pairs only: (-alpha c mu + beta mu^2) / rho_mean with mu = h v.x / (r^2 +
-      // 0.01 h^2), over one division. Computed for every pair and kept or dropped without a
-      // branch: half the pairs approach, unpredictably, and the mispredictions cost more.
-      const double distance_term = r2 + 0.01 * h * h;
       const double speed = p.kind[j] == ParticleKind::soil ? 0.5 * (scratch_.sound_speed[i] + scratch_.sound_speed[j]) : scratch_.sound_speed[i];
-      const double hv = h * approach;
-      const double viscous = static_cast<double>(approach < 0.0) * 2.0 * hv * (-alpha * speed * distance_term + beta * hv) /
-                             (distance_term * distance_term * (p.density[i] + p.density[j]));
+      const double viscous = artificial_viscosity(dot(vij, rij), r2, h, alpha, beta, speed, p.density[i] + p.density[j]);
       for (int d = 0; d < 3; ++d) sum[d] -= viscous * grad[d];
     }
     const Matrix3& si = force_stress[i];
     const double wi = scratch_.density_weight[i];
     if (terrain_gradient[0] != 0.0 || terrain_gradient[1] != 0.0 || terrain_gradient[2] != 0.0) {
-      // The terrain's push: the normal part of its pairs' force. (Wall particles on the
-      // axis-aligned lattice under a slope form a staircase whose gradient sum leans along
-      // the slope; left in, that lean acts as a spurious basal shear.)
-      TerrainSurface::Sample surface;
-      if (!terrain_->surface().sample(xi[0], xi[1], surface)) surface.normal = {0, 0, 1};
-      const Vec3& n = surface.normal;
-      const Eigen::Vector3d normal(n[0], n[1], n[2]);
-      // (A particle with terrain pairs keeps B = I, so the corrected form differs here only in
-      // its weights V_j / rho_i.)
-      const double normal_stress = normal.dot(si * normal);
-      double push = 0.0;
-      for (int d = 0; d < 3; ++d) push += (terrain_force[d] + wi * normal_stress * terrain_gradient[d]) * n[d];
-      for (int d = 0; d < 3; ++d) a[d] += push * n[d];
-      terrain_->record_push(static_cast<std::size_t>(i), push);
+      terrain_->record_push(static_cast<std::size_t>(i), add_terrain_push(terrain_->surface(), xi, si, wi, terrain_force, terrain_gradient, a));
     } else if (terrain_) {
       terrain_->record_no_contact(static_cast<std::size_t>(i));
     }
