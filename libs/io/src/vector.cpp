@@ -66,6 +66,51 @@ bool flatten(const OGRGeometry& geometry, VectorFeature& feature) {
   }
 }
 
+/// The layer `name` of `dataset`, or its only one. \throws InputDataError naming `where`.
+OGRLayer* chosen_layer(GDALDataset& dataset, const std::string& name, const std::string& where) {
+  if (!name.empty()) {
+    OGRLayer* layer = dataset.GetLayerByName(name.c_str());
+    if (layer == nullptr) throw InputDataError(where + ": has no layer '" + name + "'");
+    return layer;
+  }
+  if (dataset.GetLayerCount() == 1) return dataset.GetLayer(0);
+  if (dataset.GetLayerCount() == 0) throw InputDataError(where + ": has no layers");
+  std::string names;
+  for (int i = 0; i < dataset.GetLayerCount(); ++i) names += (i ? ", " : "") + std::string(dataset.GetLayer(i)->GetName());
+  throw InputDataError(where + ": has several layers (" + names + "); name one");
+}
+
+/// The index of the numeric field `field` of `layer`, or -1 where none is asked for.
+/// \throws InputDataError naming `where` and the fields there are.
+int value_field_index(OGRLayer& layer, const std::string& field, const std::string& where) {
+  if (field.empty()) return -1;
+  OGRFeatureDefn* definition = layer.GetLayerDefn();
+  const int index = definition->GetFieldIndex(field.c_str());
+  if (index < 0) {
+    std::string names;
+    for (int i = 0; i < definition->GetFieldCount(); ++i) names += (i ? ", " : "") + std::string(definition->GetFieldDefn(i)->GetNameRef());
+    throw InputDataError(where + ": has no field '" + field + "' (fields: " + (names.empty() ? "none" : names) + ")");
+  }
+  const OGRFieldType type = definition->GetFieldDefn(index)->GetType();
+  if (type != OFTInteger && type != OFTInteger64 && type != OFTReal) throw InputDataError(where + ": field '" + field + "' is not numeric");
+  return index;
+}
+
+/// Projected numbers in a file read as degrees: GeoJSON without a "crs" member is WGS 84 by
+/// RFC 7946, and UTM eastings there are no longitudes. Say so, naming the file.
+void refuse_projected_numbers_in_degrees(const VectorData& data, const std::string& where) {
+  const CrsInfo file_crs = describe_crs(data.crs_wkt);
+  if (!file_crs.geographic) return;
+  for (const auto& feature : data.features)
+    for (const auto& part : feature.parts)
+      for (const auto& p : part)
+        if (!(std::abs(p[0]) <= 360.0 && std::abs(p[1]) <= 90.0))
+          throw InputDataError(where + ": its CRS '" + file_crs.name + "' is in degrees, but feature " +
+                               std::to_string(feature.feature_id) + " has the point (" + std::to_string(p[0]) + ", " +
+                               std::to_string(p[1]) + "), which is no longitude and latitude; declare the file's CRS (GeoJSON "
+                               "without a \"crs\" member is WGS 84), or save it as a GeoPackage with its CRS");
+}
+
 }  // namespace
 
 /// The largest magnitude a coordinate may have, in any CRS's units.
@@ -97,19 +142,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
         throw InputDataError(where + ": its coordinate reference system is not known (" + message + ")");
   };
   unknown_crs();
-  OGRLayer* layer = nullptr;
-  if (!options.layer.empty()) {
-    layer = dataset->GetLayerByName(options.layer.c_str());
-    if (layer == nullptr) throw InputDataError(where + ": has no layer '" + options.layer + "'");
-  } else if (dataset->GetLayerCount() == 1) {
-    layer = dataset->GetLayer(0);
-  } else if (dataset->GetLayerCount() == 0) {
-    throw InputDataError(where + ": has no layers");
-  } else {
-    std::string names;
-    for (int i = 0; i < dataset->GetLayerCount(); ++i) names += (i ? ", " : "") + std::string(dataset->GetLayer(i)->GetName());
-    throw InputDataError(where + ": has several layers (" + names + "); name one");
-  }
+  OGRLayer* layer = chosen_layer(*dataset, options.layer, where);
   const OGRSpatialReference* reference = layer->GetSpatialRef();
   unknown_crs();
   const FileCrs crs = file_crs(reference, options.assign_crs_wkt, where);
@@ -118,21 +151,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   data.crs_assigned = crs.assigned;
   data.layer_name = layer->GetName();
 
-  int field_index = -1;
-  if (!options.value_field.empty()) {
-    OGRFeatureDefn* definition = layer->GetLayerDefn();
-    field_index = definition->GetFieldIndex(options.value_field.c_str());
-    if (field_index < 0) {
-      std::string names;
-      for (int i = 0; i < definition->GetFieldCount(); ++i)
-        names += (i ? ", " : "") + std::string(definition->GetFieldDefn(i)->GetNameRef());
-      throw InputDataError(where + ": has no field '" + options.value_field + "' (fields: " +
-                           (names.empty() ? "none" : names) + ")");
-    }
-    const OGRFieldType type = definition->GetFieldDefn(field_index)->GetType();
-    if (type != OFTInteger && type != OFTInteger64 && type != OFTReal)
-      throw InputDataError(where + ": field '" + options.value_field + "' is not numeric");
-  }
+  const int field_index = value_field_index(*layer, options.value_field, where);
 
   layer->ResetReading();
   for (auto& feature : *layer) {
@@ -165,18 +184,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   }
   if (data.features.empty()) throw InputDataError(where + ": has no features with geometry");
 
-  // Projected numbers in a file read as degrees: GeoJSON without a "crs" member is WGS 84 by
-  // RFC 7946, and UTM eastings there are no longitudes. Say so, naming the file.
-  const CrsInfo file_crs = describe_crs(data.crs_wkt);
-  if (file_crs.geographic)
-    for (const auto& feature : data.features)
-      for (const auto& part : feature.parts)
-        for (const auto& p : part)
-          if (!(std::abs(p[0]) <= 360.0 && std::abs(p[1]) <= 90.0))
-            throw InputDataError(where + ": its CRS '" + file_crs.name + "' is in degrees, but feature " +
-                                 std::to_string(feature.feature_id) + " has the point (" + std::to_string(p[0]) + ", " +
-                                 std::to_string(p[1]) + "), which is no longitude and latitude; declare the file's CRS (GeoJSON "
-                                 "without a \"crs\" member is WGS 84), or save it as a GeoPackage with its CRS");
+  refuse_projected_numbers_in_degrees(data, where);
   if (!options.target_crs_wkt.empty() && !same_crs(data.crs_wkt, options.target_crs_wkt)) {
     try {
       const CoordinateTransform transform(data.crs_wkt, options.target_crs_wkt);

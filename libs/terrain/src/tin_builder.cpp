@@ -318,14 +318,13 @@ double sample_bilinear(const io::Raster& raster, double x, double y) {
   return weight > 0 ? sum / weight : std::numeric_limits<double>::quiet_NaN();
 }
 
-TinBuildResult build_tin(const TinBuildInput& input, core::Log& log) {
-  const auto start = std::chrono::steady_clock::now();
-  const io::Raster* dem = input.dem;
-  if (dem != nullptr && input.cell_class.size() != dem->values.size())
-    throw Error("terrain: cell classes do not match the DEM");
-  Triangulation triangulation;
-  TinBuildStatistics statistics;
+namespace {
 
+/// Steps 1 and 2 of build_tin: the constraint lines and spot heights given by the user, then
+/// the domain boundary with heights from the DEM or, without one, from the constraints.
+/// \throws InputDataError for a boundary vertex where no height is known.
+void insert_constraints(Triangulation& triangulation, const TinBuildInput& input) {
+  const io::Raster* dem = input.dem;
   // 1. Constraints and points given by the user.
   for (const auto& line : input.constraints) {
     VertexHandle previous;
@@ -357,6 +356,19 @@ TinBuildResult build_tin(const TinBuildInput& input, core::Log& log) {
       if (a != b) triangulation.insert_constraint(a, b);
     }
   }
+}
+
+}  // namespace
+
+TinBuildResult build_tin(const TinBuildInput& input, core::Log& log) {
+  const auto start = std::chrono::steady_clock::now();
+  const io::Raster* dem = input.dem;
+  if (dem != nullptr && input.cell_class.size() != dem->values.size())
+    throw Error("terrain: cell classes do not match the DEM");
+  Triangulation triangulation;
+  TinBuildStatistics statistics;
+
+  insert_constraints(triangulation, input);
   repair_boundary_crossings(triangulation);
   statistics.constraint_vertices = triangulation.number_of_vertices();
   if (triangulation.dimension() < 2)
