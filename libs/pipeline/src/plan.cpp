@@ -319,20 +319,20 @@ PlannedSweep plan_ensemble(const core::StageRegistry& registry, const std::strin
   return sweep;
 }
 
-/// A simulate stage that gives materials for the particles of an earlier fill stage: those
-/// carry the fill's material table, and simulate refuses a second one when it runs; say so
-/// before anything runs. \throws ConfigError naming the key.
-void check_one_material_table(const std::string& type, const json& options, const std::map<std::string, std::string>& types,
-                              const std::string& where) {
-  if (type != "simulate" || !options.contains("materials") || !options.value("particles", json()).is_string()) return;
+/// The stage rules about what a stage reads from earlier ones (core::Stage::check_producers),
+/// before anything runs: a path option "{name}/..." is read from stage `name`'s folder.
+void check_producers(const core::Stage& stage, const json& options, const std::map<std::string, std::string>& types,
+                     const std::string& where) {
   static const std::regex placeholder(R"(^\{([a-z][a-z0-9_]*)\}/.*)");
-  std::smatch match;
-  const std::string particles = options.at("particles").get<std::string>();
-  if (!std::regex_match(particles, match, placeholder)) return;
-  const auto found = types.find(match[1].str());
-  if (found != types.end() && found->second == "fill")
-    throw ConfigError(where + "/materials: the particles of stage " + match[1].str() +
-                      " carry the material table that fill made them with; give the materials to " + match[1].str() + ", not here");
+  stage.check_producers(
+      options,
+      [&](const std::string& option) {
+        std::smatch match;
+        const std::string value = options.value(option, json()).is_string() ? options.at(option).get<std::string>() : "";
+        if (!std::regex_match(value, match, placeholder) || !types.count(match[1].str())) return core::Producer{};
+        return core::Producer{match[1].str(), types.at(match[1].str())};
+      },
+      where);
 }
 
 /// The pipeline file with its includes resolved, its keys and stage entries checked and the
@@ -391,7 +391,7 @@ Plan make_plan(const PipelineRequest& request, const core::StageRegistry& regist
     if (type == ensemble_type) {
       plan.steps.emplace_back(plan_ensemble(registry, name, options, folder, earlier, where, run_folder));
     } else if (type != sweep_type) {
-      check_one_material_table(type, options, earlier.types, where);
+      check_producers(registry.get(type), options, earlier.types, where);
       plan.steps.emplace_back(plan_stage(registry, name, type, options, folder, earlier.folders, where, run_folder));
       earlier.planned[name] = std::get<PlannedStage>(plan.steps.back());
     } else {

@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "runout/core/files.hpp"
+#include "runout/core/error.hpp"
 #include "run_loop.hpp"
 #include "scene_assembly.hpp"
 #include "scene_config.hpp"
@@ -54,6 +55,16 @@ class SimulatePlan final : public core::StagePlan {
 
 }  // namespace
 
+/// Particles made by a fill carry the material table the fill made them with, and simulate
+/// refuses a second one when it runs: a pipeline says so before anything runs.
+void check_one_material_table(const json& options, const core::ProducerOf& producer_of, const std::string& where) {
+  if (!options.contains("materials")) return;
+  const core::Producer producer = producer_of("particles");
+  if (producer.type == "fill")
+    throw ConfigError(where + "/materials: the particles of stage " + producer.name + " carry the material table that fill made them with; " +
+                      "give the materials to " + producer.name + ", not here");
+}
+
 OpenMpInfo openmp_info() {
   OpenMpInfo info;
 #ifdef _OPENMP
@@ -67,7 +78,7 @@ OpenMpInfo openmp_info() {
 void register_stages(core::StageRegistry& registry) {
   registry.add(std::make_unique<core::PlannedStage<SimulatePlan>>(
       "simulate", "SPH run of the fill's particles (snapshots, checkpoints with resume, final_particles.h5, simulate.json)",
-      declare_options()));
+      declare_options(), check_one_material_table));
 }
 
 }  // namespace runout::simulate

@@ -5,6 +5,7 @@
 /// CLI and the pipeline runner find stages by name here.
 
 #include <chrono>
+#include <functional>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -47,6 +48,13 @@ class StagePlan {
   virtual void after_publish() {}
 };
 
+/// The stage whose outputs a path option of another stage reads, in a pipeline ("{fill}/particles.h5"):
+/// its name and type; both empty for a file from outside the pipeline.
+struct Producer {
+  std::string name, type;
+};
+using ProducerOf = std::function<Producer(const std::string& option)>;
+
 /// One step of the pipeline. Lifecycle: plan() checks the whole configuration (what `pipeline
 /// validate` and `--dry-run` call), run() plans, executes and publishes.
 class Stage {
@@ -62,6 +70,12 @@ class Stage {
   /// reading any input file. Pure: reads no file, writes none.
   /// 	hrows ConfigError naming `source` and the key.
   virtual std::unique_ptr<StagePlan> plan(const nlohmann::json& config, const std::string& source) const = 0;
+  /// The rules a stage has about the stages it reads from, checked by a pipeline before
+  /// anything runs (simulate: particles made by fill carry their material table, so no second
+  /// one). \throws ConfigError naming `where` and the key. Default: none.
+  virtual void check_producers(const nlohmann::json& options, const ProducerOf& producer_of, const std::string& where) const {
+    (void)options, (void)producer_of, (void)where;
+  }
   /// Plans, executes and publishes: the timer, the summary header, `<name>.json` and the
   /// atomic publication are the same for every stage. Returns the summary.
   /// 	hrows ConfigError / InputDataError on bad input (before any output exists), Error on a
@@ -81,18 +95,23 @@ std::vector<std::filesystem::path> input_paths(const OptionSet& options, const n
 template <typename TPlan>
 class PlannedStage final : public Stage {
  public:
-  PlannedStage(std::string name, std::string description, OptionSet options)
-      : name_(std::move(name)), description_(std::move(description)), options_(std::move(options)) {}
+  using ProducerCheck = std::function<void(const nlohmann::json&, const ProducerOf&, const std::string&)>;
+  PlannedStage(std::string name, std::string description, OptionSet options, ProducerCheck check_producers = {})
+      : name_(std::move(name)), description_(std::move(description)), options_(std::move(options)), check_producers_(std::move(check_producers)) {}
   std::string name() const override { return name_; }
   std::string description() const override { return description_; }
   const OptionSet& options() const override { return options_; }
   std::unique_ptr<StagePlan> plan(const nlohmann::json& config, const std::string& source) const override {
     return std::make_unique<TPlan>(options_.validate(config, source), source);
   }
+  void check_producers(const nlohmann::json& options, const ProducerOf& producer_of, const std::string& where) const override {
+    if (check_producers_) check_producers_(options, producer_of, where);
+  }
 
  private:
   std::string name_, description_;
   OptionSet options_;
+  ProducerCheck check_producers_;
 };
 
 /// Stages by name.
