@@ -191,6 +191,8 @@ rm -f fifo.tif fifo.json && mkfifo fifo.tif fifo.json
 expect 2 "input 'fifo.tif': is not a regular file" out -- timeout -k 5 20 "$runout" terrain --dem fifo.tif -o out
 expect 2 "'fifo.json': is not a regular file" out -- timeout -k 5 20 "$runout" terrain -c fifo.json -o out
 expect 2 "'fifo.json': is not a regular file" run -- timeout -k 5 20 "$runout" pipeline run fifo.json
+# A friction zone's bad key is a planning error (--dry-run reads no file), not one after the inputs are read.
+expect 2 "/friction_zones/0" out -- "$runout" simulate -c simulate.json --set 'friction_zones=[{"polygon": "zone.gpkg", "basal_friction_deg": 10}]' --dry-run -o out
 # --threads within sane bounds, printed readably.
 expect 2 "from 0 (all cores) to" out -- "$runout" --threads 2000 terrain --dem site/bedrock.tif -o out
 expect 2 "got '-3'" out -- "$runout" --threads -3 terrain --dem site/bedrock.tif -o out

@@ -25,19 +25,14 @@ using sph::Vec3;
 
 /// The friction zones of the scene as the solver's grid (cells of dx / 2 over the domain's
 /// plan; a cell takes the first zone, in list order, that holds its centre).
-sph::FrictionZones friction_zones(const json& list, const sph::BasalFriction& outside, const TriangleMesh& mesh,
+sph::FrictionZones friction_zones(const std::vector<FrictionZoneSpec>& list, const sph::BasalFriction& outside, const TriangleMesh& mesh,
                                   const sph::Box3& domain, double dx, const std::string& where, json& inputs) {
   sph::FrictionZones zones;
   zones.laws = {outside};
   std::vector<terrain::PolygonSet> shapes;
   for (std::size_t k = 0; k < list.size(); ++k) {
-    const std::string at = where + ": /friction_zones/" + std::to_string(k);
-    const json& entry = list[k];
-    if (!entry.is_object()) throw ConfigError(at + ": must be an object");
-    core::check_object_keys(entry, {"polygons", "basal_friction_deg", "basal_friction_weakened_deg", "weakening_speed_m_s"}, at);
-    if (!entry.contains("polygons") || !entry["polygons"].is_string()) throw ConfigError(at + "/polygons: required path of a vector file");
-    zones.laws.push_back(friction_law(entry, at));
-    const std::string path = entry["polygons"].get<std::string>();
+    zones.laws.push_back(list[k].law);
+    const std::string& path = list[k].polygons;
     std::vector<terrain::Ring> rings = io::read_polygon_rings(path, "friction zone " + std::to_string(k), mesh.crs_wkt);
     if (rings.empty()) throw InputDataError("friction zone " + std::to_string(k) + " '" + path + "': holds no polygon");
     for (auto& ring : rings)
@@ -236,7 +231,7 @@ void attach_terrain(Scene& scene, const SceneSettings& settings, const TriangleM
                          std::to_string(*first_below) + " at " + world(*first_below) + ")");
   scene.terrain_inputs = {{"path", *settings.terrain_path}, {"triangles", scene.terrain->input_triangle_count()},
                           {"triangles_over_domain", scene.terrain->triangle_count()}};
-  if (!settings.friction_zones.is_null())
+  if (!settings.friction_zones.empty())
     scene.zones = friction_zones(settings.friction_zones, settings.friction, mesh, scene.domain, scene.dx, where, scene.zone_inputs);
 }
 

@@ -153,6 +153,21 @@ sph::BasalFriction friction_law(const json& entry, const std::string& at) {
   return law;
 }
 
+/// The friction_zones entries, each checked whole (keys, polygons' path, its law) before any
+/// input is read. \throws ConfigError naming the entry and key.
+std::vector<FrictionZoneSpec> parse_friction_zones(const json& list, const std::string& where) {
+  std::vector<FrictionZoneSpec> zones;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const std::string at = where + ": /friction_zones/" + std::to_string(k);
+    const json& entry = list[k];
+    if (!entry.is_object()) throw ConfigError(at + ": must be an object");
+    core::check_object_keys(entry, {"polygons", "basal_friction_deg", "basal_friction_weakened_deg", "weakening_speed_m_s"}, at);
+    if (!entry.contains("polygons") || !entry["polygons"].is_string()) throw ConfigError(at + "/polygons: required path of a vector file");
+    zones.push_back({entry["polygons"].get<std::string>(), friction_law(entry, at)});
+  }
+  return zones;
+}
+
 namespace {
 
 Vec3 vector_of(const json& value, const std::string& where) {
@@ -206,7 +221,7 @@ SceneSettings scene_settings(const json& config, const std::string& where, const
   if (!terrain_path && (config.contains("basal_friction_weakened_deg") || config.contains("weakening_speed_m_s") ||
                         config.contains("friction_zones")))
     throw ConfigError(where + ": /basal_friction_weakened_deg, /weakening_speed_m_s, /friction_zones: only with terrain");
-  if (config.contains("friction_zones")) scene.friction_zones = config.at("friction_zones");
+  if (config.contains("friction_zones")) scene.friction_zones = parse_friction_zones(config.at("friction_zones"), where);
   if (config.contains("domain_min_m") != config.contains("domain_max_m"))
     throw ConfigError(where + ": /domain_min_m, /domain_max_m: give both or neither");
   if (!config.contains("domain_min_m") && !terrain_path) throw ConfigError(where + ": /domain_min_m, /domain_max_m: required without a terrain");

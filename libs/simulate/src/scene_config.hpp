@@ -28,6 +28,13 @@ core::OptionSet declare_options();
 
 
 /// What the configuration alone fixes, checked as a whole before any input is read.
+/// A friction zone as the options give it, checked at planning: the vector file of its
+/// polygons (read when the stage runs) and its law.
+struct FrictionZoneSpec {
+  std::string polygons;
+  sph::BasalFriction law;
+};
+
 struct SceneSettings {
   std::filesystem::path output;
   std::string particles_path;
@@ -38,7 +45,7 @@ struct SceneSettings {
   std::optional<std::string> terrain_path;
   sph::BasalFriction friction;
   bool weakening = false;
-  nlohmann::json friction_zones = nullptr;  ///< the option's list; null: none
+  std::vector<FrictionZoneSpec> friction_zones;  ///< the option's list, checked at planning; empty: none
   std::optional<sph::Box3> domain;          ///< none: the terrain's extent
   double end_time = 0, snapshot_interval = 0, relaxation_time = 0;
   std::optional<double> relaxation_damping;  ///< [1/s]; none: critical for the column's fundamental mode
