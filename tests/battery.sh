@@ -166,6 +166,13 @@ check "a pipeline file in its own run folder is never replaced" test $? -eq 2 -a
 check "... in one line" one_line_with "is the pipeline.json this run writes into its run folder"
 "$runout" pipeline run small.json > stdout.txt 2> stderr.txt && "$runout" pipeline run small.json --set terrain.tolerance_m=3 > stdout.txt 2> stderr.txt
 check "a pipeline reruns a changed stage into its own folder" test $? -eq 0 -a -f small_run/terrain/terrain.h5 -a -f small_run/report.md
+# A run folder of a release before per-owner manifests (one .runout-outputs per stage folder, the
+# pipeline's own files listed nowhere) is the pipeline's still: rerun, it reuses every stage.
+for stage in site terrain; do mv "small_run/$stage/.runout-outputs.$stage" "small_run/$stage/.runout-outputs"; done
+find small_run -name '.runout-outputs.pipeline*' -delete
+"$runout" pipeline run small.json --set terrain.tolerance_m=3 > stdout.txt 2> stderr.txt
+check "an earlier release's run folder is reused" test $? -eq 0 -a "$(grep -c 'unchanged since its last run, reused' stderr.txt)" -eq 2
+
 # Labels that leave their folder or share one.
 for label in '..' '.' '' '../up' 'sweep.csv'; do
   printf '{"name": "x", "output": "run", "stages": [{"name": "site", "stage": "site", "options": {"cell_size_m": 50}},

@@ -134,6 +134,16 @@ bool is_bookkeeping(const std::string& name, const std::vector<std::string>& sor
 
 std::string OutputFolder::manifest_name(const std::string& owner) { return owner.empty() ? kManifest : std::string(kManifest) + "." + owner; }
 
+void OutputFolder::adopt_earlier_manifest(const fs::path& folder, const std::string& owner) {
+  std::error_code code;
+  const fs::path earlier = folder / kManifest, own = folder / manifest_name(owner);
+  if (owner.empty() || fs::exists(own, code) || !fs::is_regular_file(earlier, code)) return;
+  const std::vector<ManifestEntry> entries = read_manifest_file(earlier);
+  if (std::none_of(entries.begin(), entries.end(), [&](const ManifestEntry& e) { return e.name == owner + ".json"; })) return;
+  fs::rename(earlier, own, code);
+  if (code) throw Error("output '" + earlier.string() + "': cannot adopt it as " + own.filename().string() + " (" + code.message() + ")");
+}
+
 bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code code;
   const bool same = fs::equivalent(a, b, code);
@@ -163,7 +173,11 @@ void refuse_foreign_files(const fs::path& folder) {
                        "(they are never touched)");
 }
 
-void claim_file(const fs::path& folder, const std::string& owner, const std::string& name) {
+namespace {
+
+/// Adds `name` to `owner`'s manifest in `folder` (refusing a file there that runout did not
+/// write unless `adopt`).
+void add_to_manifest(const fs::path& folder, const std::string& owner, const std::string& name, bool adopt) {
   // Several processes claim files in one folder at once (the ranks' logs, the members' specs
   // in the run folder): the manifest's read, change and rewrite under an advisory lock, or one
   // claim overwrites another's.
@@ -179,11 +193,17 @@ void claim_file(const fs::path& folder, const std::string& owner, const std::str
   std::vector<ManifestEntry> entries = read_manifest(folder, owner);
   if (std::any_of(entries.begin(), entries.end(), [&](const ManifestEntry& e) { return e.name == name; })) return;
   std::error_code code;
-  if (fs::exists(fs::symlink_status(folder / name, code)) && !listed(names_runout_wrote(folder), name))
+  if (!adopt && fs::exists(fs::symlink_status(folder / name, code)) && !listed(names_runout_wrote(folder), name))
     throw InputDataError("output '" + (folder / name).string() + "': a file runout did not write is in the way (move it, or choose another folder)");
   entries.push_back({name, ""});
   write_manifest(folder, owner, entries);
 }
+
+}  // namespace
+
+void claim_file(const fs::path& folder, const std::string& owner, const std::string& name) { add_to_manifest(folder, owner, name, false); }
+
+void adopt_file(const fs::path& folder, const std::string& owner, const std::string& name) { add_to_manifest(folder, owner, name, true); }
 
 void write_owned_file(const fs::path& path, const std::string& owner, std::string_view bytes, const std::string& what) {
   claim_file(path.parent_path().empty() ? fs::path(".") : path.parent_path(), owner, path.filename().string());
@@ -205,6 +225,7 @@ OutputFolder::OutputFolder(fs::path folder, OutputRules rules) : folder_(std::mo
   lock_.emplace(folder_, rules_.owner.empty() ? "runout" : "runout " + rules_.owner, &stale_note);
   if (!stale_note.empty() && rules_.log != nullptr) rules_.log->warning(stale_note);
   if (created_folder_) return;
+  adopt_earlier_manifest(folder_, rules_.owner);
   if (!rules_.share_folder) refuse_foreign_files(folder_);
   // An input that this owner published here would be replaced or removed by this publication.
   for (const auto& entry : read_manifest(folder_, rules_.owner))

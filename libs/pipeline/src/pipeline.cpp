@@ -95,6 +95,7 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
   std::string why_not;
   std::optional<std::string> digest;
   if (previous == key && !force) {
+    core::OutputFolder::adopt_earlier_manifest(stage.folder, stage.type);
     digest = core::OutputFolder::published_digest(stage.folder, stage.type, &why_not);
     if (digest && *digest != previous_digest) {
       why_not = "its outputs were rewritten outside this pipeline";
@@ -307,6 +308,35 @@ json run_one_member(const Plan& plan, const PipelineRequest& request, const core
   return outcome_to_json(outcome);
 }
 
+/// Whether `file` holds a JSON object with `key` (false if it is missing or not JSON).
+bool json_file_has(const fs::path& file, const char* key) {
+  std::error_code code;
+  if (!fs::is_regular_file(file, code)) return false;
+  const json value = json::parse(std::ifstream(file), nullptr, false);
+  return value.is_object() && value.contains(key);
+}
+
+/// The pipeline's own files in a folder a release before per-owner manifests wrote, which
+/// listed none of them: made the pipeline's where the folder shows it is a run's (its
+/// pipeline.json holds the run's record, its sweep.json the sweep's rows, a stage folder its
+/// key), so that an earlier run folder is reused rather than refused as a user's.
+void adopt_earlier_release_files(const fs::path& folder) {
+  std::error_code code;
+  if (!fs::is_directory(folder, code) || fs::exists(folder / core::OutputFolder::manifest_name(kOwner), code)) return;
+  const bool run_folder = json_file_has(folder / "pipeline.json", "run");
+  const bool sweep_folder = json_file_has(folder / "sweep.json", "rows");
+  for (const auto& entry : fs::directory_iterator(folder, code)) {
+    if (!entry.is_regular_file()) continue;
+    const std::string name = entry.path().filename().string();
+    const bool ours = name == ".pipeline-key" ||
+                      (run_folder && (name == "pipeline.json" || name == "report.md" || name.rfind("pipeline.", 0) == 0)) ||
+                      (sweep_folder && (name.rfind("sweep", 0) == 0 || name == "members.csv" || name == "ensemble.json" ||
+                                        name.rfind("exceedance_", 0) == 0 || name.rfind("thickness_", 0) == 0 ||
+                                        name == "probability_reached.png"));
+    if (ours) core::adopt_file(folder, kOwner, name);
+  }
+}
+
 /// Readies the run folder before anything runs: creates it, takes its lock (held for the run),
 /// and refuses a run whose folders hold files runout did not write (unless the request shares
 /// them) or whose pipeline file is one this run writes.
@@ -322,6 +352,7 @@ void claim_run_folders(const Plan& plan, const PipelineRequest& request, core::L
   std::string stale_note;
   lock.emplace(plan.run_folder, "runout pipeline run " + request.file.string(), &stale_note);
   if (!stale_note.empty()) log.warning(stale_note);
+  for (const auto& folder : planned_folders(plan)) adopt_earlier_release_files(folder);
   if (!request.share_folder)
     for (const auto& folder : planned_folders(plan)) core::refuse_foreign_files(folder);
 }

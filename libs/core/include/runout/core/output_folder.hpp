@@ -92,6 +92,11 @@ class OutputFolder {
   static constexpr const char* kManifest = ".runout-outputs";
   /// The file name of `owner`'s manifest.
   static std::string manifest_name(const std::string& owner);
+  /// A folder published by a release before per-owner manifests holds one `.runout-outputs`
+  /// naming every file of the stage that wrote it: when it names `<owner>.json` and `owner`
+  /// has no manifest there yet, it becomes `owner`'s (renamed, content kept), so the folder's
+  /// files stay runout's and a pipeline reuses them.
+  static void adopt_earlier_manifest(const std::filesystem::path& folder, const std::string& owner);
 
  private:
   std::filesystem::path folder_;
@@ -115,6 +120,10 @@ void refuse_foreign_files(const std::filesystem::path& folder);
 /// it is written by other means than an OutputFolder (a pipeline's report, its log).
 /// \throws InputDataError if a file of that name is there that runout did not write.
 void claim_file(const std::filesystem::path& folder, const std::string& owner, const std::string& name);
+
+/// Makes the existing `folder/name` a file of `owner`'s, as claim_file() does, for a file an
+/// earlier release of runout wrote without listing it (the caller has recognised it as such).
+void adopt_file(const std::filesystem::path& folder, const std::string& owner, const std::string& name);
 
 /// claim_file(), then core::write_file_whole().
 void write_owned_file(const std::filesystem::path& path, const std::string& owner, std::string_view bytes, const std::string& what);
