@@ -183,7 +183,7 @@ done
 rm -rf locked && mkdir locked
 sleep 60 &
 holder=$!
-printf 'pid %s\nhost %s\nsince now\nholder a test\n' "$holder" "$(hostname)" > locked/.runout-lock
+printf 'pid %s\nhost %s\nsince now\nholder a test\n' "$holder" "$(cat /proc/sys/kernel/hostname)" > locked/.runout-lock
 "$runout" terrain --dem site/bedrock.tif --tolerance-m 2 -o locked > stdout.txt 2> stderr.txt
 check "a folder in use is refused" test $? -eq 2
 check "... naming its holder" one_line_with "output 'locked': in use by process $holder"
