@@ -149,6 +149,28 @@ json speed_figures(const sph::SolverStatus& status, const SimulationRun& run, st
 
 }  // namespace
 
+/// The particles that left the domain (frozen where they left): how many, their volume and its
+/// share of the whole, with a warning when there are any.
+json departed_figures(const ParticleSet& final_particles, const Scene& scene, core::Log& log) {
+  double departed_volume = 0.0, volume = 0.0;
+  std::size_t departed = 0;
+  for (std::size_t n = 0; n < final_particles.size(); ++n) {
+    volume += scene.input.volume[n];
+    if (!final_particles.has_departed(n)) continue;
+    ++departed;
+    departed_volume += scene.input.volume[n];
+  }
+  if (departed > 0) {
+    char line[240];
+    std::snprintf(line, sizeof line,
+                  "simulate: %zu particles (%.4g m^3, %.3g%% of the volume) left the domain and are frozen where they left: post leaves "
+                  "them out of the deposit; widen domain_min_m / domain_max_m to keep them",
+                  departed, departed_volume, 100.0 * departed_volume / volume);
+    log.warning(line);
+  }
+  return {{"particles", departed}, {"volume_m3", departed_volume}, {"share_of_volume", departed_volume / volume}};
+}
+
 json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solver& solver, const Scene& scene,
                  const SceneSettings& settings, const json& config, core::Log& log) {
   const auto& status = solver.status();
@@ -176,22 +198,7 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
   json figures = mass_and_extent(final_particles, scene, outside);
   if (outside > 0)
     log.warning("simulate: " + std::to_string(outside) + " particles ended outside the domain, where no wall particles support them");
-  double departed_volume = 0.0, volume = 0.0;
-  std::size_t departed = 0;
-  for (std::size_t n = 0; n < final_particles.size(); ++n) {
-    volume += scene.input.volume[n];
-    if (!final_particles.has_departed(n)) continue;
-    ++departed;
-    departed_volume += scene.input.volume[n];
-  }
-  if (departed > 0) {
-    char line[240];
-    std::snprintf(line, sizeof line,
-                  "simulate: %zu particles (%.4g m^3, %.3g%% of the volume) left the domain and are frozen where they left: post leaves "
-                  "them out of the deposit; widen domain_min_m / domain_max_m to keep them",
-                  departed, departed_volume, 100.0 * departed_volume / volume);
-    log.warning(line);
-  }
+  const json departed = departed_figures(final_particles, scene, log);
   const json audit = energy_audit(progress.audit, progress.energy, scene, log);
   const json material_list = material_figures(solver, scene, at_floor_total);
   const std::size_t soil_count = scene.input.size();
@@ -218,7 +225,7 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
                   {"terrain_violations", status.terrain_violations},
                   {"off_terrain_particle_steps", status.off_terrain},
                   {"departed_particles", status.departed},
-                  {"departed", {{"particles", departed}, {"volume_m3", departed_volume}, {"share_of_volume", departed_volume / volume}}},
+                  {"departed", departed},
                   {"final_kinetic_energy_J", status.kinetic_energy},
                   {"final_max_speed_m_s", status.max_speed},
                   {"displacement", displacement_figures(solver.particles(), scene.start_position)},

@@ -7,6 +7,52 @@
 
 namespace runout::terrain {
 
+namespace {
+
+/// Adds the valid (not NoData) values among the 4 neighbours of cell (c, r) to `sum`, `count`.
+void add_valid_neighbours(const io::Raster& dem, int c, int r, double& sum, int& count) {
+  const int neighbours[4][2] = {{c - 1, r}, {c + 1, r}, {c, r - 1}, {c, r + 1}};
+  for (const auto& n : neighbours) {
+    if (n[0] < 0 || n[0] >= dem.grid.columns || n[1] < 0 || n[1] >= dem.grid.rows) continue;
+    const float value = dem.at(n[0], n[1]);
+    if (!std::isnan(value)) {
+      sum += value;
+      ++count;
+    }
+  }
+}
+
+/// Laplace fill of one hole by Gauss-Seidel sweeps, started from the mean of its valid
+/// neighbours; marks its cells in `filled`.
+void fill_hole(io::Raster& dem, const std::vector<std::size_t>& hole, std::vector<std::uint8_t>& filled, const std::string& where) {
+  const int columns = dem.grid.columns;
+  double boundary_sum = 0.0;
+  int boundary_count = 0;
+  for (const std::size_t cell : hole)
+    add_valid_neighbours(dem, static_cast<int>(cell % columns), static_cast<int>(cell / columns), boundary_sum, boundary_count);
+  if (boundary_count == 0) throw InputDataError(where + ": a NoData hole has no valid neighbouring cell");
+  const float start = static_cast<float>(boundary_sum / static_cast<double>(boundary_count));
+  for (const std::size_t cell : hole) {
+    dem.values[cell] = start;
+    filled[cell] = 1;
+  }
+  for (int sweep = 0; sweep < 10000; ++sweep) {
+    double largest_change = 0.0;
+    for (const std::size_t cell : hole) {
+      double sum = 0.0;
+      int count = 0;
+      add_valid_neighbours(dem, static_cast<int>(cell % columns), static_cast<int>(cell / columns), sum, count);
+      if (count == 0) continue;  // surrounded by cells outside the region: keep the start value
+      const double updated = sum / count;
+      largest_change = std::max(largest_change, std::abs(updated - dem.values[cell]));
+      dem.values[cell] = static_cast<float>(updated);
+    }
+    if (largest_change < 1e-4) break;  // [m]
+  }
+}
+
+}  // namespace
+
 NodataReport fill_nodata_holes(io::Raster& dem, const std::vector<std::uint8_t>& region, const NodataPolicy& policy,
                                std::vector<std::uint8_t>& filled, const std::string& where) {
   const auto& grid = dem.grid;
@@ -61,49 +107,7 @@ NodataReport fill_nodata_holes(io::Raster& dem, const std::vector<std::uint8_t>&
               << " (raise the limit, or leave it out with an aoi polygon)";
       throw InputDataError(message.str());
     }
-    // Laplace fill by Gauss-Seidel sweeps, started from the mean of the valid neighbours.
-    double boundary_sum = 0.0;
-    std::size_t boundary_count = 0;
-    for (const std::size_t cell : hole) {
-      const int c = static_cast<int>(cell % columns), r = static_cast<int>(cell / columns);
-      const int neighbours[4][2] = {{c - 1, r}, {c + 1, r}, {c, r - 1}, {c, r + 1}};
-      for (const auto& n : neighbours) {
-        if (n[0] < 0 || n[0] >= columns || n[1] < 0 || n[1] >= rows) continue;
-        const float value = dem.at(n[0], n[1]);
-        if (!std::isnan(value)) {
-          boundary_sum += value;
-          ++boundary_count;
-        }
-      }
-    }
-    if (boundary_count == 0) throw InputDataError(where + ": a NoData hole has no valid neighbouring cell");
-    const float start = static_cast<float>(boundary_sum / static_cast<double>(boundary_count));
-    for (const std::size_t cell : hole) {
-      dem.values[cell] = start;
-      filled[cell] = 1;
-    }
-    for (int sweep = 0; sweep < 10000; ++sweep) {
-      double largest_change = 0.0;
-      for (const std::size_t cell : hole) {
-        const int c = static_cast<int>(cell % columns), r = static_cast<int>(cell / columns);
-        const int neighbours[4][2] = {{c - 1, r}, {c + 1, r}, {c, r - 1}, {c, r + 1}};
-        double sum = 0.0;
-        int count = 0;
-        for (const auto& n : neighbours) {
-          if (n[0] < 0 || n[0] >= columns || n[1] < 0 || n[1] >= rows) continue;
-          const float value = dem.at(n[0], n[1]);
-          if (!std::isnan(value)) {
-            sum += value;
-            ++count;
-          }
-        }
-        if (count == 0) continue;  // surrounded by cells outside the region: keep the start value
-        const double updated = sum / count;
-        largest_change = std::max(largest_change, std::abs(updated - dem.values[cell]));
-        dem.values[cell] = static_cast<float>(updated);
-      }
-      if (largest_change < 1e-4) break;  // [m]
-    }
+    fill_hole(dem, hole, filled, where);
     ++report.holes_filled;
     report.cells_filled += hole.size();
   }
