@@ -4,6 +4,7 @@ add_library(runout_core
   src/interrupt.cpp
   src/json_file.cpp
   src/log.cpp
+  src/machine.cpp
   src/options.cpp
   src/output_folder.cpp
   src/progress.cpp

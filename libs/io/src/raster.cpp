@@ -8,8 +8,6 @@
 #include <gdalwarper.h>
 #include <ogr_spatialref.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -18,6 +16,7 @@
 
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
+#include "runout/core/machine.hpp"
 #include "runout/core/units.hpp"
 #include "runout/io/crs.hpp"
 #include "crs_support.hpp"
@@ -182,8 +181,7 @@ DatasetPtr translate_in_memory(GDALDataset* source, std::vector<std::string> arg
 void check_raster_size(GDALDataset& dataset, const std::string& where) {
   constexpr double kBytesPerCell = 16.0;
   const double columns = dataset.GetRasterXSize(), rows = dataset.GetRasterYSize(), need = columns * rows * kBytesPerCell;
-  const double pages = static_cast<double>(sysconf(_SC_PHYS_PAGES)), page = static_cast<double>(sysconf(_SC_PAGE_SIZE));
-  const double memory = pages > 0 && page > 0 ? pages * page : 0.0;
+  const double memory = core::physical_memory_bytes();
   if (memory > 0.0 && need > 0.8 * memory) {
     char message[320];
     std::snprintf(message, sizeof message,

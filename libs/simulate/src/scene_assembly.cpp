@@ -1,7 +1,5 @@
 #include "scene_assembly.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -9,6 +7,7 @@
 
 #include "runout/core/error.hpp"
 #include "runout/core/units.hpp"
+#include "runout/core/machine.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/particle_file.hpp"
 #include "runout/io/raster.hpp"
@@ -114,8 +113,7 @@ void check_memory_need(std::size_t soil, std::size_t plane_walls, bool terrain_w
   double walls = static_cast<double>(plane_walls) * largest_face * layers;
   if (!terrain_walls_near_flow) walls += nx * ny * layers;
   const double particles = static_cast<double>(soil) + walls;
-  const double pages = static_cast<double>(sysconf(_SC_PHYS_PAGES)), page = static_cast<double>(sysconf(_SC_PAGE_SIZE));
-  const double memory = pages > 0 && page > 0 ? pages * page : 0.0;
+  const double memory = core::physical_memory_bytes();
   const double need = particles * kBytesPerParticle;
   if (memory > 0.0 && need > 0.8 * memory)
     throw InputDataError(where + ": " + format_number(static_cast<double>(soil)) + " soil particles and up to " + format_number(walls) +
