@@ -95,7 +95,11 @@ expect 2 "{nowhere}" run -- "$runout" pipeline validate placeholder.json
 expect 2 "nested deeper than" run -- "$runout" pipeline validate labels.json --set "site.cell_size_m=$(head -c 1000 /dev/zero | tr '\0' '[')"
 
 # A GeoJSON in degrees (no crs member) holding UTM numbers.
-sed -e '/"crs"/d' site/deposit_outline_reconstructed.geojson > no_crs.geojson
+# (runout's own GeoJSON is RFC 7946 WGS 84: this one is written by hand, as a careless export would.)
+cat > no_crs.geojson <<'JSON'
+{"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {},
+ "geometry": {"type": "Polygon", "coordinates": [[[806000, 2513000], [806500, 2513000], [806500, 2513500], [806000, 2513000]]]}}]}
+JSON
 expect 2 "no_crs.geojson" out -- "$runout" fill --terrain terrain/terrain.h5 --thickness site/fill_thickness.tif --dx-m 50 --materials "$table" \
   --source-polygon no_crs.geojson -o out
 

@@ -137,9 +137,27 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   ASSERT_EQ(raster->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, raster->GetRasterXSize(), raster->GetRasterYSize(), cells.data(),
                                                raster->GetRasterXSize(), raster->GetRasterYSize(), GDT_Float32, 0, 0),
             CE_None);
+  // NoData where no material lies, not a sheet of zeros; the volume over the rest.
+  int has_nodata = 0;
+  EXPECT_EQ(raster->GetRasterBand(1)->GetNoDataValue(&has_nodata), -9999.0);
+  EXPECT_TRUE(has_nodata);
   double volume = 0.0;
-  for (const float t : cells) volume += t * transform[1] * -transform[5];
+  std::size_t empty = 0;
+  for (const float t : cells) {
+    if (t == -9999.0f) {
+      ++empty;
+      continue;
+    }
+    EXPECT_GT(t, 0.0f) << "a cell with material";
+    volume += t * transform[1] * -transform[5];
+  }
   EXPECT_NEAR(volume, 160.0 * kDx * kDx * kDx, 0.01 * 160.0 * kDx * kDx * kDx);
+  EXPECT_GT(empty, 0u) << "the grid's margin around the deposit is NoData";
+  // Provenance: the stage and the parameters that made the raster, as gdalinfo lists them.
+  ASSERT_NE(raster->GetMetadataItem("stage"), nullptr);
+  EXPECT_EQ(std::string(raster->GetMetadataItem("stage")), "post");
+  ASSERT_NE(raster->GetMetadataItem("post.threshold_m"), nullptr);
+  EXPECT_EQ(std::string(raster->GetMetadataItem("post.threshold_m")), "1");
   // World coordinates: the deposit's west edge is at 500000 + 100 + 60 m.
   EXPECT_LT(transform[0], 500160.0);
   EXPECT_GT(transform[0], 500160.0 - 3 * kDx);
@@ -162,19 +180,39 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   EXPECT_EQ(covered, 80) << "the 10 x 8 deposit cells, NoData elsewhere";
   GDALClose(fields);
 
-  // The outline with OGR, in GeoJSON and GeoPackage: one 50 x 40 m rectangle in UTM 33N.
+  // The outline with OGR: the GeoPackage in the working CRS (UTM 33N), the GeoJSON as RFC 7946
+  // has it (WGS 84 longitude/latitude, no crs member). One 50 x 40 m rectangle with its fields.
+  OGRSpatialReference wgs84;
+  wgs84.SetWellKnownGeogCS("WGS84");
+  wgs84.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+  utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   for (const char* name : {"deposit_outline.geojson", "deposit_outline.gpkg"}) {
+    const bool geojson = std::string(name).ends_with(".geojson");
     GDALDataset* vector = static_cast<GDALDataset*>(GDALOpenEx((folder / "out" / name).c_str(), GDAL_OF_VECTOR, nullptr, nullptr, nullptr));
     ASSERT_NE(vector, nullptr) << name;
     OGRLayer* layer = vector->GetLayer(0);
     ASSERT_NE(layer, nullptr);
     ASSERT_NE(layer->GetSpatialRef(), nullptr) << name;
-    EXPECT_TRUE(layer->GetSpatialRef()->IsSame(&utm)) << name;
+    EXPECT_TRUE(layer->GetSpatialRef()->IsSame(geojson ? &wgs84 : &utm)) << name;
     EXPECT_EQ(layer->GetFeatureCount(), 1) << name;
     layer->ResetReading();
     OGRFeature* feature = layer->GetNextFeature();
     ASSERT_NE(feature, nullptr);
-    EXPECT_NEAR(feature->GetGeometryRef()->toPolygon()->get_Area(), 2000.0, 1e-6) << name;
+    OGRGeometry* outline = feature->GetGeometryRef()->clone();
+    if (geojson) {
+      const double longitude = outline->toPolygon()->getExteriorRing()->getX(0);
+      EXPECT_GT(longitude, 14.0) << "degrees east, in UTM 33N's zone (12 to 18 deg)";
+      EXPECT_LT(longitude, 16.0);
+      outline->transformTo(&utm);
+    }
+    // Seven decimals of a degree are about a centimetre.
+    EXPECT_NEAR(outline->toPolygon()->get_Area(), 2000.0, geojson ? 2.0 : 1e-6) << name;
+    OGRGeometryFactory::destroyGeometry(outline);
+    EXPECT_EQ(feature->GetFieldIndex("inside"), -1) << "no polygonize leftover";
+    EXPECT_EQ(feature->GetFieldAsDouble("threshold_m"), 1.0) << name;
+    EXPECT_NEAR(feature->GetFieldAsDouble("area_m2"), 2000.0, 1e-9) << name;
+    EXPECT_NEAR(feature->GetFieldAsDouble("volume_m3"), 160.0 * kDx * kDx * kDx, 1e-6 * 2e4) << name;
+    EXPECT_GT(feature->GetFieldAsDouble("max_thickness_m"), 1.0) << name;
     OGRFeature::DestroyFeature(feature);
     GDALClose(vector);
   }
@@ -289,7 +327,8 @@ TEST(RunoutPostApp, RastersNestInTheDemGridAndParaViewFilesMatchThem) {
   ASSERT_EQ(vti.values.size(), tif.values.size());
   EXPECT_NEAR(vti.grid.origin_x, tif.grid.origin_x, 1e-6);
   EXPECT_NEAR(vti.grid.origin_y, tif.grid.origin_y, 1e-6);
-  for (std::size_t k = 0; k < tif.values.size(); ++k) EXPECT_NEAR(vti.values[k], tif.values[k], 1e-5) << k;
+  // The GeoTIFF's NoData (no material) is the image's 0: ParaView thresholds at a thickness.
+  for (std::size_t k = 0; k < tif.values.size(); ++k) EXPECT_NEAR(vti.values[k], tif.is_nodata(k) ? 0.0f : tif.values[k], 1e-5) << k;
   const auto elevation = runout::io::read_image_field_vti(folder / "out" / "deposit.vti", "terrain_elevation_m");
   EXPECT_NEAR(elevation.values[0], 200.0 - 0.2 * (elevation.grid.centre_y(0) - 4000000.0), 1e-4) << "the TIN under the raster";
 

@@ -1,10 +1,16 @@
 #include <gtest/gtest.h>
 
+#include <gdal_priv.h>
+#include <ogrsf_frmts.h>
+
+#include <array>
 #include <cmath>
 #include <fstream>
+#include <map>
 
 #include "runout/core/error.hpp"
 #include "runout/io/crs.hpp"
+#include "runout/io/polygons.hpp"
 #include "runout/io/raster.hpp"
 #include "support.hpp"
 
@@ -133,6 +139,47 @@ TEST(RasterReader, ClearErrorsForBadFiles) {
   EXPECT_NE(message(folder / "missing.tif").find("missing.tif': file not found"), std::string::npos);
   EXPECT_NE(message(folder / "text.tif").find("text.tif': not a raster GDAL can read"), std::string::npos);
   EXPECT_NE(message(folder / "no_crs.tif").find("no_crs.tif': has no coordinate reference system"), std::string::npos);
+}
+
+
+// The outline of a thresholded thickness raster, by hand: on 5 m cells, a ring of 3 x 3 cells
+// 2 m thick around a thin centre (0.1 m, below the 1 m threshold) and, apart from it, one cell
+// 4 m thick. Two polygons: the ring (8 cells, 200 m^2, 400 m^3, a hole) and the cell (25 m^2,
+// 100 m^3); the thin cell is in neither.
+TEST(ThresholdOutline, OnePolygonPerRegionWithItsAreaAndVolume) {
+  const auto folder = runout::test::temp_path("threshold_outline");
+  const GridGeometry grid = small_grid();
+  std::vector<double> thickness(grid.cell_count(), 0.0);
+  for (int r = 1; r <= 3; ++r)
+    for (int c = 1; c <= 3; ++c) thickness[grid.index(c, r)] = 2.0;
+  thickness[grid.index(2, 2)] = 0.1;
+  thickness[grid.index(10, 5)] = 4.0;
+  const auto path = folder / "outline.gpkg";
+  std::string united;
+  const std::size_t polygons = runout::io::write_threshold_outline(path, "GPKG", grid, runout::io::crs_wkt_from_epsg(32633), thickness, 1.0, &united);
+  EXPECT_EQ(polygons, 2u);
+  EXPECT_NEAR(runout::io::PolygonGeometry(united, "union").area(), 225.0, 1e-9);
+  GDALAllRegister();
+  GDALDataset* file = static_cast<GDALDataset*>(GDALOpenEx(path.c_str(), GDAL_OF_VECTOR, nullptr, nullptr, nullptr));
+  ASSERT_NE(file, nullptr);
+  OGRLayer* layer = file->GetLayerByName("deposit");
+  ASSERT_NE(layer, nullptr);
+  std::map<long long, std::array<double, 4>> found;  // region -> threshold, area field, volume, geometry's area
+  layer->ResetReading();
+  while (OGRFeature* feature = layer->GetNextFeature()) {
+    found[feature->GetFieldAsInteger64("region")] = {feature->GetFieldAsDouble("threshold_m"), feature->GetFieldAsDouble("area_m2"),
+                                                     feature->GetFieldAsDouble("volume_m3"), feature->GetGeometryRef()->toPolygon()->get_Area()};
+    if (feature->GetFieldAsInteger64("region") == 1) EXPECT_EQ(feature->GetGeometryRef()->toPolygon()->getNumInteriorRings(), 1);
+    OGRFeature::DestroyFeature(feature);
+  }
+  GDALClose(file);
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_EQ(found[1][0], 1.0);
+  EXPECT_NEAR(found[1][1], 200.0, 1e-9);
+  EXPECT_NEAR(found[1][2], 400.0, 1e-9);
+  EXPECT_NEAR(found[1][3], 200.0, 1e-9);
+  EXPECT_NEAR(found[2][1], 25.0, 1e-9);
+  EXPECT_NEAR(found[2][2], 100.0, 1e-9);
 }
 
 }  // namespace

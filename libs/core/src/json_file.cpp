@@ -125,4 +125,14 @@ json& json_at_path(json& root, const std::string& path, const std::string& where
   return *node;
 }
 
+std::vector<std::pair<std::string, std::string>> scalar_items(const nlohmann::json& parameters, const std::string& prefix) {
+  std::vector<std::pair<std::string, std::string>> items;
+  if (!parameters.is_object()) return items;
+  for (const auto& [name, value] : parameters.items()) {
+    if (value.is_number() || value.is_boolean()) items.emplace_back(prefix + name, value.dump());
+    else if (value.is_string() && value.get<std::string>().find('/') == std::string::npos) items.emplace_back(prefix + name, value.get<std::string>());
+  }
+  return items;
+}
+
 }  // namespace runout::core

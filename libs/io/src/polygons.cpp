@@ -1,5 +1,6 @@
 #include "runout/io/polygons.hpp"
 
+#include <cpl_string.h>
 #include <gdal_alg.h>
 #include <gdal_priv.h>
 #include <ogrsf_frmts.h>
@@ -163,6 +164,19 @@ std::pair<double, double> PolygonGeometry::boundary_distances_to(const PolygonGe
   return {largest, length > 0 ? weighted / length : 0.0};
 }
 
+namespace {
+
+/// What a vector driver is given for a new layer: GeoJSON is written as RFC 7946 has it (WGS 84
+/// longitude/latitude, which GDAL reprojects each feature to, and no `crs` member); other
+/// formats keep the working CRS.
+CPLStringList layer_options(const std::string& driver_name) {
+  CPLStringList options;
+  if (driver_name == "GeoJSON") options.SetNameValue("RFC7946", "YES");
+  return options;
+}
+
+}  // namespace
+
 void write_polygon_features(const std::filesystem::path& path, const char* driver_name, const std::string& layer_name, const std::string& crs,
                             const std::vector<PolygonFeature>& features, const std::string& what) {
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
@@ -171,7 +185,7 @@ void write_polygon_features(const std::filesystem::path& path, const char* drive
   DatasetPtr out(driver->Create(memory.name().c_str(), 0, 0, 0, GDT_Unknown, nullptr));
   if (!out) throw Error(what + " '" + path.string() + "': cannot create it");
   OGRSpatialReference srs = spatial_reference(crs);
-  OGRLayer* layer = out->CreateLayer(layer_name.c_str(), &srs, wkbPolygon, nullptr);
+  OGRLayer* layer = out->CreateLayer(layer_name.c_str(), &srs, wkbPolygon, layer_options(driver_name).List());
   if (layer == nullptr) throw Error(what + " '" + path.string() + "': cannot create the layer " + layer_name);
   if (!features.empty())
     for (const auto& [name, value] : features.front().attributes) {
@@ -202,38 +216,82 @@ void write_polygon_features(const std::filesystem::path& path, const char* drive
   memory.publish(path, what);
 }
 
+namespace {
+
+/// The 4-connected regions of the cells at or above `threshold` (GDAL's polygonize joins cells
+/// the same way): each cell's region number, 0 outside, 1.. in row-major order of their first
+/// cell; with each region's cells, sum of values and largest value.
+struct Regions {
+  std::vector<std::int32_t> label;
+  std::vector<std::size_t> cells;  ///< [region - 1]
+  std::vector<double> sum, largest;
+};
+
+Regions label_regions(const GridGeometry& grid, const std::vector<double>& values, double threshold) {
+  Regions regions;
+  regions.label.assign(values.size(), 0);
+  std::vector<std::size_t> stack;
+  for (std::size_t seed = 0; seed < values.size(); ++seed) {
+    if (!(values[seed] >= threshold) || regions.label[seed] != 0) continue;
+    const auto region = static_cast<std::int32_t>(regions.cells.size() + 1);
+    regions.cells.push_back(0);
+    regions.sum.push_back(0.0);
+    regions.largest.push_back(values[seed]);
+    regions.label[seed] = region;
+    stack.assign(1, seed);
+    while (!stack.empty()) {
+      const std::size_t k = stack.back();
+      stack.pop_back();
+      ++regions.cells.back();
+      regions.sum.back() += values[k];
+      regions.largest.back() = std::max(regions.largest.back(), values[k]);
+      const int column = static_cast<int>(k % static_cast<std::size_t>(grid.columns)), row = static_cast<int>(k / static_cast<std::size_t>(grid.columns));
+      const std::array<std::array<int, 2>, 4> neighbours{{{column - 1, row}, {column + 1, row}, {column, row - 1}, {column, row + 1}}};
+      for (const auto& [c, r] : neighbours) {
+        if (c < 0 || r < 0 || c >= grid.columns || r >= grid.rows) continue;
+        const std::size_t n = grid.index(c, r);
+        if (values[n] >= threshold && regions.label[n] == 0) {
+          regions.label[n] = region;
+          stack.push_back(n);
+        }
+      }
+    }
+  }
+  return regions;
+}
+
+/// A one-band MEM raster of `type` on `grid` holding `cells`.
+DatasetPtr memory_band(const GridGeometry& grid, GDALDataType type, void* cells) {
+  DatasetPtr raster(GetGDALDriverManager()->GetDriverByName("MEM")->Create("", grid.columns, grid.rows, 1, type, nullptr));
+  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
+  raster->SetGeoTransform(transform);
+  if (raster->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, cells, grid.columns, grid.rows, type, 0, 0) != CE_None)
+    throw Error("outline: cannot fill a raster in memory");
+  return raster;
+}
+
+}  // namespace
+
 std::size_t write_threshold_outline(const std::filesystem::path& path, const char* driver_name, const GridGeometry& grid,
                                     const std::string& crs_wkt, const std::vector<double>& values, double threshold, std::string* union_wkt) {
-  GDALDriver* memory = GetGDALDriverManager()->GetDriverByName("MEM");
-  DatasetPtr mask(memory->Create("", grid.columns, grid.rows, 1, GDT_Byte, nullptr));
-  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
-  mask->SetGeoTransform(transform);
-  std::vector<std::uint8_t> cells(values.size());
-  for (std::size_t k = 0; k < cells.size(); ++k) cells[k] = values[k] >= threshold ? 1 : 0;
-  GDALRasterBand* band = mask->GetRasterBand(1);
-  if (band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, cells.data(), grid.columns, grid.rows, GDT_Byte, 0, 0) != CE_None)
-    throw Error("post: cannot fill the outline mask");
-  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
-  if (driver == nullptr) throw Error(std::string("post: GDAL has no ") + driver_name + " driver");
-  // A file format is written in memory and published with one checked write; the Memory
-  // driver (the union alone is wanted) writes nothing.
-  const bool to_file = std::string(driver_name) != "Memory";
-  MemoryFile staged_in_memory(std::string(".") + driver_name);
-  DatasetPtr out(driver->Create(to_file ? staged_in_memory.name().c_str() : "", 0, 0, 0, GDT_Unknown, nullptr));
-  if (!out) throw Error("post: cannot create '" + path.string() + "'");
+  initialise_gdal();
   OGRSpatialReference srs;
   srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
   if (srs.SetFromUserInput(crs_wkt.c_str()) != OGRERR_NONE) throw InputDataError("post: the particles' CRS is not valid WKT");
-  OGRLayer* layer = out->CreateLayer("deposit", &srs, wkbPolygon, nullptr);
-  if (layer == nullptr) throw Error("post: cannot create the outline layer in '" + path.string() + "'");
-  OGRFieldDefn field("inside", OFTInteger);
-  layer->CreateField(&field);
-  if (GDALPolygonize(band, band, OGRLayer::ToHandle(layer), 0, nullptr, nullptr, nullptr) != CE_None)
+  Regions regions = label_regions(grid, values, threshold);
+  std::vector<std::uint8_t> inside(values.size());
+  for (std::size_t k = 0; k < inside.size(); ++k) inside[k] = regions.label[k] != 0 ? 1 : 0;
+  const DatasetPtr labels = memory_band(grid, GDT_Int32, regions.label.data()), mask = memory_band(grid, GDT_Byte, inside.data());
+  DatasetPtr polygons(GetGDALDriverManager()->GetDriverByName("Memory")->Create("", 0, 0, 0, GDT_Unknown, nullptr));
+  OGRLayer* found = polygons->CreateLayer("regions", &srs, wkbPolygon, nullptr);
+  OGRFieldDefn region_field("region", OFTInteger);
+  found->CreateField(&region_field);
+  if (GDALPolygonize(labels->GetRasterBand(1), mask->GetRasterBand(1), OGRLayer::ToHandle(found), 0, nullptr, nullptr, nullptr) != CE_None)
     throw Error("post: polygonize failed for '" + path.string() + "'");
   if (union_wkt != nullptr) {
     OGRMultiPolygon parts;
-    layer->ResetReading();
-    while (OGRFeature* feature = layer->GetNextFeature()) {
+    found->ResetReading();
+    while (OGRFeature* feature = found->GetNextFeature()) {
       if (const OGRGeometry* g = feature->GetGeometryRef(); g != nullptr) parts.addGeometry(g);
       OGRFeature::DestroyFeature(feature);
     }
@@ -241,9 +299,40 @@ std::size_t write_threshold_outline(const std::filesystem::path& path, const cha
     if (!merged) throw Error("post: cannot merge the outline polygons");
     *union_wkt = to_wkt(*merged);
   }
-  const auto count = static_cast<std::size_t>(layer->GetFeatureCount());
+  const std::size_t count = regions.cells.size();
+  if (std::string(driver_name) == "Memory") return count;  // the union alone was wanted
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driver_name);
+  if (driver == nullptr) throw Error(std::string("post: GDAL has no ") + driver_name + " driver");
+  // Written in memory and published with one checked write.
+  MemoryFile staged_in_memory(std::string(".") + driver_name);
+  DatasetPtr out(driver->Create(staged_in_memory.name().c_str(), 0, 0, 0, GDT_Unknown, nullptr));
+  if (!out) throw Error("post: cannot create '" + path.string() + "'");
+  OGRLayer* layer = out->CreateLayer("deposit", &srs, wkbPolygon, layer_options(driver_name).List());
+  if (layer == nullptr) throw Error("post: cannot create the outline layer in '" + path.string() + "'");
+  // Each polygon with what a GIS table wants of it: its region's number, the threshold drawn,
+  // its area and the volume and largest thickness of its cells.
+  for (const auto& [name, type] : std::vector<std::pair<const char*, OGRFieldType>>{
+           {"region", OFTInteger}, {"threshold_m", OFTReal}, {"area_m2", OFTReal}, {"volume_m3", OFTReal}, {"max_thickness_m", OFTReal}}) {
+    OGRFieldDefn field(name, type);
+    if (layer->CreateField(&field) != OGRERR_NONE) throw Error("post: cannot create the field " + std::string(name) + " in '" + path.string() + "'");
+  }
+  const double cell_area = grid.cell_width * grid.cell_height;
+  found->ResetReading();
+  while (OGRFeature* polygon = found->GetNextFeature()) {
+    const int region = polygon->GetFieldAsInteger(0);
+    const auto r = static_cast<std::size_t>(region - 1);
+    OGRFeature feature(layer->GetLayerDefn());
+    feature.SetField("region", region);
+    feature.SetField("threshold_m", threshold);
+    feature.SetField("area_m2", static_cast<double>(regions.cells[r]) * cell_area);
+    feature.SetField("volume_m3", regions.sum[r] * cell_area);
+    feature.SetField("max_thickness_m", regions.largest[r]);
+    feature.SetGeometry(polygon->GetGeometryRef());
+    OGRFeature::DestroyFeature(polygon);
+    if (layer->CreateFeature(&feature) != OGRERR_NONE) throw Error("post: cannot write an outline polygon to '" + path.string() + "'");
+  }
   out.reset();
-  if (to_file) staged_in_memory.publish(path, "outline");
+  staged_in_memory.publish(path, "outline");
   return count;
 }
 

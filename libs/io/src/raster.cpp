@@ -342,7 +342,8 @@ std::string unit_of(const std::string& description) {
 }  // namespace
 
 void write_geotiff(const fs::path& path, const GridGeometry& grid, const std::string& crs_wkt,
-                   const std::vector<const std::vector<float>*>& bands, const std::vector<std::string>& band_names) {
+                   const std::vector<const std::vector<float>*>& bands, const std::vector<std::string>& band_names,
+                   const RasterMetadata& metadata) {
   initialise_gdal();
   CPLErrorReset();
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
@@ -360,6 +361,7 @@ void write_geotiff(const fs::path& path, const GridGeometry& grid, const std::st
   // Provenance a GIS shows (gdalinfo's TIFFTAG_SOFTWARE): the release, not the commit, so that a
   // raster's bytes stay those of its content between builds of one release.
   dataset->SetMetadataItem("TIFFTAG_SOFTWARE", (std::string("runout ") + version()).c_str());
+  for (const auto& [name, value] : metadata) dataset->SetMetadataItem(name.c_str(), value.c_str());
   constexpr float kNodata = -9999.0f;
   std::vector<float> buffer(grid.cell_count());
   for (std::size_t b = 0; b < bands.size(); ++b) {

@@ -97,7 +97,8 @@ json write_ensemble_maps(const EnsembleMapsRequest& request) {
   const auto write = [&](const char* file, const std::vector<std::vector<float>>& bands, const std::vector<std::string>& names) {
     std::vector<const std::vector<float>*> pointers;
     for (const auto& band : bands) pointers.push_back(&band);
-    io::write_geotiff(request.claim(request.folder / file), grid, first.crs_wkt, pointers, names);
+    io::write_geotiff(request.claim(request.folder / file), grid, first.crs_wkt, pointers, names,
+                      {{"stage", "ensemble"}, {"ensemble.name", request.name}, {"ensemble.members", std::to_string(post_folders.size())}});
     files.push_back((request.folder / file).string());
   };
   // Each band is drawn too: the exceedances as probabilities (clear where no member passed the

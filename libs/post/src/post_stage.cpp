@@ -78,6 +78,8 @@ struct SimulatedRun {
   std::optional<io::GridGeometry> dem_grid;  ///< the lattice the deposit rasters nest in
   std::vector<fs::path> snapshot_paths;
   double end_time_s = 0.0;  ///< the last E_k(t) sample's time
+  /// The run's parameters for the rasters' metadata (simulate.json's, no file paths).
+  io::RasterMetadata provenance;
 };
 
 /// The files post reads, as its options name them.
@@ -104,8 +106,23 @@ struct PostSettings {
   double path_width_m = 0;                    ///< the corridor's width across the path [m]
 };
 
+/// The parameters of a simulate run, from its simulate.json, as raster metadata items: each
+/// scalar option, and each material's model and scalar parameters. A GIS user sees in gdalinfo
+/// what made a raster.
+io::RasterMetadata run_provenance(const json& summary) {
+  io::RasterMetadata items = core::scalar_items(summary.value("parameters", json::object()), "simulate.");
+  for (const json& material : summary.value("scene", json::object()).value("materials", json::array())) {
+    const std::string prefix = "material." + material.value("id", json(0)).dump() + ".";
+    items.emplace_back(prefix + "model", material.value("model", ""));
+    const io::RasterMetadata parameters = core::scalar_items(material.value("parameters", json::object()), prefix);
+    items.insert(items.end(), parameters.begin(), parameters.end());
+  }
+  return items;
+}
+
 /// Reads and checks the run: its particles must be those of its start, finite and with a CRS.
-/// simulate.json is read only as the mark of a finished run (a stage publishes it last).
+/// simulate.json is read as the mark of a finished run (a stage publishes it last) and for the
+/// rasters' provenance.
 SimulatedRun read_simulated_run(const RunFiles& files) {
   SimulatedRun run;
   const fs::path& folder = files.folder;
@@ -114,8 +131,9 @@ SimulatedRun read_simulated_run(const RunFiles& files) {
   const std::string& in_run = run.label;
   if (!fs::is_directory(folder)) throw InputDataError(in_run + ": is not a folder");
   if (!fs::exists(folder / "simulate.json")) throw InputDataError(in_run + ": has no simulate.json (not a finished simulate run)");
-  if (core::read_json_file(folder / "simulate.json").value("stage", "") != "simulate")
-    throw InputDataError(in_run + ": simulate.json is not a simulate summary");
+  const json summary = core::read_json_file(folder / "simulate.json");
+  if (!summary.is_object() || summary.value("stage", "") != "simulate") throw InputDataError(in_run + ": simulate.json is not a simulate summary");
+  run.provenance = run_provenance(summary);
   run.start_path = files.start_particles;
   run.start = io::read_particles_hdf5(run.start_path);
   run.end = io::read_particles_hdf5(folder / "final_particles.h5");
@@ -263,6 +281,7 @@ struct Deposit {
   double beyond_raster = 0.0;  ///< particle volume off the grid [m^3]
   std::size_t departed = 0;    ///< particles that left the simulated domain (in no raster or figure)
   double departed_volume = 0.0;  ///< their volume [m^3]
+  io::RasterMetadata metadata;   ///< what every raster of it carries: the stage, its and the run's parameters
 
   /// The cell a plan position stands on, or none off the grid.
   std::optional<std::size_t> cell_at(const Point3& p) const {
@@ -302,6 +321,9 @@ Deposit make_deposit(const SimulatedRun& run, const std::vector<Frame>& frames, 
   deposit.cell = cell;
   deposit.dx = run.end.lattice_spacing;
   deposit.threshold = threshold;
+  deposit.metadata = {{"stage", "post"}, {"post.threshold_m", core::format_figure(threshold)}, {"post.cell_size_m", core::format_figure(cell)},
+                      {"post.particle_volume", volume_from_start ? "start" : "end"}};
+  deposit.metadata.insert(deposit.metadata.end(), run.provenance.begin(), run.provenance.end());
   deposit.world_start = world_positions(run.start);
   deposit.world_end = world_positions(run.end);
   deposit.volume = volume_from_start ? run.start.volume : run.end.volume;
@@ -437,6 +459,14 @@ DepositFigures deposit_figures(const Deposit& deposit, const SimulatedRun& run) 
 
 std::vector<float> as_float(const std::vector<double>& values) { return std::vector<float>(values.begin(), values.end()); }
 
+/// `values` as a raster band, NoData where no material lies (`thickness` not above 0): a GIS
+/// shows the flow's extent, not a sheet of zeros around it.
+std::vector<float> where_reached(const std::vector<double>& values, const std::vector<double>& thickness) {
+  std::vector<float> band(values.size());
+  for (std::size_t k = 0; k < band.size(); ++k) band[k] = thickness[k] > 0.0 ? static_cast<float>(values[k]) : std::nanf("");
+  return band;
+}
+
 /// final_fields.tif: per-particle fields at the end as volume-weighted cell means (NoData off
 /// the deposit). Returns the names of its bands.
 std::vector<std::string> write_final_fields(const fs::path& path, const Deposit& deposit, const SimulatedRun& run,
@@ -462,7 +492,7 @@ std::vector<std::string> write_final_fields(const fs::path& path, const Deposit&
   }
   std::vector<const std::vector<float>*> band_pointers;
   for (const auto& band : bands) band_pointers.push_back(&band);
-  io::write_geotiff(path, deposit.grid, end.crs_wkt, band_pointers, descriptions);
+  io::write_geotiff(path, deposit.grid, end.crs_wkt, band_pointers, descriptions, deposit.metadata);
   return field_names;
 }
 
@@ -635,13 +665,16 @@ json write_hazard_intensity(core::OutputFolder& folder, const Deposit& deposit, 
                         core::format_figure(scheme.speed_m_s) + " m/s at once, medium elsewhere reached"
                   : "pressure: high from " + core::format_figure(scheme.high_kpa) + " kPa, medium from " + core::format_figure(scheme.medium_kpa) +
                         " kPa, low below";
-  const std::vector<float> pressure = as_float(deposit.max_pressure_kpa), momentum = as_float(deposit.max_momentum),
-                           class_band = as_float(classes);
-  io::write_geotiff(folder.stage("max_pressure.tif"), grid, crs, {&pressure}, {"largest dynamic pressure rho v^2 over the snapshots [kPa]"});
+  const std::vector<float> pressure = where_reached(deposit.max_pressure_kpa, deposit.max_thickness),
+                           momentum = where_reached(deposit.max_momentum, deposit.max_thickness), class_band = as_float(classes);
+  io::write_geotiff(folder.stage("max_pressure.tif"), grid, crs, {&pressure}, {"largest dynamic pressure rho v^2 over the snapshots [kPa]"},
+                    deposit.metadata);
   io::write_geotiff(folder.stage("max_momentum.tif"), grid, crs, {&momentum},
-                    {"largest thickness times speed over the snapshots, h v [m^2/s]"});
+                    {"largest thickness times speed over the snapshots, h v [m^2/s]"}, deposit.metadata);
+  io::RasterMetadata with_scheme = deposit.metadata;
+  with_scheme.emplace_back("post.intensity_scheme", scheme_text);
   io::write_geotiff(folder.stage("intensity.tif"), grid, crs, {&class_band},
-                    {"hazard intensity class: 0 not reached, 1 low, 2 medium, 3 high (" + scheme_text + ")"});
+                    {"hazard intensity class: 0 not reached, 1 low, 2 medium, 3 high (" + scheme_text + ")"}, with_scheme);
   // The debris-flow scheme has no low class: its legend leaves it out (an empty label).
   const std::vector<DepositMap::MapClass> legend{{debris_flow ? "" : "low intensity", 1.0, 0.88, 0.25}, {"medium intensity", 1.0, 0.55, 0.0},
                                                  {"high intensity", 0.8, 0.0, 0.0}};
@@ -1105,8 +1138,8 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   const std::string& crs = run.end.crs_wkt;
 
   log.attach_file(folder.stage("post.log").string());
-  const std::vector<float> band = as_float(deposit.thickness);
-  io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, crs, {&band}, {"deposit thickness [m]"});
+  const std::vector<float> band = where_reached(deposit.thickness, deposit.thickness);
+  io::write_geotiff(folder.stage("deposit_thickness.tif"), grid, crs, {&band}, {"deposit thickness [m]"}, deposit.metadata);
   json outputs = {{"final_field_bands", write_final_fields(folder.stage("final_fields.tif"), deposit, run, frames)},
                   {"snapshots", frames.size()},
                   {"inflation", volume_inflation(run, frames)}};
@@ -1114,9 +1147,12 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
     log.warning("post: " + std::to_string(deposit.departed) + " particles (" + std::to_string(deposit.departed_volume) +
                 " m^3) left the simulated domain: they are in no raster and no figure");
   if (!frames.empty()) {
-    const std::vector<float> thickest_band = as_float(deposit.max_thickness), speed_band = as_float(deposit.max_speed);
-    io::write_geotiff(folder.stage("max_thickness.tif"), grid, crs, {&thickest_band}, {"largest thickness over the snapshots [m]"});
-    io::write_geotiff(folder.stage("max_speed.tif"), grid, crs, {&speed_band}, {"largest particle speed over the snapshots [m/s]"});
+    const std::vector<float> thickest_band = where_reached(deposit.max_thickness, deposit.max_thickness),
+                             speed_band = where_reached(deposit.max_speed, deposit.max_thickness);
+    io::write_geotiff(folder.stage("max_thickness.tif"), grid, crs, {&thickest_band}, {"largest thickness over the snapshots [m]"},
+                      deposit.metadata);
+    io::write_geotiff(folder.stage("max_speed.tif"), grid, crs, {&speed_band}, {"largest particle speed over the snapshots [m/s]"},
+                      deposit.metadata);
   }
   // GeoPackage counts its features while open (the GeoJSON writer reports none until closed).
   std::string simulated_wkt;

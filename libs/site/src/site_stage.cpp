@@ -6,6 +6,7 @@
 #include <string>
 
 #include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
 #include "runout/io/crs.hpp"
 #include "runout/io/polygons.hpp"
 #include "runout/io/raster.hpp"
@@ -117,9 +118,12 @@ json SitePlan::execute(core::RunContext& context, core::OutputFolder& folder) {
 
   context.log.attach_file(folder.stage("site.log").string());
   const std::string crs = io::crs_wkt_from_epsg(SiteFrame::epsg);
-  io::write_geotiff(folder.stage("bedrock.tif"), grid, crs, {&bedrock}, {"bedrock: the ground before filling [m]"});
-  io::write_geotiff(folder.stage("fill_thickness.tif"), grid, crs, {&thickness}, {"landfill thickness [m]"});
-  io::write_geotiff(folder.stage("landfill_surface.tif"), grid, crs, {&surface}, {"ground before the failure [m]"});
+  io::RasterMetadata metadata{{"stage", "site"}};
+  const io::RasterMetadata parameters = core::scalar_items(config_, "site.");
+  metadata.insert(metadata.end(), parameters.begin(), parameters.end());
+  io::write_geotiff(folder.stage("bedrock.tif"), grid, crs, {&bedrock}, {"bedrock: the ground before filling [m]"}, metadata);
+  io::write_geotiff(folder.stage("fill_thickness.tif"), grid, crs, {&thickness}, {"landfill thickness [m]"}, metadata);
+  io::write_geotiff(folder.stage("landfill_surface.tif"), grid, crs, {&surface}, {"ground before the failure [m]"}, metadata);
   write_outline(folder.stage("deposit_outline_reconstructed.gpkg"), "GPKG", ring, area);
   write_outline(folder.stage("deposit_outline_reconstructed.geojson"), "GeoJSON", ring, area);
   context.log.info("site: fill " + std::to_string(volume / 1e6) + " million m^3 on " + std::to_string(grid.columns) + " x " +

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "runout/core/error.hpp"
+#include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
 #include "runout/core/typed_options.hpp"
 #include "runout/core/version.hpp"
@@ -509,8 +510,11 @@ json TerrainPlan::execute(core::RunContext& context, core::OutputFolder& folder)
     io::GridGeometry world_grid = dem->grid;
     world_grid.origin_x += origin[0];
     world_grid.origin_y += origin[1];
+    io::RasterMetadata metadata{{"stage", "terrain"}};
+    const io::RasterMetadata parameters = core::scalar_items(parameters_, "terrain.");
+    metadata.insert(metadata.end(), parameters.begin(), parameters.end());
     io::write_geotiff(folder.stage("terrain_tin.tif"), world_grid, inputs.crs_wkt, {&result.tin_at_cells, &error},
-                      {"tin_elevation_m", "tin_minus_dem_m"});
+                      {"TIN elevation [m]", "TIN minus DEM [m]"}, metadata);
   }
   const io::CrsInfo crs_info = io::describe_crs(inputs.crs_wkt);
   json summary = {

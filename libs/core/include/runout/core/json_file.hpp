@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 namespace runout::core {
@@ -33,6 +35,11 @@ nlohmann::json resolve_includes(const nlohmann::json& value, const std::string& 
 /// the last step is missing. \throws ConfigError naming `where` if an inner step does not
 /// exist or indexes past an array.
 nlohmann::json& json_at_path(nlohmann::json& root, const std::string& path, const std::string& where);
+
+/// The scalar members of the object `parameters` as (PREFIX + name, text) pairs, for a raster's
+/// provenance metadata: numbers and booleans as JSON writes them, strings as they are; file paths
+/// (strings with a '/') and structured values left out (paths name one machine's folders).
+std::vector<std::pair<std::string, std::string>> scalar_items(const nlohmann::json& parameters, const std::string& prefix);
 
 /// Writes `value` as indented JSON to `path` (the caller stages it through an OutputFolder).
 /// \throws Error if the file cannot be written.

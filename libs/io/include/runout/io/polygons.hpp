@@ -73,17 +73,19 @@ std::vector<PlanRing> read_polygon_rings(const std::filesystem::path& path, cons
                                          const std::string& assign_crs_wkt = "");
 
 /// Writes `features` as layer `layer` of a new vector file at `path` by GDAL's `driver_name`
-/// ("GPKG", "GeoJSON"), in the CRS given by `crs` (WKT or "EPSG:n"); encoded in memory and
+/// ("GPKG", "GeoJSON"), in the CRS given by `crs` (WKT or "EPSG:n"); a GeoJSON as RFC 7946
+/// has it (reprojected to WGS 84 longitude/latitude, no `crs` member). Encoded in memory and
 /// published with one checked write. \throws Error "WHAT 'PATH': ..." if GDAL or the write
 /// fails; nothing is left at `path`.
 void write_polygon_features(const std::filesystem::path& path, const char* driver_name, const std::string& layer, const std::string& crs,
                             const std::vector<PolygonFeature>& features, const std::string& what);
 
-/// Polygonises the cells of `values` (row-major over `grid`, row 0 north) at or above
-/// `threshold` into a new vector file at `path` written by `driver_name` ("GPKG", "GeoJSON",
-/// or "Memory" for none), layer "deposit", CRS `crs_wkt`; returns the number of polygons (0 for
-/// drivers that cannot count while writing, e.g. GeoJSON). With `union_wkt`, also the union
-/// of the polygons as WKT.
+/// Polygonises the cells of the thickness raster `values` [m] (row-major over `grid`, row 0
+/// north) at or above `threshold` into a new vector file at `path` written by `driver_name`
+/// ("GPKG"; "GeoJSON", as RFC 7946 has it; or "Memory" for none), layer "deposit", CRS
+/// `crs_wkt`. One polygon per 4-connected region of cells, with fields region (its number),
+/// threshold_m, area_m2, volume_m3 and max_thickness_m. Returns the number of polygons; with
+/// `union_wkt`, also their union as WKT.
 /// \throws InputDataError for an invalid CRS, Error if GDAL fails.
 std::size_t write_threshold_outline(const std::filesystem::path& path, const char* driver_name, const GridGeometry& grid,
                                     const std::string& crs_wkt, const std::vector<double>& values, double threshold,

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace runout::io {
@@ -118,9 +119,16 @@ Raster read_elevation_raster(const std::filesystem::path& path, const std::strin
 /// overlap), NaN where no source cell lies. \throws InputDataError if GDAL fails.
 std::vector<float> resample_onto_grid(const Raster& source, const GridGeometry& grid);
 
-/// Writes bands of the same grid as a Float32 GeoTIFF (NaN written as NoData -9999, DEFLATE).
+/// Provenance items of a raster (name, value), written as the GeoTIFF's metadata (gdalinfo's
+/// "Metadata:"): the stage and the parameters that made it.
+using RasterMetadata = std::vector<std::pair<std::string, std::string>>;
+
+/// Writes bands of the same grid as a Float32 GeoTIFF (NaN written as NoData -9999, DEFLATE),
+/// each band's unit type from the bracketed unit its name ends with ("... [kPa]"), the release
+/// in TIFFTAG_SOFTWARE and `metadata` as the dataset's metadata items.
 /// \throws Error if GDAL cannot write the file.
 void write_geotiff(const std::filesystem::path& path, const GridGeometry& grid, const std::string& crs_wkt,
-                   const std::vector<const std::vector<float>*>& bands, const std::vector<std::string>& band_names);
+                   const std::vector<const std::vector<float>*>& bands, const std::vector<std::string>& band_names,
+                   const RasterMetadata& metadata = {});
 
 }  // namespace runout::io
