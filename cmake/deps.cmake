@@ -13,6 +13,7 @@ find_package(GDAL CONFIG REQUIRED)                  # libgdal-dev
 runout_require_version(GDAL ${GDAL_VERSION} 3.4 libgdal-dev)
 find_package(CGAL CONFIG REQUIRED)                  # libcgal-dev
 runout_require_version(CGAL ${CGAL_VERSION} 5.4 libcgal-dev)
+find_package(Boost 1.71 REQUIRED)                   # libboost-dev: Boost.Math's normal distribution (header-only)
 find_package(Eigen3 3.3 CONFIG REQUIRED)            # libeigen3-dev
 find_package(HDF5 REQUIRED COMPONENTS C)            # libhdf5-dev
 runout_require_version(HDF5 ${HDF5_VERSION} 1.10 libhdf5-dev)

@@ -51,8 +51,8 @@ EnsembleDesign parse_ensemble_design(const nlohmann::json& options, const std::s
 /// whose output the C++ standard leaves to each implementation).
 std::vector<std::vector<nlohmann::json>> sample_members(const EnsembleDesign& design);
 
-/// The standard normal quantile Phi^-1(p), p in (0, 1): Acklam's rational approximation refined
-/// by one Halley step on erfc, to about 1e-15.
+/// The standard normal quantile Phi^-1(p), p in (0, 1), by Boost.Math (since 2026-12-24; the
+/// hand-written Acklam approximation before it agreed to about 1e-15); -inf, +inf at 0, 1.
 double inverse_normal_cdf(double p);
 
 /// Spearman's rank correlation of x and y (average ranks for ties) over the pairs where both
