@@ -5,6 +5,7 @@ add_library(runout_io
   src/crs.cpp
   src/polygons.cpp
   src/raster.cpp
+  src/relief.cpp
   src/vector.cpp
   src/particle_file.cpp
   src/terrain_file.cpp

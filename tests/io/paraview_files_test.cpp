@@ -39,6 +39,38 @@ TEST(ImageData, RoundTripsARasterWithItsGeoreference) {
   EXPECT_THROW(runout::io::read_image_field_vti(folder / "none.vti", "thickness_m"), runout::InputDataError);
 }
 
+// In world coordinates (vtk_frame "world"): the points carry the CRS's own coordinates and
+// origin_m is 0, so that a reader adding origin_m to the points still gets the world, and the
+// image lies where the GeoTIFF does.
+TEST(VtkFrame, WorldCoordinatesKeepTheGeoreferenceWithAZeroOrigin) {
+  const auto folder = runout::test::temp_path("vtk_world");
+  runout::io::PointCloud cloud;
+  cloud.origin = {348000.0, 5135000.0, 400.0};
+  cloud.frame = runout::io::VtkFrame::world;
+  cloud.position = {{1.5, 2.25, 3.0}, {-10.0, 20.0, 0.5}};
+  cloud.reals = {{"speed_m_s", 1, {1.0, 2.0}}, {"density_kg_m3", 1, {2000.0, 2100.0}}};
+  cloud.integers = {{"id", {0, 1}}};
+  runout::io::write_point_cloud_vtu(folder / "world.vtu", cloud);
+  const auto snapshot = runout::io::read_solver_snapshot_vtu(folder / "world.vtu");
+  EXPECT_EQ(snapshot.origin, (std::array<double, 3>{0.0, 0.0, 0.0}));
+  ASSERT_EQ(snapshot.position.size(), 2u);
+  EXPECT_DOUBLE_EQ(snapshot.position[0][0], 348001.5);
+  EXPECT_DOUBLE_EQ(snapshot.position[0][1], 5135002.25);
+  EXPECT_DOUBLE_EQ(snapshot.position[1][2], 400.5);
+  runout::io::GridGeometry grid;
+  grid.columns = 3;
+  grid.rows = 2;
+  grid.cell_width = grid.cell_height = 5.0;
+  grid.origin_x = 348930.0;
+  grid.origin_y = 5136280.0;
+  const std::vector<double> values{1, 2, 3, 4, 5, 6};
+  runout::io::write_image_data_vti(folder / "world.vti", grid, cloud.origin, {{"thickness_m", values}}, runout::io::VtkFrame::world);
+  const auto back = runout::io::read_image_field_vti(folder / "world.vti", "thickness_m");
+  EXPECT_DOUBLE_EQ(back.grid.origin_x, grid.origin_x);
+  EXPECT_DOUBLE_EQ(back.grid.origin_y, grid.origin_y);
+  EXPECT_EQ(back.values, values);
+}
+
 // Every DataItem of the XDMF names a dataset of the particle file with the dimensions stated.
 TEST(Xdmf, DescribesEveryDatasetOfTheParticleFiles) {
   const auto folder = runout::test::temp_path("xdmf_particles");

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <numbers>
 
+#include "runout/io/relief.hpp"
 #include "runout/post/deposit.hpp"
 #include "runout/post/figure.hpp"
 #include "support.hpp"
@@ -26,24 +27,50 @@ GridGeometry square_grid(int cells, double cell) {
   return grid;
 }
 
-// Light from azimuth 315 deg, altitude 45 deg: a flat cell is lit sin 45 deg; a plane
-// z = a x has normal (-a, 0, 1)/sqrt(1 + a^2), lit (a cos45 sin45 + sin45)/sqrt(1 + a^2).
+// GDAL's hillshade (gdaldem) with light from azimuth 315 deg, altitude 45 deg: a flat cell is
+// lit sin 45 deg; a plane z = a x has normal (-a, 0, 1)/sqrt(1 + a^2), lit
+// (a cos45 sin45 + sin45)/sqrt(1 + a^2). GDAL writes bytes 1 + 254 cos: half a step of 1/254.
+// Edges are extrapolated (-compute_edges), exactly for a plane except at the four corner cells,
+// where GDAL's extrapolation is off by up to 0.2 on these planes (measured): they are left out.
 TEST(Hillshade, MatchesTheClosedFormOnPlanes) {
+  const double half_step = 0.5 / 254.0 + 1e-12;
   const GridGeometry grid = square_grid(8, 5.0);
   for (const double a : {0.0, 0.3, -0.7, 2.0}) {
     std::vector<double> z(grid.cell_count());
     for (int r = 0; r < grid.rows; ++r)
       for (int c = 0; c < grid.columns; ++c) z[grid.index(c, r)] = 100.0 + a * grid.centre_x(c);
-    const auto shade = runout::post::hillshade(grid, z);
+    const auto shade = runout::io::hillshade(grid, z);
     const double s45 = std::sin(std::numbers::pi / 4);
     const double expected = std::max(0.0, (a * s45 * s45 + s45) / std::sqrt(1 + a * a));
-    for (const double s : shade) EXPECT_NEAR(s, expected, 1e-12) << "a = " << a;
+    for (int r = 0; r < grid.rows; ++r)
+      for (int c = 0; c < grid.columns; ++c) {
+        const bool corner = (r == 0 || r == grid.rows - 1) && (c == 0 || c == grid.columns - 1);
+        if (!corner) EXPECT_NEAR(shade[grid.index(c, r)], expected, half_step) << "a = " << a << ", cell " << c << ", " << r;
+      }
   }
   // A plane rising to the north-west faces away from the light: normal (1, -1, 1)/sqrt3 ... dark side.
   std::vector<double> z(grid.cell_count());
   for (int r = 0; r < grid.rows; ++r)
     for (int c = 0; c < grid.columns; ++c) z[grid.index(c, r)] = -5.0 * grid.centre_x(c) + 5.0 * grid.centre_y(r);
-  for (const double s : runout::post::hillshade(grid, z)) EXPECT_EQ(s, 0.0);
+  for (const double s : runout::io::hillshade(grid, z)) EXPECT_EQ(s, 0.0);
+}
+
+// GDAL's contours of a cone z = r (1 m cells): the 10 m line is the circle of radius 10 m about
+// the apex, closed, within the linear interpolation's error between cell centres (h^2 / 8R,
+// about 0.0125 m; 0.03 m allowed).
+TEST(ContourLines, AConesContourIsACircle) {
+  const GridGeometry grid = square_grid(41, 1.0);
+  const double cx = grid.centre_x(20), cy = grid.centre_y(20);
+  std::vector<double> z(grid.cell_count());
+  for (int r = 0; r < grid.rows; ++r)
+    for (int c = 0; c < grid.columns; ++c) z[grid.index(c, r)] = std::hypot(grid.centre_x(c) - cx, grid.centre_y(r) - cy);
+  const auto lines = runout::io::contour_lines(grid, z, {10.0});
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_EQ(lines[0].level, 10.0);
+  ASSERT_GT(lines[0].points.size(), 40u);
+  EXPECT_EQ(lines[0].points.front(), lines[0].points.back()) << "closed";
+  for (const auto& p : lines[0].points) EXPECT_NEAR(std::hypot(p[0] - cx, p[1] - cy), 10.0, 0.03);
+  EXPECT_EQ(runout::post::contour_levels(z, 4), (std::vector<double>{0, 10, 20}));
 }
 
 TEST(NiceTicks, StepsAreOneTwoOrFiveTimesAPowerOfTen) {

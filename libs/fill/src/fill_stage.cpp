@@ -5,6 +5,7 @@
 #include <optional>
 #include <sstream>
 
+#include "runout/core/progress.hpp"
 #include "runout/core/error.hpp"
 #include "runout/core/output_folder.hpp"
 #include "runout/core/typed_options.hpp"
@@ -52,6 +53,7 @@ struct FillSettings {
   std::optional<double> water_table_elevation;  ///< [m], the terrain's datum
   double gravity = 0;             ///< |g| [m/s^2]
   bool write_vtk = true;
+  io::VtkFrame vtk_frame = io::VtkFrame::local;
   bool thickness_in_dem = false;  ///< way 2: the terrain holds the thickness (its bed is the ground minus it)
   double bed_tolerance_m = 0;     ///< vertical tolerance of bed.h5 [m]
 };
@@ -118,6 +120,8 @@ Options make_fill_options() {
   options.add("water_table_raster", OptionType::path, &FillSettings::water_table_raster, "Water-table raster for water_table = raster");
   options.add("gravity_m_s2", OptionType::number, &FillSettings::gravity, "Gravitational acceleration |g|").set_default(9.81).set_minimum(0.0, true);
   options.add("write_vtk", OptionType::boolean, &FillSettings::write_vtk, "Also write particles.vtp for ParaView").set_default(true);
+  options.add_choice("vtk_frame", &FillSettings::vtk_frame, {{"local", io::VtkFrame::local}, {"world", io::VtkFrame::world}}, core::kVtkFrameDescription)
+      .set_default("local");
   options.add("thickness_in_dem", OptionType::boolean, &FillSettings::thickness_in_dem,
               "Way 2: the terrain already holds the mass (a DEM of the slope before it failed): the thickness lies below the "
               "terrain's surface, and bed.h5 is the ground without it")
@@ -576,7 +580,7 @@ json FillPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   read_zones(source, terrain, inputs);
   set_lattice_and_water(source, terrain);
 
-  log.debug("fill: " + source.way + ", dx = " + std::to_string(settings_.dx) + " m");
+  log.debug("fill: " + source.way + ", dx = " + core::format_figure(settings_.dx) + " m");
   FillStatistics stats;
   ParticleSet particles = build_fill(source.fill, stats, log);
   particles.origin = terrain.origin;
@@ -586,22 +590,23 @@ json FillPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   const double reference_volume = *source.reference_volume;
   const double difference_percent = 100.0 * (stats.volume_m3 - reference_volume) / reference_volume;
   if (std::abs(difference_percent) > 1.0)
-    log.warning("fill: particle volume differs from the reference by " + std::to_string(difference_percent) +
+    log.warning("fill: particle volume differs from the reference by " + core::format_figure(difference_percent) +
                 "% (thin fill or coarse dx: the bound holds from 5 dx of thickness)");
 
   log.attach_file(folder.stage("fill.log").string());
   io::write_particles_hdf5(folder.stage("particles.h5"), particles, version_line());
-  if (settings_.write_vtk) io::write_particles_vtp(folder.stage("particles.vtp"), particles);
+  if (settings_.write_vtk) io::write_particles_vtp(folder.stage("particles.vtp"), particles, settings_.vtk_frame);
   if (stats.merged_columns > 0) {
     std::ostringstream merged;
-    merged << "fill: " << stats.merged_columns << " thin columns (" << stats.merged_volume_m3 << " m^3, below "
-           << settings_.min_column_volume_fraction << " dx^3 each) merged into their nearest neighbours, at most "
-           << stats.merge_distance_m << " m away";
+    merged << "fill: " << stats.merged_columns << " thin columns (" << core::format_figure(stats.merged_volume_m3) << " m^3, below "
+           << core::format_figure(settings_.min_column_volume_fraction) << " dx^3 each) merged into their nearest neighbours, at most "
+           << core::format_figure(stats.merge_distance_m) << " m away";
     log.info(merged.str());
   }
   std::ostringstream done;
-  done << "fill: " << source.way << ", dx " << settings_.dx << " m: " << stats.particles << " particles, volume " << stats.volume_m3
-       << " m^3 (reference " << reference_volume << ", " << difference_percent << "%), mass " << stats.mass_kg << " kg";
+  done << "fill: " << source.way << ", dx " << core::format_figure(settings_.dx) << " m: " << stats.particles << " particles, volume "
+       << core::format_figure(stats.volume_m3) << " m^3 (reference " << core::format_figure(reference_volume) << ", "
+       << core::format_figure(difference_percent) << "%), mass " << core::format_figure(stats.mass_kg) << " kg";
   log.info(done.str());
   json result = summary(source, stats, particles, inputs, difference_percent);
   result["bed"] = write_bed(source, terrain, stats, particles, folder, log);
@@ -631,7 +636,7 @@ json FillPlan::write_bed(const SourceGeometry& source, const TriangleMesh& terra
        << "% from the particles'); give it to simulate and post as their terrain";
   log.info(text.str());
   if (std::abs(difference_percent) > 1.0)
-    log.warning("fill: the volume between the terrain and bed.h5 differs from the particles' by " + std::to_string(difference_percent) +
+    log.warning("fill: the volume between the terrain and bed.h5 differs from the particles' by " + core::format_figure(difference_percent) +
                 "% (a source thin against dx, or a bed_tolerance_m large against its depth)");
   return {{"path", "bed.h5"},
           {"triangles", bed.mesh.triangles.size()},

@@ -60,6 +60,14 @@ void write_xml(const std::filesystem::path& path, vtkDataObject* data, const std
   core::write_file(path, writer->GetOutputString(), "VTK file");
 }
 
+/// What is added to a local-frame point to write it in `frame`: the origin for world
+/// coordinates, nothing for the local frame. The file's origin_m is the origin less it.
+std::array<double, 3> frame_shift(VtkFrame frame, const std::array<double, 3>& origin) {
+  return frame == VtkFrame::world ? origin : std::array<double, 3>{0.0, 0.0, 0.0};
+}
+
+std::array<double, 3> minus(const std::array<double, 3>& a, const std::array<double, 3>& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+
 void write_poly_data(const std::filesystem::path& path, vtkPolyData* poly, const std::array<double, 3>& world_origin,
                      bool fast_compression) {
   write_xml<vtkXMLPolyDataWriter>(path, poly, world_origin, fast_compression);
@@ -77,7 +85,8 @@ vtkSmartPointer<vtkDoubleArray> double_array(const char* name, int components, c
 
 }  // namespace
 
-void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, const std::vector<PointScalars>& extra) {
+void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, const std::vector<PointScalars>& extra, VtkFrame frame) {
+  const std::array<double, 3> shift = frame_shift(frame, mesh.origin);
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(static_cast<vtkIdType>(mesh.vertices.size()));
@@ -86,7 +95,7 @@ void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, cons
   elevation->SetNumberOfValues(static_cast<vtkIdType>(mesh.vertices.size()));
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
     const auto& v = mesh.vertices[i];
-    points->SetPoint(static_cast<vtkIdType>(i), v[0], v[1], v[2]);
+    points->SetPoint(static_cast<vtkIdType>(i), v[0] + shift[0], v[1] + shift[1], v[2] + shift[2]);
     elevation->SetValue(static_cast<vtkIdType>(i), v[2] + mesh.origin[2]);
   }
   vtkNew<vtkCellArray> cells;
@@ -114,16 +123,18 @@ void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, cons
     for (std::size_t i = 0; i < values.size(); ++i) array->SetValue(static_cast<vtkIdType>(i), values[i]);
     poly->GetPointData()->AddArray(array);
   }
-  write_poly_data(path, poly, mesh.origin, false);
+  write_poly_data(path, poly, minus(mesh.origin, shift), false);
 }
 
-void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles) {
+void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles, VtkFrame frame) {
   const std::size_t count = particles.size();
+  const std::array<double, 3> shift = frame_shift(frame, particles.origin);
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(static_cast<vtkIdType>(count));
   for (std::size_t i = 0; i < count; ++i)
-    points->SetPoint(static_cast<vtkIdType>(i), particles.position[i][0], particles.position[i][1], particles.position[i][2]);
+    points->SetPoint(static_cast<vtkIdType>(i), particles.position[i][0] + shift[0], particles.position[i][1] + shift[1],
+                     particles.position[i][2] + shift[2]);
   vtkNew<vtkCellArray> vertices;
   vertices->AllocateExact(static_cast<vtkIdType>(count), static_cast<vtkIdType>(count));
   for (std::size_t i = 0; i < count; ++i) {
@@ -144,17 +155,18 @@ void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& p
   material->SetNumberOfValues(static_cast<vtkIdType>(count));
   for (std::size_t i = 0; i < count; ++i) material->SetValue(static_cast<vtkIdType>(i), particles.material[i]);
   data->AddArray(material);
-  write_poly_data(path, poly, particles.origin, true);
+  write_poly_data(path, poly, minus(particles.origin, shift), true);
 }
 
 void write_point_cloud_vtu(const std::filesystem::path& path, const PointCloud& cloud) {
   const std::size_t count = cloud.position.size();
+  const std::array<double, 3> shift = frame_shift(cloud.frame, cloud.origin);
   vtkNew<vtkPoints> points;
   points->SetDataTypeToDouble();
   points->SetNumberOfPoints(static_cast<vtkIdType>(count));
   for (std::size_t n = 0; n < count; ++n) {
     const auto& x = cloud.position[n];
-    points->SetPoint(static_cast<vtkIdType>(n), x[0], x[1], x[2]);
+    points->SetPoint(static_cast<vtkIdType>(n), x[0] + shift[0], x[1] + shift[1], x[2] + shift[2]);
   }
   // One VTK_VERTEX cell per point.
   vtkNew<vtkCellArray> vertices;
@@ -185,7 +197,7 @@ void write_point_cloud_vtu(const std::filesystem::path& path, const PointCloud& 
   time->SetNumberOfValues(1);
   time->SetValue(0, cloud.time_s);
   grid->GetFieldData()->AddArray(time);
-  write_xml<vtkXMLUnstructuredGridWriter>(path, grid, cloud.origin, true);
+  write_xml<vtkXMLUnstructuredGridWriter>(path, grid, minus(cloud.origin, shift), true);
 }
 
 SolverSnapshot read_solver_snapshot_vtu(const std::filesystem::path& path) {
@@ -236,12 +248,13 @@ SolverSnapshot read_solver_snapshot_vtu(const std::filesystem::path& path) {
 }
 
 void write_image_data_vti(const std::filesystem::path& path, const GridGeometry& grid, const std::array<double, 3>& origin,
-                          const std::vector<PointScalars>& fields) {
+                          const std::vector<PointScalars>& fields, VtkFrame frame) {
+  const std::array<double, 3> written_origin = minus(origin, frame_shift(frame, origin));
   vtkNew<vtkImageData> image;
   // VTK's rows run south to north: cell centres from the south-west one, in the local frame.
   image->SetDimensions(grid.columns, grid.rows, 1);
   image->SetSpacing(grid.cell_width, grid.cell_height, 1.0);
-  image->SetOrigin(grid.centre_x(0) - origin[0], grid.centre_y(grid.rows - 1) - origin[1], 0.0);
+  image->SetOrigin(grid.centre_x(0) - written_origin[0], grid.centre_y(grid.rows - 1) - written_origin[1], 0.0);
   for (const auto& [name, values] : fields) {
     if (values.size() != grid.cell_count()) throw Error("vti '" + path.string() + "': field " + name + " has the wrong length");
     vtkNew<vtkFloatArray> array;
@@ -253,7 +266,7 @@ void write_image_data_vti(const std::filesystem::path& path, const GridGeometry&
                         static_cast<float>(values[grid.index(column, row)]));
     image->GetPointData()->AddArray(array);
   }
-  write_xml<vtkXMLImageDataWriter>(path, image, origin, false);
+  write_xml<vtkXMLImageDataWriter>(path, image, written_origin, false);
 }
 
 ImageField read_image_field_vti(const std::filesystem::path& path, const std::string& name) {

@@ -15,6 +15,7 @@
 #include <optional>
 
 #include "plan.hpp"
+#include "runout/core/progress.hpp"
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
 #include "runout/core/interrupt.hpp"
@@ -39,6 +40,9 @@ void register_all_stages(core::StageRegistry& registry) {
 }
 
 namespace {
+
+/// A stage's or run's wall time for the log: "0.1447 s" under a minute, "3 min 05 s" beyond.
+std::string elapsed_text(double seconds) { return seconds < 60.0 ? core::format_figure(seconds) + " s" : core::format_duration(seconds); }
 
 using Clock = std::chrono::steady_clock;
 
@@ -151,7 +155,7 @@ json run_stage(const PlannedStage& stage, const core::StageRegistry& registry, c
     digest = core::OutputFolder::published_digest(stage.folder, stage.type, &why_not, core::OutputFolder::Verify::manifest);
     if (!digest) throw Error("pipeline: " + label + ": its outputs in '" + stage.folder.string() + "' are not whole: " + why_not);
     core::write_owned_file(key_file, kOwner, key + "\n" + *digest + "\n", "pipeline key");
-    run_log.line("pipeline: " + label + ": done in " + std::to_string(seconds) + " s");
+    run_log.line("pipeline: " + label + ": done in " + elapsed_text(seconds));
     record["status"] = "ran";
     record["seconds"] = seconds;
   }
@@ -470,7 +474,7 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   if (spread && rank != 0) {
-    run_log.line("pipeline: rank " + std::to_string(rank) + " done in " + std::to_string(seconds) + " s; rank 0 gathers");
+    run_log.line("pipeline: rank " + std::to_string(rank) + " done in " + elapsed_text(seconds) + "; rank 0 gathers");
     // Waiting here, not in MPI_Finalize, which a lost rank would hold up for ever.
     if (!ranks->wait_for_run_end()) request.processes->leave_without_finalize();
     return {{"rank", rank}, {"seconds", seconds}};
@@ -479,7 +483,7 @@ json run_pipeline(const PipelineRequest& request, const core::StageRegistry& reg
   json effective = plan.effective;
   effective["run"] = {{"stages", records}, {"seconds", seconds}, {"report", (plan.run_folder / "report.md").string()}};
   core::write_json_file(owned(plan.run_folder / "pipeline.json"), effective);
-  run_log.line("pipeline: done in " + std::to_string(seconds) + " s; report " + (plan.run_folder / "report.md").string());
+  run_log.line("pipeline: done in " + elapsed_text(seconds) + "; report " + (plan.run_folder / "report.md").string());
   if (spread) {
     ranks->mark_run_done();
     if (!ranks->lost_ranks().empty()) request.processes->leave_without_finalize();

@@ -1,6 +1,7 @@
 #include "runout/post/figure.hpp"
 #include "runout/post/deposit.hpp"
 #include "runout/io/polygons.hpp"
+#include "runout/io/relief.hpp"
 
 #include <cairo.h>
 
@@ -217,26 +218,15 @@ std::vector<double> nice_ticks(double low, double high, int count) {
   return ticks;
 }
 
-std::vector<double> hillshade(const io::GridGeometry& grid, const std::vector<double>& elevation) {
-  if (elevation.size() != grid.cell_count()) throw std::invalid_argument("hillshade: one elevation per cell");
-  const double azimuth = 315.0 * std::numbers::pi / 180.0, altitude = 45.0 * std::numbers::pi / 180.0;
-  // Unit vector towards the light: x east, y north, z up.
-  const double lx = std::sin(azimuth) * std::cos(altitude), ly = std::cos(azimuth) * std::cos(altitude), lz = std::sin(altitude);
-  std::vector<double> shade(elevation.size(), nan);
-  for (int row = 0; row < grid.rows; ++row)
-    for (int column = 0; column < grid.columns; ++column) {
-      // One-sided differences at the grid's edges, central inside.
-      const int west = std::max(column - 1, 0), east = std::min(column + 1, grid.columns - 1);
-      const int north = std::max(row - 1, 0), south = std::min(row + 1, grid.rows - 1);
-      if (east == west || north == south) continue;
-      const double zw = elevation[grid.index(west, row)], ze = elevation[grid.index(east, row)];
-      const double zn = elevation[grid.index(column, north)], zs = elevation[grid.index(column, south)];
-      if (!std::isfinite(zw) || !std::isfinite(ze) || !std::isfinite(zn) || !std::isfinite(zs)) continue;
-      const double dz_dx = (ze - zw) / ((east - west) * grid.cell_width), dz_dy = (zn - zs) / ((south - north) * grid.cell_height);
-      const double norm = std::sqrt(dz_dx * dz_dx + dz_dy * dz_dy + 1.0);
-      shade[grid.index(column, row)] = std::max(0.0, (-dz_dx * lx - dz_dy * ly + lz) / norm);
+std::vector<double> contour_levels(const std::vector<double>& elevation, int lines) {
+  if (lines <= 0) return {};
+  double low = INFINITY, high = -INFINITY;
+  for (const double z : elevation)
+    if (std::isfinite(z)) {
+      low = std::min(low, z);
+      high = std::max(high, z);
     }
-  return shade;
+  return std::isfinite(low) && high > low ? nice_ticks(low, high, lines) : std::vector<double>{};
 }
 
 namespace {
@@ -277,54 +267,27 @@ void label_contours(cairo_t* cr, const std::vector<double>& levels, const std::v
     }
 }
 
-/// Elevation contours at `lines` nice levels, drawn cell by cell (marching squares on the cell
-/// centres) and labelled with their elevations; returns the contour interval [m] (0 for none).
+/// Elevation contours at `lines` nice levels (GDAL's contour generator), labelled with their
+/// elevations; returns the contour interval [m] (0 for none).
 double draw_contours(cairo_t* cr, const MapFrame& frame, const io::GridGeometry& area, const std::vector<double>& elevation, int lines) {
-  double contour_step = 0.0;
-  std::vector<std::pair<std::size_t, std::array<double, 2>>> pieces;
-  if (lines > 0) {
-    double low = INFINITY, high = -INFINITY;
-    for (const double z : elevation)
-      if (std::isfinite(z)) {
-        low = std::min(low, z);
-        high = std::max(high, z);
-      }
-    const std::vector<double> levels = std::isfinite(low) ? nice_ticks(low, high, lines) : std::vector<double>{};
-    if (levels.size() > 1) contour_step = levels[1] - levels[0];
-    cairo_set_source_rgba(cr, 0.25, 0.2, 0.1, 0.45);
-    cairo_set_line_width(cr, 0.8);
-    for (int row = 0; row + 1 < area.rows; ++row)
-      for (int column = 0; column + 1 < area.columns; ++column) {
-        // Corners counter-clockwise from the north-west centre.
-        const std::array<double, 4> z{elevation[area.index(column, row)], elevation[area.index(column + 1, row)],
-                                      elevation[area.index(column + 1, row + 1)], elevation[area.index(column, row + 1)]};
-        if (!std::isfinite(z[0]) || !std::isfinite(z[1]) || !std::isfinite(z[2]) || !std::isfinite(z[3])) continue;
-        const std::array<double, 4> cx{area.centre_x(column), area.centre_x(column + 1), area.centre_x(column + 1), area.centre_x(column)};
-        const std::array<double, 4> cy{area.centre_y(row), area.centre_y(row), area.centre_y(row + 1), area.centre_y(row + 1)};
-        const double cell_low = std::min({z[0], z[1], z[2], z[3]}), cell_high = std::max({z[0], z[1], z[2], z[3]});
-        for (std::size_t n = 0; n < levels.size(); ++n) {
-          const double level = levels[n];
-          if (level < cell_low || level >= cell_high) continue;
-          // Points where the level crosses the cell's edges; two (or four at a saddle).
-          std::vector<std::array<double, 2>> crossings;
-          for (int e = 0; e < 4; ++e) {
-            const int f = (e + 1) % 4;
-            if ((z[e] < level) != (z[f] < level)) {
-              const double t = (level - z[e]) / (z[f] - z[e]);
-              crossings.push_back({cx[e] + t * (cx[f] - cx[e]), cy[e] + t * (cy[f] - cy[e])});
-            }
-          }
-          for (std::size_t k = 0; k + 1 < crossings.size(); k += 2) {
-            cairo_move_to(cr, frame.x(crossings[k][0]), frame.y(crossings[k][1]));
-            cairo_line_to(cr, frame.x(crossings[k + 1][0]), frame.y(crossings[k + 1][1]));
-            pieces.push_back({n, {frame.x(0.5 * (crossings[k][0] + crossings[k + 1][0])), frame.y(0.5 * (crossings[k][1] + crossings[k + 1][1]))}});
-          }
-        }
-      }
-    cairo_stroke(cr);
-    label_contours(cr, levels, pieces);
+  const std::vector<double> levels = contour_levels(elevation, lines);
+  if (levels.empty()) return 0.0;
+  std::vector<std::pair<std::size_t, std::array<double, 2>>> pieces;  // level index, a segment's midpoint [px]
+  cairo_set_source_rgba(cr, 0.25, 0.2, 0.1, 0.45);
+  cairo_set_line_width(cr, 0.8);
+  for (const io::ContourLine& line : io::contour_lines(area, elevation, levels)) {
+    const auto level = static_cast<std::size_t>(std::min_element(levels.begin(), levels.end(), [&](double a, double b) {
+                                                  return std::abs(a - line.level) < std::abs(b - line.level);
+                                                }) - levels.begin());
+    cairo_move_to(cr, frame.x(line.points[0][0]), frame.y(line.points[0][1]));
+    for (std::size_t k = 1; k < line.points.size(); ++k) {
+      cairo_line_to(cr, frame.x(line.points[k][0]), frame.y(line.points[k][1]));
+      pieces.push_back({level, {frame.x(0.5 * (line.points[k - 1][0] + line.points[k][0])), frame.y(0.5 * (line.points[k - 1][1] + line.points[k][1]))}});
+    }
   }
-  return contour_step;
+  cairo_stroke(cr);
+  label_contours(cr, levels, pieces);
+  return levels.size() > 1 ? levels[1] - levels[0] : 0.0;
 }
 
 /// Scale bar (lower left): four alternating segments on a white panel.
@@ -541,7 +504,7 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   cairo_clip(cr);
   cairo_set_source_rgb(cr, 0.93, 0.93, 0.93);
   cairo_paint(cr);
-  const std::vector<double> shade = hillshade(area, map.elevation);
+  const std::vector<double> shade = io::hillshade(area, map.elevation);
   paint_grid(
       cr, frame, area, shade,
       [](double s) {

@@ -23,6 +23,7 @@
 #include "runout/io/crs.hpp"
 #include "runout/io/polygons.hpp"
 #include "runout/io/raster.hpp"
+#include "runout/io/relief.hpp"
 #include "runout/post/compare.hpp"
 #include "runout/post/deposit.hpp"
 #include "runout/post/figure.hpp"
@@ -101,6 +102,7 @@ struct PostSettings {
   std::string assign_crs_wkt;                 ///< the CRS assign_crs names, as WKT; empty when not given
   bool volume_from_start = true;              ///< particle_volume = start
   bool energy_axis_log = false;
+  io::VtkFrame vtk_frame = io::VtkFrame::local;  ///< of deposit.vti
   IntensityScheme intensity;                  ///< the hazard classes (intensity.hpp)
   std::optional<std::string> path;            ///< a line to profile the run along (path_profile.hpp)
   double path_width_m = 0;                    ///< the corridor's width across the path [m]
@@ -588,7 +590,7 @@ json compare_with_reference(const ReferenceRaster& reference, const Deposit& dep
                 reference.label.c_str(), final_deposit.intersection_over_union, final_deposit.thickness_bias, final_deposit.thickness_rmse);
   log.info(line);
   if (final_deposit.simulated_volume_outside_reference > 0.0)
-    log.warning("post: " + std::to_string(final_deposit.simulated_volume_outside_reference) +
+    log.warning("post: " + core::format_figure(final_deposit.simulated_volume_outside_reference) +
                 " m^3 of the deposit lie beyond reference_raster's extent and are not compared");
   return result;
 }
@@ -623,8 +625,8 @@ struct MapOverlays {
 
 /// A map of `thickness` (the deposit's, or the largest over time), its outline at the
 /// threshold, the source's and the overlays over the terrain hillshaded beneath, on cells of
-/// about 1/900 of the width.
-void write_map(const fs::path& path, const std::string& title, const std::string& thickness_label, const std::string& outline_label,
+/// about 1/900 of the width; returns the map drawn.
+DepositMap write_map(const fs::path& path, const std::string& title, const std::string& thickness_label, const std::string& outline_label,
                const std::vector<double>& thickness, const Deposit& deposit, const SimulatedRun& run, const MapOverlays& overlays,
                const std::vector<DepositMap::MapClass>& classes = {}) {
   const io::GridGeometry& grid = deposit.grid;
@@ -650,6 +652,7 @@ void write_map(const fs::path& path, const std::string& title, const std::string
   }
   frame_map_over_terrain(map, run.terrain ? &*run.terrain : nullptr);
   write_deposit_map_png(path, map);
+  return map;
 }
 
 /// The hazard intensity rasters and map (intensity.hpp) from the snapshots; their figures.
@@ -983,6 +986,8 @@ Options make_post_options() {
               "The E_k(t) plot's energy axis: linear, or log (powers of ten), which shows the approach to rest")
       .set_default("linear");
   add_intensity_options(options);
+  options.add_choice("vtk_frame", &PostSettings::vtk_frame, {{"local", io::VtkFrame::local}, {"world", io::VtkFrame::world}}, core::kVtkFrameDescription)
+      .set_default("local");
   options.add("title", OptionType::string, &PostSettings::title, "Title of the maps; default: the pipeline's name in a pipeline, the simulate run's folder alone");
   return options;
 }
@@ -1040,7 +1045,7 @@ void PostPlan::write_paraview(core::OutputFolder& folder, const Deposit& deposit
     fields.emplace_back("max_speed_m_s", deposit.max_speed);
   }
   if (run.terrain) fields.emplace_back("terrain_elevation_m", terrain_elevation(*run.terrain, deposit.grid));
-  io::write_image_data_vti(folder.stage("deposit.vti"), deposit.grid, run.end.origin, fields);
+  io::write_image_data_vti(folder.stage("deposit.vti"), deposit.grid, run.end.origin, fields, settings_.vtk_frame);
   // Paths relative to the .xmf, so that the run folder can move as a whole.
   const fs::path out_folder = fs::absolute(settings_.output).lexically_normal();
   const auto relative = [&](const fs::path& file) { return fs::absolute(file).lexically_normal().lexically_relative(out_folder).string(); };
@@ -1144,7 +1149,7 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
                   {"snapshots", frames.size()},
                   {"inflation", volume_inflation(run, frames)}};
   if (deposit.departed > 0)
-    log.warning("post: " + std::to_string(deposit.departed) + " particles (" + std::to_string(deposit.departed_volume) +
+    log.warning("post: " + std::to_string(deposit.departed) + " particles (" + core::format_figure(deposit.departed_volume) +
                 " m^3) left the simulated domain: they are in no raster and no figure");
   if (!frames.empty()) {
     const std::vector<float> thickest_band = where_reached(deposit.max_thickness, deposit.max_thickness),
@@ -1174,12 +1179,16 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   if (surveyed) {
     const OutlineComparison c = compare_outlines(simulated_wkt, surveyed->wkt, surveyed->study_area, deposit.cell / 4.0);
     outputs["comparison"] = comparison_summary(c, *surveyed);
-    log.info("post: against the surveyed outline: IoU " + std::to_string(c.intersection_over_union) + ", Hausdorff " +
-             std::to_string(c.hausdorff_distance) + " m");
+    log.info("post: against the surveyed outline: IoU " + core::format_figure(c.intersection_over_union) + ", Hausdorff " +
+             core::format_figure(c.hausdorff_distance) + " m");
   }
   io::write_threshold_outline(folder.stage("deposit_outline.geojson"), "GeoJSON", grid, crs, deposit.thickness, settings_.threshold);
-  write_map(folder.stage("deposit_map.png"), map_title(), "deposit thickness [m]", "simulated deposit", deposit.thickness, deposit, run,
-            overlays);
+  const DepositMap drawn = write_map(folder.stage("deposit_map.png"), map_title(), "deposit thickness [m]", "simulated deposit",
+                                     deposit.thickness, deposit, run, overlays);
+  // The map's contours as a layer, for a GIS to draw under the rasters.
+  if (run.terrain)
+    io::write_contour_lines(folder.stage("contours.gpkg"), crs,
+                            io::contour_lines(drawn.terrain_grid, drawn.elevation, contour_levels(drawn.elevation, drawn.contour_lines)));
   if (!frames.empty())
     write_map(folder.stage("affected_area_map.png"), map_title() + ": affected area", "max. thickness [m]", "affected (max. thickness)",
               deposit.max_thickness, deposit, run, overlays);
@@ -1192,9 +1201,10 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   if (!frames.empty()) core::write_file(folder.stage("field_statistics.csv"), field_statistics_csv(frames), "post: table");
   outputs["rest"] = rest_summary(run, figures, log);
   std::ostringstream done;
-  done << "post: L_M " << figures.metrics.largest_displacement << " m, H_M " << figures.metrics.largest_drop << " m, deposit "
-       << figures.deposit_area << " m^2 at " << settings_.threshold << " m (" << outputs["outline_polygons"].get<std::size_t>()
-       << " polygons), peak E_k " << figures.peak_energy[1] << " J";
+  done << "post: L_M " << core::format_figure(figures.metrics.largest_displacement) << " m, H_M "
+       << core::format_figure(figures.metrics.largest_drop) << " m, deposit " << core::format_figure(figures.deposit_area) << " m^2 at "
+       << core::format_figure(settings_.threshold) << " m (" << outputs["outline_polygons"].get<std::size_t>() << " polygons), peak E_k "
+       << core::format_figure(figures.peak_energy[1]) << " J";
   log.info(done.str());
   return summary(run, deposit, figures, outputs);
 }

@@ -1,5 +1,6 @@
 #include "run_loop.hpp"
 
+#include "runout/core/progress.hpp"
 #include "runout/core/interrupt.hpp"
 
 #include <omp.h>
@@ -249,7 +250,7 @@ void SimulationRun::open_work_folder(bool start_over) {
        << " threads";
   log_.info(line.str());
   if (resumed_state_)
-    log_.info("simulate: resuming the " + progress_.phase + " phase at t = " + std::to_string(resumed_state_->status.time) + " s");
+    log_.info("simulate: resuming the " + progress_.phase + " phase at t = " + core::format_figure(resumed_state_->status.time) + " s");
   last_checkpoint_ = Clock::now();
 }
 
@@ -378,9 +379,9 @@ void SimulationRun::relax() {
   progress_.relaxation.update({{"time_s", relaxation_time}, {"damping_per_s", scene_.relaxation_damping}, {"steps", status.steps},
                                {"final_kinetic_energy_J", status.kinetic_energy}, {"final_max_speed_m_s", status.max_speed},
                                {"wall_corrections", status.wall_corrections}});
-  log_.info("simulate: relaxation over " + std::to_string(relaxation_time) + " s moved particles by up to " +
-            std::to_string(progress_.relaxation["max_m"].get<double>()) + " m (mean " +
-            std::to_string(progress_.relaxation["mean_m"].get<double>()) + " m)");
+  log_.info("simulate: relaxation over " + core::format_figure(relaxation_time) + " s moved particles by up to " +
+            core::format_figure(progress_.relaxation["max_m"].get<double>()) + " m (mean " +
+            core::format_figure(progress_.relaxation["mean_m"].get<double>()) + " m)");
   released_ = relaxation->particles();
 }
 
@@ -403,7 +404,7 @@ std::unique_ptr<sph::Solver> SimulationRun::run() {
     with_checkpoint_note([&] {
       write_atomically(work_ / snapshot_name(progress_.next_snapshot), [&](const fs::path& path) {
         write_solver_particles_vtu(path, solver->particles(), scene_.input.origin, solver->status().time, scene_.start_position,
-                                       false, derived_fields(solver->particles(), scene_.models));
+                                       false, derived_fields(solver->particles(), scene_.models), vtk_world());
       });
     });
     ++progress_.next_snapshot;

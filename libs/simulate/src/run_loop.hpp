@@ -83,6 +83,8 @@ class SimulationRun {
   const Progress& progress() const { return progress_; }
   Progress& progress() { return progress_; }
   const std::vector<double>& snapshot_times() const { return snapshot_times_; }
+  /// Whether the VTK files are written in world coordinates (the vtk_frame option).
+  bool vtk_world() const { return settings_.vtk_world; }
   static std::string snapshot_name(std::size_t k);
   int threads() const { return threads_; }
   bool resumed() const { return resumed_from_.has_value(); }

@@ -195,6 +195,8 @@ void add_start_options(Options& options) {
   options.add("perturbation_seed", OptionType::integer, &SceneSettings::perturbation_seed, "Seed of the position perturbation's generator")
       .set_default(1)
       .set_minimum(0);
+  options.add_choice("vtk_frame", &SceneSettings::vtk_world, {{"local", false}, {"world", true}}, core::kVtkFrameDescription)
+      .set_default("local");
   options.add_choice("terrain_walls", &SceneSettings::terrain_walls_near_flow, {{"near_flow", true}, {"everywhere", false}},
               "Where the terrain's wall particles are made: near_flow, anew at each neighbour-list build in the columns the soil "
               "can reach before the next (memory and work scale with the flow), or everywhere over the domain up front (the "

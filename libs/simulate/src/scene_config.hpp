@@ -42,6 +42,7 @@ struct FrictionOptions {
 /// option is bound to its field here (scene_options), so nothing reads the configuration again.
 struct SceneSettings {
   std::filesystem::path output;
+  bool vtk_world = false;  ///< vtk_frame: snapshots in world coordinates (io::VtkFrame::world)
   std::string particles_path;
   /// The material table given here, for particles that carry none (made without the fill
   /// stage); a fill's particles carry theirs (material_table.hpp).

@@ -115,7 +115,7 @@ sph::SolverState read_checkpoint(const fs::path& path, std::string* metadata) {
 
 void write_solver_particles_vtu(const fs::path& path, const sph::Particles& particles, const std::array<double, 3>& origin, double time_s,
                                 const std::vector<sph::Vec3>& start_position, bool walls,
-                                const std::vector<std::pair<std::string, std::vector<double>>>& extra) {
+                                const std::vector<std::pair<std::string, std::vector<double>>>& extra, bool world_frame) {
   const sph::ParticleKind wanted = walls ? sph::ParticleKind::wall : sph::ParticleKind::soil;
   std::vector<std::size_t> chosen;
   for (std::size_t i = 0; i < particles.size(); ++i)
@@ -123,6 +123,7 @@ void write_solver_particles_vtu(const fs::path& path, const sph::Particles& part
   const std::size_t count = chosen.size();
   io::PointCloud cloud;
   cloud.origin = origin;
+  cloud.frame = world_frame ? io::VtkFrame::world : io::VtkFrame::local;
   cloud.time_s = time_s;
   cloud.position.resize(count);
   std::vector<double> velocity(3 * count), speed(count), displacement(3 * count), acceleration(3 * count), mass(count), volume(count),

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <tuple>
 
+#include "runout/core/progress.hpp"
 #include "runout/core/files.hpp"
 #include "runout/core/units.hpp"
 #include "runout/core/version.hpp"
@@ -201,7 +202,7 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
   if (progress.energy.empty() || progress.energy.back()[0].get<double>() < status.time)
     progress.energy.push_back({status.time, status.kinetic_energy, status.max_speed});
   const auto [peak_energy, peak_speed] = write_energy_table(folder.stage("energy.csv"), progress.energy);
-  write_solver_particles_vtu(folder.stage("walls.vtu"), solver.particles(), scene.input.origin, status.time, {}, true);
+  write_solver_particles_vtu(folder.stage("walls.vtu"), solver.particles(), scene.input.origin, status.time, {}, true, {}, run.vtk_world());
   ParticleSet final_particles = final_particle_set(solver.particles(), scene.input);
   // The table the particles ran with goes on with them (a continuation runs with it).
   final_particles.material_table = material::material_table_json(scene.materials).dump();
@@ -269,8 +270,8 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
       {"speed", speed_figures(status, run, soil_count)},
       {"resumed_from_s", run.resumed() ? json(*run.resumed_from()) : json(nullptr)},
       {"snapshots", run.snapshot_times().size()}};
-  log.info("simulate: t = " + std::to_string(status.time) + " s after " + std::to_string(status.steps) + " steps; kinetic energy " +
-           std::to_string(status.kinetic_energy) + " J, " + std::to_string(status.wall_corrections) + " wall corrections");
+  log.info("simulate: t = " + core::format_figure(status.time) + " s after " + std::to_string(status.steps) + " steps; kinetic energy " +
+           core::format_figure(status.kinetic_energy) + " J, " + std::to_string(status.wall_corrections) + " wall corrections");
   log.detach_file();
   run.stage_from_work(folder, "simulate.log");
   return summary;

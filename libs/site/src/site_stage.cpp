@@ -5,6 +5,7 @@
 #include <numbers>
 #include <string>
 
+#include "runout/core/progress.hpp"
 #include "runout/core/error.hpp"
 #include "runout/core/json_file.hpp"
 #include "runout/io/crs.hpp"
@@ -126,8 +127,8 @@ json SitePlan::execute(core::RunContext& context, core::OutputFolder& folder) {
   io::write_geotiff(folder.stage("landfill_surface.tif"), grid, crs, {&surface}, {"ground before the failure [m]"}, metadata);
   write_outline(folder.stage("deposit_outline_reconstructed.gpkg"), "GPKG", ring, area);
   write_outline(folder.stage("deposit_outline_reconstructed.geojson"), "GeoJSON", ring, area);
-  context.log.info("site: fill " + std::to_string(volume / 1e6) + " million m^3 on " + std::to_string(grid.columns) + " x " +
-                   std::to_string(grid.rows) + " cells of " + std::to_string(cell_) + " m");
+  context.log.info("site: fill " + core::format_figure(volume / 1e6) + " million m^3 on " + std::to_string(grid.columns) + " x " +
+                   std::to_string(grid.rows) + " cells of " + core::format_figure(cell_) + " m");
   return {{"inputs", json::object()},
           {"parameters", config_},
           {"reconstruction", true},

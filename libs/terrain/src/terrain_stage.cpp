@@ -9,6 +9,7 @@
 #include <optional>
 #include <sstream>
 
+#include "runout/core/progress.hpp"
 #include "runout/core/error.hpp"
 #include "runout/core/json_file.hpp"
 #include "runout/core/output_folder.hpp"
@@ -47,6 +48,7 @@ struct TerrainSettings {
   std::size_t nodata_max_hole_cells = 0;
   double nodata_max_fraction = 0.0;
   bool write_raster = true;
+  io::VtkFrame vtk_frame = io::VtkFrame::local;
 };
 
 using Options = core::TypedOptions<TerrainSettings>;
@@ -86,6 +88,9 @@ Options make_terrain_options() {
       .set_default(0.5)
       .set_minimum(0.0)
       .set_maximum(1.0);
+  options.add_choice("vtk_frame", &TerrainSettings::vtk_frame, {{"local", io::VtkFrame::local}, {"world", io::VtkFrame::world}},
+                     core::kVtkFrameDescription)
+      .set_default("local");
   options.add("write_raster", OptionType::boolean, &TerrainSettings::write_raster,
               "Also write the TIN resampled on the DEM grid and its error (terrain_tin.tif)")
       .set_default(true);
@@ -502,7 +507,7 @@ json TerrainPlan::execute(core::RunContext& context, core::OutputFolder& folder)
 
   log.attach_file(folder.stage("terrain.log").string());
   io::write_terrain_hdf5(folder.stage("terrain.h5"), result.mesh, version_line());
-  io::write_vtp(folder.stage("terrain.vtp"), result.mesh);
+  io::write_vtp(folder.stage("terrain.vtp"), result.mesh, {}, settings_.vtk_frame);
   if (dem && settings_.write_raster) {
     std::vector<float> error(dem->values.size(), std::numeric_limits<float>::quiet_NaN());
     for (std::size_t i = 0; i < error.size(); ++i)
@@ -546,7 +551,7 @@ json TerrainPlan::execute(core::RunContext& context, core::OutputFolder& folder)
   done << "terrain: " << stats.triangles << " triangles, " << stats.vertices << " vertices";
   if (inputs.dem_report.reprojected)
     done << " (DEM reprojected from '" << inputs.dem_report.source_crs_name << "' to '" << inputs.dem_report.crs_name << "')";
-  if (dem) done << ", max error " << stats.max_error_m << " m, RMS " << stats.rms_error_m << " m";
+  if (dem) done << ", max error " << core::format_figure(stats.max_error_m) << " m, RMS " << core::format_figure(stats.rms_error_m) << " m";
   log.info(done.str());
   return summary;
 }

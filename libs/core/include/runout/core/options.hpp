@@ -16,6 +16,11 @@
 
 namespace runout::core {
 
+/// The description of every stage's `vtk_frame` option (io::VtkFrame), written once.
+inline constexpr const char* kVtkFrameDescription =
+    "Coordinates of the VTK files for ParaView: local (world minus the scene's origin, origin_m in their field data: "
+    "ParaView renders in single precision) or world (the CRS's own, to overlay other georeferenced data)";
+
 /// JSON type an option takes. `path` is a string naming a file or folder; `array` and
 /// `object` are structured values (walls, material tables) whose contents the owning stage
 /// checks itself, naming the JSON pointer of a bad entry.

@@ -16,21 +16,29 @@ namespace runout::io {
 /// A named per-vertex scalar array written with a mesh.
 using PointScalars = std::pair<std::string, std::vector<double>>;
 
+/// The coordinates a VTK file's points are in. `local`: world minus the scene's origin, which
+/// goes into field data as origin_m; ParaView renders in single precision, where a UTM
+/// northing of 5e6 m keeps steps of 0.5 m. `world`: the CRS's own coordinates (origin_m 0), to
+/// overlay with other georeferenced data in ParaView. Points are stored in double either way.
+enum class VtkFrame { local, world };
+
 /// Writes a triangle mesh as VTK PolyData (`.vtp`, binary, zlib-compressed) in world
 /// coordinates minus the origin, with the elevation, the vertex source and `extra` arrays.
 /// \throws Error if VTK cannot write the file.
-void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, const std::vector<PointScalars>& extra = {});
+void write_vtp(const std::filesystem::path& path, const TriangleMesh& mesh, const std::vector<PointScalars>& extra = {},
+               VtkFrame frame = VtkFrame::local);
 
 /// Writes particles as VTK PolyData vertices (`.vtp`, binary, LZ4) with every per-particle
 /// field: volume_m3, mass_kg, density_kg_m3, m0, material, stress_Pa (6 components, Voigt xx yy
 /// zz xy yz zx), pore_pressure_Pa; positions minus the origin, `origin_m` in field data.
 /// \throws Error if VTK cannot write the file.
-void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles);
+void write_particles_vtp(const std::filesystem::path& path, const ParticleSet& particles, VtkFrame frame = VtkFrame::local);
 
 /// Points with named per-point arrays: what a snapshot of the solver's particles is made of.
 struct PointCloud {
   std::array<double, 3> origin{};               ///< world origin of the local frame, origin_m in field data
   double time_s = 0.0;                          ///< time_s in field data
+  VtkFrame frame = VtkFrame::local;             ///< the coordinates written
   std::vector<std::array<double, 3>> position;  ///< local frame
   struct RealArray {
     std::string name;
@@ -67,7 +75,7 @@ SolverSnapshot read_solver_snapshot_vtu(const std::filesystem::path& path);
 /// ParaView's "Warp By Scalar" on an elevation field lifts it onto the terrain.
 /// \throws Error if a field has the wrong length or VTK cannot write the file.
 void write_image_data_vti(const std::filesystem::path& path, const GridGeometry& grid, const std::array<double, 3>& origin,
-                          const std::vector<PointScalars>& fields);
+                          const std::vector<PointScalars>& fields, VtkFrame frame = VtkFrame::local);
 
 /// One field of a `.vti` written by write_image_data_vti, on its grid in world coordinates.
 struct ImageField {

@@ -94,8 +94,8 @@ void write_line_plot_png(const std::filesystem::path& path, const LinePlot& plot
 /// Tick positions between `low` and `high`: about `count` of them at 1, 2 or 5 x 10^k steps.
 std::vector<double> nice_ticks(double low, double high, int count);
 
-/// Hillshade in [0, 1] (1 = fully lit) of an elevation grid lit from azimuth 315 deg (north-west)
-/// at 45 deg altitude, the cartographic convention; NaN where the elevation or a neighbour is.
-std::vector<double> hillshade(const io::GridGeometry& grid, const std::vector<double>& elevation);
+/// The contour levels a map of `elevation` [m] draws (NaN ignored): about `lines` nice levels
+/// over its range; none for lines <= 0 or a flat or empty grid.
+std::vector<double> contour_levels(const std::vector<double>& elevation, int lines);
 
 }  // namespace runout::post

@@ -36,9 +36,10 @@ sph::SolverState read_checkpoint(const std::filesystem::path& path, std::string*
 /// order: sym grad v), pore_pressure_Pa, material and id; `origin_m` and `time_s` in field
 /// data. `extra` arrays hold one value per solver particle (indexed like `particles`), e.g.
 /// the quantities a constitutive model derives; only the written particles' values are kept.
-/// \throws Error if the file cannot be written.
+/// With `world_frame`, the points are in world coordinates and origin_m is 0 (the vtk_frame
+/// option's "world"). \throws Error if the file cannot be written.
 void write_solver_particles_vtu(const std::filesystem::path& path, const sph::Particles& particles, const std::array<double, 3>& origin,
                                 double time_s, const std::vector<sph::Vec3>& start_position, bool walls = false,
-                                const std::vector<std::pair<std::string, std::vector<double>>>& extra = {});
+                                const std::vector<std::pair<std::string, std::vector<double>>>& extra = {}, bool world_frame = false);
 
 }  // namespace runout::simulate
