@@ -207,6 +207,57 @@ TEST(RunoutPipelineApp, RunsReusesAndRerunsWhatAnOverrideChanges) {
 
 // A pipeline killed (SIGKILL) while simulate runs: run again, the finished stages are reused
 // and simulate resumes from its checkpoint instead of starting over.
+/// The fields of one CSV record as RFC 4180 has them: comma-separated, a field in double quotes
+/// may hold commas and doubled quotes. The reader a spreadsheet or pandas applies.
+std::vector<std::string> csv_record(const std::string& line) {
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (std::size_t k = 0; k < line.size(); ++k) {
+    const char c = line[k];
+    if (quoted && c == '"' && k + 1 < line.size() && line[k + 1] == '"') {
+      fields.back() += '"';
+      ++k;
+    } else if (c == '"') {
+      quoted = !quoted;
+    } else if (c == ',' && !quoted) {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
+// A case label with a comma and a quote ("thin, 0.5 m") is one field of sweep.csv, read back
+// whole by an RFC 4180 reader; before 2026-12-22 it split the row.
+TEST(RunoutPipelineApp, SweepTableFieldsAreQuotedAsRfc4180) {
+  const fs::path folder = runout::test::temp_path("pipeline_csv_labels");
+  const json pipeline = {{"name", "labels"},
+                         {"output", (folder / "run").string()},
+                         {"stages",
+                          {{{"name", "site"}, {"stage", "site"}, {"options", {{"cell_size_m", 50}}}},
+                           {{"name", "sweep"},
+                            {"stage", "sweep"},
+                            {"options",
+                             {{"stages", {"site"}},
+                              {"cases",
+                               {{{"label", "coarse, 50 m"}, {"set", {{"site.cell_size_m", 50}}}},
+                                {{"label", "coarser \"100\" m"}, {"set", {{"site.cell_size_m", 100}}}}}}}}}}}};
+  const fs::path file = write_pipeline(folder / "labels.json", pipeline);
+  const auto run = runout::test::run_runout({"--threads", "1", "pipeline", "run", file.string()});
+  ASSERT_EQ(run.exit_code, 0) << run.errors;
+  std::ifstream csv(folder / "run" / "sweep" / "sweep.csv");
+  std::string header, first, second;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  std::getline(csv, second);
+  const auto columns = csv_record(header).size();
+  EXPECT_EQ(csv_record(first).size(), columns) << first;
+  EXPECT_EQ(csv_record(first)[0], "coarse, 50 m");
+  EXPECT_EQ(csv_record(second).size(), columns) << second;
+  EXPECT_EQ(csv_record(second)[0], "coarser \"100\" m");
+}
+
 TEST(RunoutPipelineApp, AKilledRunResumesWhereItStopped) {
   const auto folder = runout::test::temp_path("pipeline_app_kill");
   json pipeline = small_pipeline(folder);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "runout/core/progress.hpp"
 #include "runout/core/error.hpp"
 #include "runout/core/files.hpp"
 #include "runout/io/crs.hpp"
@@ -177,7 +178,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
                              options.value_field + "'");
       flat.value = feature->GetFieldAsDouble(field_index);
       if (!std::isfinite(*flat.value))
-        throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has the value " + std::to_string(*flat.value) +
+        throw InputDataError(where + ": feature " + std::to_string(flat.feature_id) + " has the value " + core::format_figure(*flat.value) +
                              " in field '" + options.value_field + "', not a finite number");
     }
     data.features.push_back(std::move(flat));

@@ -345,7 +345,7 @@ Deposit make_deposit(const SimulatedRun& run, const std::vector<Frame>& frames, 
   for (const Frame& frame : frames) everywhere.insert(everywhere.end(), frame.position.begin(), frame.position.end());
   const double anchor_x = run.dem_grid ? run.dem_grid->origin_x : 0.0, anchor_y = run.dem_grid ? run.dem_grid->origin_y : 0.0;
   deposit.grid = grid_around(everywhere, deposit.dx, cell, anchor_x, anchor_y);
-  if (deposit.grid.cell_count() > 4e8) throw InputDataError("post: the deposit spans over 4e8 cells of " + std::to_string(cell) + " m");
+  if (deposit.grid.cell_count() > 4e8) throw InputDataError("post: the deposit spans over 4e8 cells of " + core::format_figure(cell) + " m");
   deposit.thickness = deposit_thickness(deposit.world_end, deposit.volume, deposit.dx, deposit.grid, &deposit.beyond_raster);
   deposit.start_thickness = deposit_thickness(deposit.world_start, run.start.volume, deposit.dx, deposit.grid);
   deposit.max_thickness = deposit.thickness;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "runout/core/progress.hpp"
 #include "runout/core/error.hpp"
 #include "runout/core/typed_options.hpp"
 #include "runout/core/units.hpp"
@@ -49,7 +50,7 @@ sph::BasalFriction zone_friction_law(const json& entry, const std::string& at) {
     }
     if (!entry[key].is_number()) throw ConfigError(at + "/" + key + ": must be a number");
     const double value = entry[key].get<double>();
-    if (!(value > 0.0 && value < 90.0)) throw ConfigError(at + "/" + key + ": " + std::to_string(value) + " is outside (0, 90) deg");
+    if (!(value > 0.0 && value < 90.0)) throw ConfigError(at + "/" + key + ": " + core::format_figure(value) + " is outside (0, 90) deg");
     return value;
   };
   FrictionOptions given;

@@ -67,7 +67,7 @@ class SitePlan final : public core::StagePlan {
         plain_fall_(config.at("plain_fall").get<double>()) {
     const double columns = (SiteFrame::east - SiteFrame::west) / cell_, rows = (SiteFrame::north - SiteFrame::south) / cell_;
     if (std::abs(columns - std::round(columns)) > 1e-9 * columns || std::abs(rows - std::round(rows)) > 1e-9 * rows)
-      throw ConfigError(source + ": /cell_size_m: " + std::to_string(cell_) + " does not divide the site's 2000 m x 2500 m");
+      throw ConfigError(source + ": /cell_size_m: " + core::format_figure(cell_) + " does not divide the site's 2000 m x 2500 m");
     if (terraces_ == 1) throw ConfigError(source + ": /terraces: 1 bench is a planar face; give 0 or 2 and more");
   }
   fs::path output_folder() const override { return output_; }

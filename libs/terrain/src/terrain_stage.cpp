@@ -261,7 +261,7 @@ void TerrainPlan::read_contours(TerrainInputs& inputs, core::Log& log) const {
     if (feature.kind == io::GeometryKind::point) throw InputDataError(which + " is a point, not a line");
     if (!std::isfinite(*feature.value)) throw InputDataError(which + " has a non-finite elevation");
     if (std::abs(*feature.value) > kLargestPlausibleHeightM)
-      throw InputDataError(which + " has the elevation " + std::to_string(*feature.value) +
+      throw InputDataError(which + " has the elevation " + core::format_figure(*feature.value) +
                            " m, beyond any height on Earth (a missing-value marker?)");
     for (auto& part : feature.parts) {
       for (auto& point : part) point[2] = *feature.value;
@@ -313,7 +313,7 @@ void TerrainPlan::read_points_lines_and_polygons(TerrainInputs& inputs) const {
         auto point = part[0];
         if (feature.value) point[2] = *feature.value;
         if (!std::isfinite(point[2]) || std::abs(point[2]) > kLargestPlausibleHeightM)
-          throw InputDataError(which + " has the height " + std::to_string(point[2]) + " m, not finite or beyond any height on Earth");
+          throw InputDataError(which + " has the height " + core::format_figure(point[2]) + " m, not finite or beyond any height on Earth");
         inputs.spot_heights.push_back(point);
       }
     }
