@@ -14,3 +14,6 @@ target_link_libraries(runout_bench_contact PRIVATE runout::sph runout::material 
 
 add_executable(runout_bench_post post_benchmark.cpp)
 target_link_libraries(runout_bench_post PRIVATE runout::post runout::io runout_warnings)
+
+add_executable(runout_bench_cells cells_benchmark.cpp)
+target_link_libraries(runout_bench_cells PRIVATE runout::sph runout_warnings)

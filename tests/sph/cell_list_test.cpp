@@ -82,6 +82,47 @@ TEST(CellList, PassiveParticlesListOnlyActiveOnesAndCellOrderKeepsRowsSorted) {
   EXPECT_GT(passive_pairs, 0u);  // some passive particles are within reach of active ones
 }
 
+// A box mostly empty (a few particles flung 3 km from the rest, as a flow's flying particles
+// are): the grid keeps only its occupied cells (some 1e12 cells in the box), and the lists, with
+// passive particles, in random and in cell order, still equal brute force.
+TEST(CellList, AMostlyEmptyBoxKeepsOnlyItsOccupiedCellsAndFindsTheSameNeighbours) {
+  auto points = random_points(3000, 23);
+  for (std::size_t f = 0; f < 5; ++f) points[f * 7] = {3000.0 + f * 0.1, -2500.0, 1700.0};  // flung together: neighbours
+  const double radius = 0.35;
+  std::vector<std::uint8_t> passive(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) passive[i] = points[i][0] > 2.0 && points[i][0] < 100.0 ? 1 : 0;
+  for (const bool in_cell_order : {false, true}) {
+    CellList cells;
+    cells.build(points, radius);
+    if (in_cell_order) {
+      std::vector<Vec3> ordered;
+      std::vector<std::uint8_t> flags;
+      for (const auto index : cells.cell_order()) {
+        ordered.push_back(points[index]);
+        flags.push_back(passive[index]);
+      }
+      points.swap(ordered);
+      passive.swap(flags);
+      cells.build(points, radius);
+    }
+    NeighbourLists lists;
+    cells.neighbour_lists(points, radius, lists, &passive);
+    std::size_t total = 0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      std::vector<std::uint32_t> expected;
+      for (std::size_t j = 0; j < points.size(); ++j) {
+        if (j == i || (passive[i] && passive[j])) continue;
+        const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
+        if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
+      }
+      const std::vector<std::uint32_t> found(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
+      EXPECT_EQ(found, expected) << "particle " << i << (in_cell_order ? " (cell order)" : "");
+      total += expected.size();
+    }
+    EXPECT_GT(total, points.size());
+  }
+}
+
 // The rebuild rule against brute force: whenever it says the lists still hold, no pair outside
 // them has come within the support; and a flow that moves together keeps its lists longer than
 // the rule max |d| < skin / 2 would.

@@ -632,7 +632,7 @@ json FillPlan::write_bed(const SourceGeometry& source, const TriangleMesh& terra
   const double difference_percent = 100.0 * (bed.volume_removed_m3 - stats.volume_m3) / stats.volume_m3;
   std::ostringstream text;
   text << "fill: the source lies below the terrain's surface: bed.h5 is the terrain with it removed (" << bed.mesh.triangles.size()
-       << " triangles, " << bed.volume_removed_m3 << " m^3 removed, " << difference_percent
+       << " triangles, " << core::format_figure(bed.volume_removed_m3) << " m^3 removed, " << core::format_figure(difference_percent)
        << "% from the particles'); give it to simulate and post as their terrain";
   log.info(text.str());
   if (std::abs(difference_percent) > 1.0)

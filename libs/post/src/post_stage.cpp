@@ -892,8 +892,9 @@ json rest_summary(const SimulatedRun& run, const DepositFigures& figures, core::
   const bool at_rest = final_energy_share <= kRestEnergyShare;
   if (!at_rest) {
     std::ostringstream warning;
-    warning << "post: the flow has not come to rest at t = " << last[0] << " s (E_k " << 100.0 * final_energy_share
-            << "% of its peak, largest speed " << last[2] << " m/s): the maps show where it is then, not its deposit; run simulate longer";
+    warning << "post: the flow has not come to rest at t = " << core::format_figure(last[0]) << " s (E_k "
+            << core::format_figure(100.0 * final_energy_share) << "% of its peak, largest speed " << core::format_figure(last[2])
+            << " m/s): the maps show where it is then, not its deposit; run simulate longer";
     log.warning(warning.str());
   }
   return {{"final_to_peak_kinetic_energy", final_energy_share},

@@ -1,6 +1,7 @@
 #include "runout/sph/cell_list.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -18,6 +19,13 @@ constexpr std::size_t kBlock = 512;
 
 /// Blocks built in parallel before their rows are appended to the lists (16k particles).
 constexpr std::size_t kBlocksPerGroup = 32;
+
+/// Up to this many cells a particle (and at least kDenseCellsAtLeast), every cell of the
+/// bounding box is kept, found by its key without a search; beyond it (a box mostly empty: a
+/// flow spread down a long path, a few particles flung far from it) only the occupied ones. A
+/// dense cell costs 5 B and two passes; a search over occupied cells costs more than the dense
+/// grid's clearing until about a hundred cells a particle (bench/cells_benchmark.cpp).
+constexpr double kDenseCellsPerParticle = 32.0, kDenseCellsAtLeast = 65536.0;
 
 /// Distance [m] from `x` to the interval [low, low + width] along one axis (0 inside).
 double gap(double x, double low, double width) {
@@ -67,6 +75,7 @@ long long CellList::cell_of(double coordinate, int axis) const {
 
 void CellList::build(const std::vector<Vec3>& positions, double radius) {
   if (!(radius > 0)) throw std::invalid_argument("cell list: the search radius must be positive");
+  if (positions.size() >= std::numeric_limits<std::uint32_t>::max()) throw std::invalid_argument("cell list: more than 2^32 particles");
   radius_ = radius;
   cell_size_ = radius / kCellsPerRadius;
   Vec3 upper{};
@@ -80,24 +89,115 @@ void CellList::build(const std::vector<Vec3>& positions, double radius) {
       upper[d] = std::max(upper[d], p[d]);
     }
   if (positions.empty()) lower_ = upper = {0, 0, 0};
-  long long cells = 1;
+  double cells = 1.0;
   for (int d = 0; d < 3; ++d) {
-    dims_[d] = static_cast<long long>(std::floor((upper[d] - lower_[d]) / cell_size_)) + 1;
-    cells *= dims_[d];
-    if (cells > (1LL << 31)) throw std::invalid_argument("cell list: more than 2^31 cells; the particles are too spread out");
+    const double along = std::floor((upper[d] - lower_[d]) / cell_size_) + 1.0;
+    cells *= along;
+    if (!(cells < 0x1p62)) throw std::invalid_argument("cell list: more than 2^62 cells; the particles are too spread out");
+    dims_[d] = static_cast<long long>(along);
   }
-  // Counting sort by linear cell index.
-  std::vector<std::uint32_t> cell_index(positions.size());
-  cell_start_.assign(static_cast<std::size_t>(cells) + 1, 0);
-  for (std::size_t p = 0; p < positions.size(); ++p) {
+  const std::size_t count = positions.size();
+  key_.resize(count);
+  std::uint64_t largest_key = 0;
+  for (std::size_t p = 0; p < count; ++p) {
     const auto& x = positions[p];
-    cell_index[p] = static_cast<std::uint32_t>(linear(cell_of(x[0], 0), cell_of(x[1], 1), cell_of(x[2], 2)));
-    ++cell_start_[cell_index[p] + 1];
+    key_[p] = linear(cell_of(x[0], 0), cell_of(x[1], 1), cell_of(x[2], 2));
+    largest_key = std::max(largest_key, key_[p]);
   }
-  for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
-  order_.resize(positions.size());
-  std::vector<std::uint32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t p = 0; p < positions.size(); ++p) order_[cursor[cell_index[p]]++] = static_cast<std::uint32_t>(p);
+  particle_cell_.resize(count);
+  order_.resize(count);
+  cell_key_.clear();
+  dense_ = cells <= kDenseCellsPerParticle * static_cast<double>(count) + kDenseCellsAtLeast;
+  if (dense_) {
+    // Every cell of the box: a counting sort by key, O(N + cells), and a cell's index is its key.
+    cell_start_.assign(static_cast<std::size_t>(cells) + 1, 0);
+    for (std::size_t p = 0; p < count; ++p) ++cell_start_[key_[p] + 1];
+    for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
+    sort_scratch_.assign(cell_start_.begin(), cell_start_.end() - 1);  // each cell's next free slot
+    for (std::size_t p = 0; p < count; ++p) {
+      order_[sort_scratch_[key_[p]]++] = static_cast<std::uint32_t>(p);
+      particle_cell_[p] = static_cast<std::uint32_t>(key_[p]);
+    }
+    return;
+  }
+  // The occupied cells alone: a stable LSD radix sort of the particle indices by key, 11 bits a
+  // pass, as many passes as the largest key needs (particles of one cell keep their index order,
+  // as the counting sort gives them: the same order, so the same results bit for bit).
+  constexpr int kDigitBits = 11;
+  constexpr std::size_t kDigits = std::size_t{1} << kDigitBits;
+  for (std::size_t p = 0; p < count; ++p) order_[p] = static_cast<std::uint32_t>(p);
+  sort_scratch_.resize(count);
+  std::vector<std::uint32_t> bucket(kDigits + 1);
+  for (int shift = 0; shift < 64 && (largest_key >> shift) != 0; shift += kDigitBits) {
+    std::fill(bucket.begin(), bucket.end(), 0u);
+    for (const std::uint32_t p : order_) ++bucket[((key_[p] >> shift) & (kDigits - 1)) + 1];
+    for (std::size_t d = 1; d <= kDigits; ++d) bucket[d] += bucket[d - 1];
+    for (const std::uint32_t p : order_) sort_scratch_[bucket[(key_[p] >> shift) & (kDigits - 1)]++] = p;
+    order_.swap(sort_scratch_);
+  }
+  // The occupied cells, in key order, and where each one's particles start.
+  cell_start_.clear();
+  for (std::size_t s = 0; s < count; ++s) {
+    const std::uint64_t key = key_[order_[s]];
+    if (cell_key_.empty() || key != cell_key_.back()) {
+      cell_key_.push_back(key);
+      cell_start_.push_back(static_cast<std::uint32_t>(s));
+    }
+    particle_cell_[order_[s]] = static_cast<std::uint32_t>(cell_key_.size() - 1);
+  }
+  cell_start_.push_back(static_cast<std::uint32_t>(count));
+  // The x-rows of occupied cells (contiguous in key order) in an open-addressing table: row id
+  // -> its first and end cell, so that a search finds a row in O(1) and only walks within it.
+  std::size_t rows = 0;
+  for (std::size_t cell = 0; cell < cell_key_.size(); ++cell) rows += cell == 0 || row_of(cell_key_[cell]) != row_of(cell_key_[cell - 1]);
+  std::size_t slots = 16;
+  while (slots < 2 * rows) slots *= 2;
+  row_table_.assign(slots, RowSlot{});
+  row_mask_ = slots - 1;
+  for (std::uint32_t cell = 0; cell < cell_key_.size();) {
+    const std::uint64_t row = row_of(cell_key_[cell]);
+    std::uint32_t end = cell + 1;
+    while (end < cell_key_.size() && row_of(cell_key_[end]) == row) ++end;
+    std::size_t slot = row_hash(row) & row_mask_;
+    while (row_table_[slot].end != 0) slot = (slot + 1) & row_mask_;
+    row_table_[slot] = {row, cell, end};
+    cell = end;
+  }
+}
+
+CellList::RowRun CellList::row_run(std::uint64_t first, std::uint64_t last, std::uint32_t hint) const {
+  RowRun run;
+  if (dense_) {  // every cell is there, at its key
+    run.cell_begin = static_cast<std::uint32_t>(first);
+    run.cell_end = static_cast<std::uint32_t>(last + 1);
+    run.begin = cell_start_[run.cell_begin];
+    run.end = cell_start_[run.cell_end];
+    return run;
+  }
+  // The row's occupied cells from the table, then the first at or after `first` in it: from
+  // the hint (the same row's answer for the previous cell, on particles in cell order a step or
+  // two behind) when it lies in the row, a binary search within the row beyond a few steps.
+  const std::uint64_t row = row_of(first);
+  std::size_t slot = row_hash(row) & row_mask_;
+  while (row_table_[slot].end != 0 && row_table_[slot].row != row) slot = (slot + 1) & row_mask_;
+  if (row_table_[slot].end == 0) {  // no occupied cell in this row
+    run.cell_begin = run.cell_end = hint;
+    run.begin = run.end = 0;
+    return run;
+  }
+  const std::uint32_t row_begin = row_table_[slot].begin, row_end = row_table_[slot].end;
+  std::uint32_t at = hint >= row_begin && hint <= row_end && (hint == row_begin || cell_key_[hint - 1] < first) ? hint : row_begin;
+  constexpr std::uint32_t kSteps = 8;
+  const std::uint32_t stop = std::min(row_end, at + kSteps);
+  while (at < stop && cell_key_[at] < first) ++at;
+  if (at == stop && at < row_end && cell_key_[at] < first)
+    at = static_cast<std::uint32_t>(std::lower_bound(cell_key_.begin() + at, cell_key_.begin() + row_end, first) - cell_key_.begin());
+  const std::uint32_t cells = row_end;
+  run.cell_begin = run.cell_end = at;
+  while (run.cell_end < cells && cell_key_[run.cell_end] <= last) ++run.cell_end;  // a row spans at most 2 kReach + 3 cells
+  run.begin = cell_start_[run.cell_begin];
+  run.end = cell_start_[run.cell_end];
+  return run;
 }
 
 void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists,
@@ -111,7 +211,7 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // computed bounds are off by round-off (the pair test below is exact either way).
   const double reach_squared = (radius + 1e-9 * cell_size_) * (radius + 1e-9 * cell_size_);
   constexpr long long kReach = kCellsPerRadius;
-  // Cells holding at least one active particle.
+  // Occupied cells holding at least one active particle.
   std::vector<std::uint8_t> active_cell;
   if (passive != nullptr) {
     active_cell.assign(cell_start_.size() - 1, 0);
@@ -126,24 +226,56 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // loops cost more than the pair tests at three particles a cell). Each candidate is written
   // and kept or overwritten by the next one without a branch: the pair test is right about
   // half the time, and its mispredictions had cost more than the arithmetic.
-  const auto visit = [&](std::size_t i, std::vector<std::uint32_t>& rows, std::size_t used) {
+  // The x-rows of occupied cells within kReach of a cell, found once per cell (by binary search
+  // over the occupied keys) and kept for the particles of that cell that follow (in the solver's
+  // cell order, all of them).
+  constexpr long long kRows = 2 * kReach + 1;
+  struct RowCache {
+    std::uint32_t cell = std::numeric_limits<std::uint32_t>::max();
+    std::array<RowRun, kRows * kRows> runs;
+  };
+  const auto visit = [&](std::size_t i, std::vector<std::uint32_t>& rows, std::size_t used, RowCache& cache) {
     const Vec3& x = positions[i];
     const bool only_active = passive != nullptr && (*passive)[i] != 0;
     const long long cj = cell_of(x[1], 1), ck = cell_of(x[2], 2);
     const long long i0 = cell_of(x[0] - radius, 0), i1 = cell_of(x[0] + radius, 0);
+    if (!dense_ && cache.cell != particle_cell_[i]) {
+      // x +- radius spans kReach cells each side of the particle's cell; one more each side
+      // covers any particle of the cell whatever the round-off of cell_of, and each particle's
+      // own range i0..i1 is cut from it below.
+      cache.cell = particle_cell_[i];
+      const long long ci = cell_of(x[0], 0), low = std::max(ci - kReach - 1, 0LL), high = std::min(ci + kReach + 1, dims_[0] - 1);
+      for (long long dk = -kReach; dk <= kReach; ++dk)
+        for (long long dj = -kReach; dj <= kReach; ++dj) {
+          const long long k = ck + dk, j = cj + dj;
+          RowRun& run = cache.runs[static_cast<std::size_t>((dk + kReach) * kRows + dj + kReach)];
+          if (k < 0 || k >= dims_[2] || j < 0 || j >= dims_[1]) run.cell_end = run.cell_begin;  // keep the hint
+          else run = row_run(linear(low, j, k), linear(high, j, k), run.cell_begin);
+        }
+    }
     for (long long k = std::max(ck - kReach, 0LL); k <= std::min(ck + kReach, dims_[2] - 1); ++k) {
       const double gz = gap(x[2], lower_[2] + static_cast<double>(k) * cell_size_, cell_size_);
       if (gz * gz >= reach_squared) continue;
       for (long long j = std::max(cj - kReach, 0LL); j <= std::min(cj + kReach, dims_[1] - 1); ++j) {
         const double gy = gap(x[1], lower_[1] + static_cast<double>(j) * cell_size_, cell_size_);
         if (gz * gz + gy * gy >= reach_squared) continue;
-        const auto first_cell = static_cast<std::size_t>(linear(i0, j, k)), last_cell = static_cast<std::size_t>(linear(i1, j, k));
+        const std::uint64_t first_key = linear(i0, j, k), last_key = linear(i1, j, k);
+        RowRun run;
+        if (dense_) {
+          run = row_run(first_key, last_key, 0);
+        } else {
+          // The particle's own x-range (i0..i1) within its cell's row: its cells' keys bound it.
+          run = cache.runs[static_cast<std::size_t>((k - ck + kReach) * kRows + j - cj + kReach)];
+          while (run.cell_begin < run.cell_end && cell_key_[run.cell_begin] < first_key) ++run.cell_begin;
+          while (run.cell_end > run.cell_begin && cell_key_[run.cell_end - 1] > last_key) --run.cell_end;
+          if (run.cell_begin == run.cell_end) continue;
+        }
         if (only_active) {
           bool any = false;
-          for (std::size_t cell = first_cell; cell <= last_cell && !any; ++cell) any = active_cell[cell] != 0;
+          for (std::uint32_t cell = run.cell_begin; cell < run.cell_end && !any; ++cell) any = active_cell[cell] != 0;
           if (!any) continue;
         }
-        const std::uint32_t begin = cell_start_[first_cell], end = cell_start_[last_cell + 1];
+        const std::uint32_t begin = cell_start_[run.cell_begin], end = cell_start_[run.cell_end];
         if (rows.size() < used + (end - begin)) rows.resize(std::max(2 * rows.size(), used + (end - begin)));
         std::uint32_t* out = rows.data();
         for (std::uint32_t s = begin; s < end; ++s) {
@@ -173,9 +305,10 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
     for (std::size_t b = group; b < group_end; ++b) {
       std::vector<std::uint32_t>& rows = block_rows_[b - group];
       std::size_t used = 0;
+      RowCache cache;
       for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i) {
         const std::size_t first = used;
-        used = visit(i, rows, used);
+        used = visit(i, rows, used, cache);
         // Already sorted when the particles are in cell order (the solver's case).
         const auto row_begin = rows.begin() + static_cast<std::ptrdiff_t>(first), row_end = rows.begin() + static_cast<std::ptrdiff_t>(used);
         if (!std::is_sorted(row_begin, row_end)) std::sort(row_begin, row_end);

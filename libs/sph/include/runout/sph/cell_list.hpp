@@ -1,14 +1,19 @@
 #pragma once
 /// \file
-/// Cell-linked-list neighbour search: points are binned by a counting sort (O(N + cells)) into
-/// cubic cells of half the interaction radius, which also gives the order that puts particles
-/// of one cell next to each other in memory; neighbour lists are then built from the cells
-/// within reach (up to 5 x 5 x 5, those farther than the radius skipped), in parallel and
-/// deterministically, in one pass.
+/// Cell-linked-list neighbour search: points are binned into cubic cells of half the interaction
+/// radius by a stable radix sort of their cells' keys (O(N) passes), which also gives the order
+/// that puts particles of one cell next to each other in memory. Only the occupied cells are
+/// kept (their keys, sorted, and where their particles start), so a build costs and holds what
+/// the particles need, not the volume of their bounding box: a flow spread down a 3 km path with
+/// 1.7 km of relief filled a dense grid of 2.8e7 cells for 3,000 particles (issue 34). Neighbour
+/// lists are then built from the cells within reach (up to 5 x 5 x 5, those farther than the
+/// radius skipped; each x-row of them found by a binary search over the occupied keys, once per
+/// cell), in parallel and deterministically, in one pass.
 ///
 /// Why half-radius cells: with cells of one radius a particle checks 27 cells, 27 / (4 pi / 3)
 /// = 6.4 candidates per neighbour; with half-radius cells and the far cells skipped about 2.7.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -37,9 +42,9 @@ bool lists_still_complete(const std::vector<Vec3>& positions, const std::vector<
 
 class CellList {
  public:
-  /// Bins `positions` for searches within `radius` [m] (cells of radius / 2) over their
-  /// bounding box. \throws std::invalid_argument for a non-positive radius or a grid beyond
-  /// 2^31 cells.
+  /// Bins `positions` for searches within `radius` [m] (cells of radius / 2); only occupied
+  /// cells are stored. \throws std::invalid_argument for a non-positive radius or a bounding
+  /// box beyond 2^62 cells.
   void build(const std::vector<Vec3>& positions, double radius);
 
   /// Particle indices sorted by cell (row-major cell order): applying this permutation to
@@ -57,14 +62,39 @@ class CellList {
 
  private:
   long long cell_of(double coordinate, int axis) const;
-  long long linear(long long i, long long j, long long k) const { return (k * dims_[1] + j) * dims_[0] + i; }
+  std::uint64_t linear(long long i, long long j, long long k) const {
+    return static_cast<std::uint64_t>((k * dims_[1] + j) * dims_[0] + i);
+  }
+  /// The slots of order_ holding the particles of the occupied cells with keys in [first, last]
+  /// (one x-row of cells), and the occupied cells' range [cell_begin, cell_end).
+  struct RowRun {
+    std::uint32_t begin = 0, end = 0, cell_begin = 0, cell_end = 0;
+  };
+  /// \param hint where to start looking: an occupied cell's index near the answer.
+  RowRun row_run(std::uint64_t first, std::uint64_t last, std::uint32_t hint) const;
 
   double radius_ = 1.0;     ///< the largest radius a search may use [m]
   double cell_size_ = 0.5;  ///< radius_ / 2 [m]
   Vec3 lower_{};
   std::array<long long, 3> dims_{1, 1, 1};
-  std::vector<std::uint32_t> cell_start_;  ///< CSR over cells into order_
+  /// The x-row (j, k) a key lies in, and a hash of it for the row table.
+  std::uint64_t row_of(std::uint64_t key) const { return key / static_cast<std::uint64_t>(dims_[0]); }
+  static std::uint64_t row_hash(std::uint64_t row) { return (row * 0x9E3779B97F4A7C15ULL) >> 20; }
+
+  bool dense_ = true;  ///< every cell of the box kept (a cell's index is its key), else the occupied ones
+  std::vector<std::uint64_t> cell_key_;    ///< sparse: the occupied cells' row-major keys, increasing
+  std::vector<std::uint32_t> cell_start_;  ///< CSR over the cells (dense) or the occupied cells into order_
   std::vector<std::uint32_t> order_;
+  std::vector<std::uint32_t> particle_cell_;  ///< each particle's cell (index into cell_start_)
+  /// Sparse: an open-addressing table of the x-rows holding occupied cells (end 0: empty slot).
+  struct RowSlot {
+    std::uint64_t row = 0;
+    std::uint32_t begin = 0, end = 0;
+  };
+  std::vector<RowSlot> row_table_;
+  std::size_t row_mask_ = 0;
+  std::vector<std::uint64_t> key_;            ///< each particle's cell key (build's scratch)
+  std::vector<std::uint32_t> sort_scratch_;   ///< the radix sort's second buffer
   /// Rows of each block of particles of one group, filled by one thread each and then
   /// appended to the lists in block order (kept between calls to reuse their memory).
   std::vector<std::vector<std::uint32_t>> block_rows_;
