@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <csignal>
+#include <cstdlib>
 #include <filesystem>
 #include <CLI/CLI.hpp>
 #include <functional>
@@ -139,6 +140,32 @@ struct StageCommand {
   bool dry_run = false;
 };
 
+/// libgomp's spin before a waiting thread sleeps, as runout sets it (bound_openmp_spinning).
+constexpr const char* kSpinCount = "1000";
+
+/// OpenMP's threads wait for each other at every barrier of a step by spinning, by default for
+/// some 300,000 turns (libgomp) before they sleep. On cores another program shares (a second run,
+/// an ensemble's members, a workstation's other work), a waiting thread spins on the core the
+/// thread it waits for needs: two 2-thread runs of the demo's scene on 2 cores took 77 s at once
+/// where one after the other took 13 s. A spin of 1,000 turns cost nothing measurable on idle
+/// cores (6.47 s against 6.44 s) and brought the shared case to 12.9 s (docs/benchmarks.md).
+/// libgomp reads the setting when it loads, before main, so runout sets it and runs itself again,
+/// once, unless the user chose a wait policy (GOMP_SPINCOUNT or OMP_WAIT_POLICY). If it cannot
+/// run itself again, it goes on with libgomp's default.
+void bound_openmp_spinning(char** argv) {
+  if (std::getenv("GOMP_SPINCOUNT") != nullptr || std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  if (setenv("GOMP_SPINCOUNT", kSpinCount, 1) != 0) return;
+  execv("/proc/self/exe", argv);
+}
+
+/// The OpenMP wait policy in force, for --info: the user's, or the spin runout set.
+nlohmann::json openmp_wait_json() {
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  const char* spin = std::getenv("GOMP_SPINCOUNT");
+  return {{"OMP_WAIT_POLICY", policy != nullptr ? nlohmann::json(policy) : nlohmann::json(nullptr)},
+          {"GOMP_SPINCOUNT", spin != nullptr ? nlohmann::json(spin) : nlohmann::json(nullptr)}};
+}
+
 nlohmann::json info_json(const runout::core::StageRegistry& registry) {
   const runout::simulate::OpenMpInfo openmp = runout::simulate::openmp_info();
   nlohmann::json stages = nlohmann::json::array();
@@ -151,6 +178,7 @@ nlohmann::json info_json(const runout::core::StageRegistry& registry) {
             {"openmp", openmp.enabled},
             {"openmp_specification", openmp.enabled ? nlohmann::json(openmp.specification) : nlohmann::json(nullptr)},
             {"default_threads", openmp.default_threads},
+            {"openmp_wait", openmp_wait_json()},
             {"mpi", runout::app::mpi_built()},
             {"gpu", false}}},
           {"stages", stages}};
@@ -355,6 +383,7 @@ int run_init_command(const std::string& folder) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bound_openmp_spinning(argv);
   // Under mpirun, every rank runs this program; MPI is initialised before the command line is
   // read (MPI_Init may take its own arguments out of it) and finalised when main returns.
   const std::unique_ptr<runout::app::MpiProcesses> mpi = runout::app::MpiProcesses::start_if_launched(argc, argv);

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -42,6 +43,18 @@ TEST(RunoutApp, VersionHelpAndInfoExitZero) {
   EXPECT_TRUE(parsed["features"]["openmp"].get<bool>()) << parsed["features"].dump();
   EXPECT_GE(parsed["features"]["openmp_specification"].get<int>(), 201107) << "OpenMP 3.1 at least";
   EXPECT_GE(parsed["features"]["default_threads"].get<int>(), 1);
+  // OpenMP's threads spin 1,000 turns before they sleep (runout sets it and runs itself again),
+  // unless the user chose a wait policy, which is kept.
+  unsetenv("GOMP_SPINCOUNT");
+  unsetenv("OMP_WAIT_POLICY");
+  const auto bounded = nlohmann::json::parse(run_runout({"--info"}).output)["features"]["openmp_wait"];
+  EXPECT_EQ(bounded["GOMP_SPINCOUNT"], "1000") << bounded.dump();
+  EXPECT_TRUE(bounded["OMP_WAIT_POLICY"].is_null());
+  setenv("OMP_WAIT_POLICY", "active", 1);
+  const auto chosen = nlohmann::json::parse(run_runout({"--info"}).output)["features"]["openmp_wait"];
+  unsetenv("OMP_WAIT_POLICY");
+  EXPECT_EQ(chosen["OMP_WAIT_POLICY"], "active") << chosen.dump();
+  EXPECT_TRUE(chosen["GOMP_SPINCOUNT"].is_null()) << "the user's policy, untouched";
   const auto schema = run_runout({"terrain", "--schema"});
   ASSERT_EQ(schema.exit_code, 0);
   EXPECT_EQ(nlohmann::json::parse(schema.output)["properties"]["tolerance_m"]["default"], 0.5);
