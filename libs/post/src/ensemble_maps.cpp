@@ -157,8 +157,7 @@ json write_ensemble_maps(const EnsembleMapsRequest& request) {
   return {{"maps", files},
           {"members", members},
           {"grid", {{"west_m", grid.origin_x}, {"north_m", grid.origin_y}, {"cell_m", grid.cell_width}, {"columns", grid.columns}, {"rows", grid.rows}}},
-          {"thickness_thresholds_m", request.thickness_thresholds},
-          {"speed_thresholds_m_s", request.speed_thresholds},
+          {"thickness_thresholds_m", request.thickness_thresholds}, {"speed_thresholds_m_s", request.speed_thresholds},
           {"over_time", with_max}};
 }
 
