@@ -157,7 +157,7 @@ TEST(RunoutPostApp, MapsAndMeasuresAMovedBlock) {
   ASSERT_NE(raster->GetMetadataItem("stage"), nullptr);
   EXPECT_EQ(std::string(raster->GetMetadataItem("stage")), "post");
   ASSERT_NE(raster->GetMetadataItem("post.threshold_m"), nullptr);
-  EXPECT_EQ(std::string(raster->GetMetadataItem("post.threshold_m")), "1");
+  EXPECT_EQ(std::string(raster->GetMetadataItem("post.threshold_m")), "1.0");
   // World coordinates: the deposit's west edge is at 500000 + 100 + 60 m.
   EXPECT_LT(transform[0], 500160.0);
   EXPECT_GT(transform[0], 500160.0 - 3 * kDx);

@@ -10,7 +10,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <fstream>
+#include <iostream>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -19,6 +21,7 @@
 #include "runout/io/terrain_file.hpp"
 #include "runout_test_config.hpp"
 #include "runout/io/crs.hpp"
+#include "runout/io/vtk_writer.hpp"
 #include "support.hpp"
 
 namespace {
@@ -126,6 +129,38 @@ TEST(RunoutSimulateApp, CollapsesAColumnAndWritesEverything) {
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("ETA"), std::string::npos);
   EXPECT_NE(text.find("steps/s"), std::string::npos);
+}
+
+// end_at_rest: the column collapses within about 0.2 s and rests; asked to run 3 s, the run ends
+// once its kinetic energy has stayed under 1% of its peak and its largest speed under 0.05 m/s
+// for 0.05 s, with its last snapshot then, and says so in simulate.json.
+TEST(RunoutSimulateApp, EndsWhenTheFlowIsAtRest) {
+  const auto folder = runout::test::temp_path("simulate_app_rest");
+  write_column(folder / "particles.h5", 6, 4, 8);
+  json config = scene_config(folder / "particles.h5", folder / "out", 3.0);
+  config["snapshot_interval_s"] = 0.1;
+  config["end_at_rest"] = true;
+  config["rest_speed_m_s"] = 0.05;
+  config["rest_hold_s"] = 0.05;
+  const auto result = runout::test::run_runout({"simulate", "-c", write_config(folder, "scene.json", config).string()});
+  ASSERT_EQ(result.exit_code, 0) << result.errors;
+  const auto summary = json::parse(std::ifstream(folder / "out" / "simulate.json"));
+  const auto& rest = summary["end_at_rest"];
+  ASSERT_TRUE(rest["ended_at_s"].is_number()) << rest.dump();
+  const double ended = rest["ended_at_s"].get<double>();
+  std::cout << "end_at_rest: ended at t = " << ended << " s of 3 s, " << summary["snapshots"] << " snapshots\n";
+  EXPECT_LT(ended, 3.0);
+  EXPECT_GT(ended, 0.05) << "after the hold at least";
+  EXPECT_NEAR(summary["figures"]["time_s"].get<double>(), ended, 1e-12);
+  EXPECT_LE(summary["figures"]["final_max_speed_m_s"].get<double>(), 0.05);
+  const double peak = summary["figures"]["peak_kinetic_energy"]["kinetic_energy_J"].get<double>();
+  EXPECT_LE(summary["figures"]["final_kinetic_energy_J"].get<double>(), 0.01 * peak);
+  // The snapshots: every 0.1 s up to the rest, the last at it; none beyond.
+  const auto collection = runout::io::read_pvd(folder / "out" / "snapshots.pvd");
+  ASSERT_EQ(collection.size(), summary["snapshots"].get<std::size_t>());
+  EXPECT_NEAR(collection.back().time_s, ended, 1e-8 * ended) << "the collection writes times to 9 digits";
+  EXPECT_EQ(collection.size(), static_cast<std::size_t>(std::ceil(ended / 0.1 - 1e-9)) + 1);
+  EXPECT_NE(result.errors.find("the run ends there (end_at_rest)"), std::string::npos) << result.errors;
 }
 
 // Energy balance, a conservation law every run checks: a column started at rest gains kinetic

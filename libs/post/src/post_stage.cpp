@@ -323,7 +323,8 @@ Deposit make_deposit(const SimulatedRun& run, const std::vector<Frame>& frames, 
   deposit.cell = cell;
   deposit.dx = run.end.lattice_spacing;
   deposit.threshold = threshold;
-  deposit.metadata = {{"stage", "post"}, {"post.threshold_m", core::format_figure(threshold)}, {"post.cell_size_m", core::format_figure(cell)},
+  // As JSON writes the numbers: every digit, as in post.json.
+  deposit.metadata = {{"stage", "post"}, {"post.threshold_m", json(threshold).dump()}, {"post.cell_size_m", json(cell).dump()},
                       {"post.particle_volume", volume_from_start ? "start" : "end"}};
   deposit.metadata.insert(deposit.metadata.end(), run.provenance.begin(), run.provenance.end());
   deposit.world_start = world_positions(run.start);

@@ -28,7 +28,8 @@ namespace {
 
 json progress_json(const Progress& progress, const std::string& fingerprint, int threads) {
   return {{"phase", progress.phase}, {"next_snapshot", progress.next_snapshot}, {"relaxation", progress.relaxation},
-          {"energy", progress.energy}, {"audit", progress.audit}, {"fingerprint", fingerprint}, {"threads", threads}};
+          {"energy", progress.energy}, {"audit", progress.audit}, {"rest_since", progress.rest_since}, {"fingerprint", fingerprint},
+          {"threads", threads}};
 }
 
 /// Writes `path` through a temporary name so that it is either complete or absent: a failed
@@ -229,6 +230,8 @@ void SimulationRun::open_work_folder(bool start_over) {
       progress_.relaxation = saved.at("relaxation");
       progress_.energy = saved.value("energy", json::array());
       progress_.audit = saved.value("audit", json::object());
+      progress_.rest_since = saved.value("rest_since", -1.0);
+      for (const json& sample : progress_.energy) peak_energy_ = std::max(peak_energy_, sample[1].get<double>());
       if (saved.at("threads").get<int>() != threads_)
         log_.warning("simulate: resuming with " + std::to_string(threads_) + " threads where the run had " +
                      std::to_string(saved.at("threads").get<int>()) + ": the continuation is valid but not bit-identical");
@@ -339,6 +342,10 @@ void SimulationRun::advance(sph::Solver& solver, double target, double offset, c
                    audit_allowance_);
     }
     check_step(solver, remaining, phase);
+    if (std::string_view(phase) == "run" && settings_.rest.enabled && rest_held(status)) {
+      ended_at_rest_ = status.time;
+      break;
+    }
     if (core::interrupt_signal() != 0) {
       // Asked to stop: keep this step as the checkpoint, so nothing run so far is lost.
       write_checkpoint(solver);
@@ -352,6 +359,18 @@ void SimulationRun::advance(sph::Solver& solver, double target, double offset, c
     if (std::chrono::duration<double>(Clock::now() - last_checkpoint_).count() >= settings_.checkpoint_interval) write_checkpoint(solver);
   }
   stepping_seconds_ += std::chrono::duration<double>(Clock::now() - began).count();
+}
+
+bool SimulationRun::rest_held(const sph::SolverStatus& status) {
+  peak_energy_ = std::max(peak_energy_, status.kinetic_energy);
+  const bool quiet = peak_energy_ > 0.0 && status.kinetic_energy <= settings_.rest.energy_share * peak_energy_ &&
+                     status.max_speed <= settings_.rest.speed;
+  if (!quiet) {
+    progress_.rest_since = -1.0;
+    return false;
+  }
+  if (progress_.rest_since < 0.0) progress_.rest_since = status.time;
+  return status.time - progress_.rest_since >= settings_.rest.hold;
 }
 
 std::unique_ptr<sph::Solver> SimulationRun::make_solver(const sph::Particles& particles,
@@ -400,6 +419,11 @@ std::unique_ptr<sph::Solver> SimulationRun::run() {
   resumed_state_.reset();
   while (progress_.next_snapshot < snapshot_times_.size()) {
     advance(*solver, snapshot_times_[progress_.next_snapshot], relaxation_time, "run");
+    if (ended_at_rest_) {
+      // The last snapshot is the state at rest; the later ones are not made.
+      snapshot_times_.resize(progress_.next_snapshot + 1);
+      snapshot_times_.back() = solver->status().time;
+    }
     // No state with a NaN gets here: the solver stops at the step that makes one.
     with_checkpoint_note([&] {
       write_atomically(work_ / snapshot_name(progress_.next_snapshot), [&](const fs::path& path) {
@@ -408,7 +432,13 @@ std::unique_ptr<sph::Solver> SimulationRun::run() {
       });
     });
     ++progress_.next_snapshot;
+    if (ended_at_rest_) break;
   }
+  if (ended_at_rest_)
+    log_.info("simulate: the flow is at rest at t = " + core::format_figure(*ended_at_rest_) + " s (kinetic energy at most " +
+              core::format_figure(100.0 * settings_.rest.energy_share) + "% of its peak and largest speed at most " +
+              core::format_figure(settings_.rest.speed) + " m/s for " + core::format_figure(settings_.rest.hold) +
+              " s): the run ends there (end_at_rest)");
   char detail[96];
   std::snprintf(detail, sizeof detail, "step %llu, %.3g steps/s", static_cast<unsigned long long>(solver->status().steps),
                 static_cast<double>(steps_) / std::max(1e-9, stepping_seconds_));

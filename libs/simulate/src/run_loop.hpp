@@ -35,6 +35,8 @@ struct Progress {
   /// The energy audit so far (summary.hpp's energy_audit): the samples checked and the worst
   /// excess of E_k over the work of gravity with its time, E_k and work [J, s, J, J].
   nlohmann::json audit = nlohmann::json::object();
+  /// end_at_rest: the time the flow has been at rest since, in the run [s]; < 0: not at rest.
+  double rest_since = -1.0;
 };
 
 /// Displacement figures of the soil from `start` (indexed by id): largest, mean, largest
@@ -91,12 +93,16 @@ class SimulationRun {
   /// Simulated time the run resumed from, counted from the start of the relaxation [s].
   std::optional<double> resumed_from() const { return resumed_from_; }
   double stepping_seconds() const { return stepping_seconds_; }
+  /// end_at_rest: the time the run ended at rest [s], or none (it ran to end_time_s).
+  std::optional<double> ended_at_rest() const { return ended_at_rest_; }
   std::uint64_t steps() const { return steps_; }
 
  private:
   /// Steps `solver` to `target` [s] of its phase, checkpointing on the wall-clock interval.
   void advance(sph::Solver& solver, double target, double offset, const char* phase);
   void check_step(const sph::Solver& solver, double remaining, const char* phase) const;
+  /// end_at_rest: whether the flow, after this step of the run, has been at rest for rest_hold_s.
+  bool rest_held(const sph::SolverStatus& status);
   void write_checkpoint(const sph::Solver& solver);
   /// What a failure leaves to resume from, for its message.
   std::string checkpoint_note() const;
@@ -126,6 +132,8 @@ class SimulationRun {
   double last_checkpoint_time_ = -1.0;  ///< [s] of simulated time; < 0: none
   double stepping_seconds_ = 0.0, first_dt_ = 0.0;
   std::uint64_t steps_ = 0;
+  double peak_energy_ = 0.0;  ///< the run's peak kinetic energy so far [J] (end_at_rest)
+  std::optional<double> ended_at_rest_;
   sph::Particles released_;  ///< the soil at the start of the run phase
 };
 

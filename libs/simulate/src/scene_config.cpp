@@ -247,6 +247,23 @@ Options make_scene_options() {
   options.add("end_time_s", OptionType::number, &SceneSettings::end_time, "Simulated time to run to after t = 0").set_required().set_minimum(0.0, true);
   options.add("snapshot_interval_s", OptionType::number, &SceneSettings::snapshot_interval, "Simulated time between snapshots; default end_time_s / 40")
       .set_minimum(0.0, true);
+  options.add("end_at_rest", OptionType::boolean, &SceneSettings::rest, &SceneSettings::RestCriterion::enabled,
+              "End the run before end_time_s once the flow is at rest (rest_energy_share, rest_speed_m_s, held for rest_hold_s), "
+              "with a last snapshot then")
+      .set_default(false);
+  options.add("rest_energy_share", OptionType::number, &SceneSettings::rest, &SceneSettings::RestCriterion::energy_share,
+              "At rest: kinetic energy at most this share of its peak (post's at_rest takes 1%)")
+      .set_default(0.01)
+      .set_minimum(0.0, true)
+      .set_maximum(1.0);
+  options.add("rest_speed_m_s", OptionType::number, &SceneSettings::rest, &SceneSettings::RestCriterion::speed,
+              "At rest: the largest particle speed at most this [m/s]")
+      .set_default(0.5)
+      .set_minimum(0.0, true);
+  options.add("rest_hold_s", OptionType::number, &SceneSettings::rest, &SceneSettings::RestCriterion::hold,
+              "At rest: both held for this long of simulated time [s]")
+      .set_default(5.0)
+      .set_minimum(0.0);
   options.add("checkpoint_interval_s", OptionType::number, &SceneSettings::checkpoint_interval, "Wall-clock time between checkpoints")
       .set_default(300.0)
       .set_minimum(0.0, true);

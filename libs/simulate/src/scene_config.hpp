@@ -56,6 +56,13 @@ struct SceneSettings {
   std::optional<sph::Vec3> domain_min, domain_max;  ///< as given: both or neither
   std::optional<sph::Box3> domain;                  ///< none: the terrain's extent
   double end_time = 0;
+  /// end_at_rest: the run ends before end_time once the flow is at rest, its kinetic energy at
+  /// most `energy_share` of its peak and its largest speed at most `speed` [m/s], both held for
+  /// `hold` [s] of simulated time (as AvaFrame's com1DFA stops below a share of the peak energy).
+  struct RestCriterion {
+    bool enabled = false;
+    double energy_share = 0, speed = 0, hold = 0;
+  } rest;
   double snapshot_interval = 0;  ///< [s] of simulated time; 0 until given: end_time / 40
   double relaxation_time = 0;
   std::optional<double> relaxation_damping;  ///< [1/s]; none: critical for the column's fundamental mode

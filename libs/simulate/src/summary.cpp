@@ -269,6 +269,10 @@ json publish_run(core::OutputFolder& folder, SimulationRun& run, const sph::Solv
       {"figures", figures},
       {"speed", speed_figures(status, run, soil_count)},
       {"resumed_from_s", run.resumed() ? json(*run.resumed_from()) : json(nullptr)},
+      {"end_at_rest",
+       settings.rest.enabled ? json{{"energy_share", settings.rest.energy_share}, {"speed_m_s", settings.rest.speed}, {"hold_s", settings.rest.hold},
+                                    {"ended_at_s", run.ended_at_rest() ? json(*run.ended_at_rest()) : json(nullptr)}}
+                             : json(nullptr)},
       {"snapshots", run.snapshot_times().size()}};
   log.info("simulate: t = " + core::format_figure(status.time) + " s after " + std::to_string(status.steps) + " steps; kinetic energy " +
            core::format_figure(status.kinetic_energy) + " J, " + std::to_string(status.wall_corrections) + " wall corrections");

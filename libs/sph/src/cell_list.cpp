@@ -107,7 +107,8 @@ void CellList::build(const std::vector<Vec3>& positions, double radius) {
   particle_cell_.resize(count);
   order_.resize(count);
   cell_key_.clear();
-  dense_ = cells <= kDenseCellsPerParticle * static_cast<double>(count) + kDenseCellsAtLeast;
+  // (A dense cell's index is its key, held in 32 bits.)
+  dense_ = cells <= kDenseCellsPerParticle * static_cast<double>(count) + kDenseCellsAtLeast && cells < 0x1p32;
   if (dense_) {
     // Every cell of the box: a counting sort by key, O(N + cells), and a cell's index is its key.
     cell_start_.assign(static_cast<std::size_t>(cells) + 1, 0);
@@ -226,9 +227,9 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // loops cost more than the pair tests at three particles a cell). Each candidate is written
   // and kept or overwritten by the next one without a branch: the pair test is right about
   // half the time, and its mispredictions had cost more than the arithmetic.
-  // The x-rows of occupied cells within kReach of a cell, found once per cell (by binary search
-  // over the occupied keys) and kept for the particles of that cell that follow (in the solver's
-  // cell order, all of them).
+  // Sparse: the x-rows of occupied cells within kReach of a cell, found once per cell (through
+  // the row table) and kept for the particles of that cell that follow (in the solver's cell
+  // order, all of them).
   constexpr long long kRows = 2 * kReach + 1;
   struct RowCache {
     std::uint32_t cell = std::numeric_limits<std::uint32_t>::max();
