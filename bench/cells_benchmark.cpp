@@ -1,4 +1,4 @@
-// Neighbour search cost where the particles' bounding box is mostly empty (issue 34): a thin
+// Neighbour search cost where the particles' bounding box is mostly empty (docs/benchmarks.md): a thin
 // flow two particles deep down a long slope, and the same flow with a few particles flung far
 // from it (the flying particles of a real path, which stretch the box). Times one cell-list
 // build (binning and ordering) and one neighbour-list build, each the median of `repeats`, and

@@ -16,14 +16,20 @@
 
 namespace {
 
-TEST(ImageData, RoundTripsARasterWithItsGeoreference) {
-  const auto folder = runout::test::temp_path("vti_round_trip");
+/// A grid of `columns` x `rows` square cells of `cell` [m] with its north-west corner in UTM 33N.
+runout::io::GridGeometry utm_grid(int columns, int rows, double cell) {
   runout::io::GridGeometry grid;
-  grid.columns = 7;
-  grid.rows = 4;
-  grid.cell_width = grid.cell_height = 2.5;
+  grid.columns = columns;
+  grid.rows = rows;
+  grid.cell_width = grid.cell_height = cell;
   grid.origin_x = 348930.0;
   grid.origin_y = 5136280.0;
+  return grid;
+}
+
+TEST(ImageData, RoundTripsARasterWithItsGeoreference) {
+  const auto folder = runout::test::temp_path("vti_round_trip");
+  const runout::io::GridGeometry grid = utm_grid(7, 4, 2.5);
   std::vector<double> values(grid.cell_count());
   for (std::size_t k = 0; k < values.size(); ++k) values[k] = 0.25 * static_cast<double>(k);  // exact in float
   const std::array<double, 3> origin{348000.0, 5135000.0, 0.0};
@@ -57,12 +63,7 @@ TEST(VtkFrame, WorldCoordinatesKeepTheGeoreferenceWithAZeroOrigin) {
   EXPECT_DOUBLE_EQ(snapshot.position[0][0], 348001.5);
   EXPECT_DOUBLE_EQ(snapshot.position[0][1], 5135002.25);
   EXPECT_DOUBLE_EQ(snapshot.position[1][2], 400.5);
-  runout::io::GridGeometry grid;
-  grid.columns = 3;
-  grid.rows = 2;
-  grid.cell_width = grid.cell_height = 5.0;
-  grid.origin_x = 348930.0;
-  grid.origin_y = 5136280.0;
+  const runout::io::GridGeometry grid = utm_grid(3, 2, 5.0);
   const std::vector<double> values{1, 2, 3, 4, 5, 6};
   runout::io::write_image_data_vti(folder / "world.vti", grid, cloud.origin, {{"thickness_m", values}}, runout::io::VtkFrame::world);
   const auto back = runout::io::read_image_field_vti(folder / "world.vti", "thickness_m");

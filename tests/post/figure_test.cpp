@@ -45,7 +45,9 @@ TEST(Hillshade, MatchesTheClosedFormOnPlanes) {
     for (int r = 0; r < grid.rows; ++r)
       for (int c = 0; c < grid.columns; ++c) {
         const bool corner = (r == 0 || r == grid.rows - 1) && (c == 0 || c == grid.columns - 1);
-        if (!corner) EXPECT_NEAR(shade[grid.index(c, r)], expected, half_step) << "a = " << a << ", cell " << c << ", " << r;
+        if (!corner) {
+          EXPECT_NEAR(shade[grid.index(c, r)], expected, half_step) << "a = " << a << ", cell " << c << ", " << r;
+        }
       }
   }
   // A plane rising to the north-west faces away from the light: normal (1, -1, 1)/sqrt3 ... dark side.

@@ -19,6 +19,19 @@ std::vector<Vec3> random_points(std::size_t count, unsigned seed) {
   return points;
 }
 
+/// The particles within `radius` of particle i, by testing every pair (a passive particle
+/// lists no other passive one), in index order.
+std::vector<std::uint32_t> brute_force_neighbours(const std::vector<Vec3>& points, double radius, const std::vector<std::uint8_t>& passive,
+                                                  std::size_t i) {
+  std::vector<std::uint32_t> expected;
+  for (std::size_t j = 0; j < points.size(); ++j) {
+    if (j == i || (passive[i] && passive[j])) continue;
+    const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
+    if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
+  }
+  return expected;
+}
+
 TEST(CellList, NeighboursEqualBruteForce) {
   const auto points = random_points(3000, 7);
   const double radius = 0.35;
@@ -28,13 +41,9 @@ TEST(CellList, NeighboursEqualBruteForce) {
   cells.neighbour_lists(points, radius, lists);
   ASSERT_EQ(lists.start.size(), points.size() + 1);
   std::size_t total = 0;
+  const std::vector<std::uint8_t> none_passive(points.size(), 0);
   for (std::size_t i = 0; i < points.size(); ++i) {
-    std::vector<std::uint32_t> expected;
-    for (std::size_t j = 0; j < points.size(); ++j) {
-      if (j == i) continue;
-      const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
-      if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
-    }
+    const std::vector<std::uint32_t> expected = brute_force_neighbours(points, radius, none_passive, i);
     const std::vector<std::uint32_t> found(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
     EXPECT_EQ(found, expected) << "particle " << i;
     total += expected.size();
@@ -69,12 +78,7 @@ TEST(CellList, PassiveParticlesListOnlyActiveOnesAndCellOrderKeepsRowsSorted) {
   cells.neighbour_lists(points, radius, lists, &passive);
   std::size_t passive_pairs = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
-    std::vector<std::uint32_t> expected;
-    for (std::size_t j = 0; j < points.size(); ++j) {
-      if (j == i || (passive[i] && passive[j])) continue;
-      const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
-      if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
-    }
+    const std::vector<std::uint32_t> expected = brute_force_neighbours(points, radius, passive, i);
     const std::vector<std::uint32_t> found(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
     EXPECT_EQ(found, expected) << "particle " << i;
     if (passive[i]) passive_pairs += expected.size();
@@ -109,12 +113,7 @@ TEST(CellList, AMostlyEmptyBoxKeepsOnlyItsOccupiedCellsAndFindsTheSameNeighbours
     cells.neighbour_lists(points, radius, lists, &passive);
     std::size_t total = 0;
     for (std::size_t i = 0; i < points.size(); ++i) {
-      std::vector<std::uint32_t> expected;
-      for (std::size_t j = 0; j < points.size(); ++j) {
-        if (j == i || (passive[i] && passive[j])) continue;
-        const double dx = points[i][0] - points[j][0], dy = points[i][1] - points[j][1], dz = points[i][2] - points[j][2];
-        if (dx * dx + dy * dy + dz * dz < radius * radius) expected.push_back(static_cast<std::uint32_t>(j));
-      }
+      const std::vector<std::uint32_t> expected = brute_force_neighbours(points, radius, passive, i);
       const std::vector<std::uint32_t> found(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i + 1]);
       EXPECT_EQ(found, expected) << "particle " << i << (in_cell_order ? " (cell order)" : "");
       total += expected.size();

@@ -135,4 +135,11 @@ std::vector<std::pair<std::string, std::string>> scalar_items(const nlohmann::js
   return items;
 }
 
+std::vector<std::pair<std::string, std::string>> stage_provenance(const std::string& stage, const nlohmann::json& parameters) {
+  std::vector<std::pair<std::string, std::string>> items{{"stage", stage}};
+  const auto scalars = scalar_items(parameters, stage + ".");
+  items.insert(items.end(), scalars.begin(), scalars.end());
+  return items;
+}
+
 }  // namespace runout::core

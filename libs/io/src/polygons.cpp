@@ -12,6 +12,7 @@
 
 #include "runout/core/error.hpp"
 #include "runout/io/vector.hpp"
+#include "gdal_support.hpp"
 
 namespace runout::io {
 
@@ -21,10 +22,6 @@ using GeometryPtr = std::unique_ptr<OGRGeometry, void (*)(OGRGeometry*)>;
 void destroy(OGRGeometry* g) { OGRGeometryFactory::destroyGeometry(g); }
 GeometryPtr own(OGRGeometry* g) { return GeometryPtr(g, destroy); }
 
-struct DatasetCloser {
-  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
-};
-using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
 
 std::string to_wkt(const OGRGeometry& geometry) {
   char* text = nullptr;
@@ -260,16 +257,6 @@ Regions label_regions(const GridGeometry& grid, const std::vector<double>& value
   return regions;
 }
 
-/// A one-band MEM raster of `type` on `grid` holding `cells`.
-DatasetPtr memory_band(const GridGeometry& grid, GDALDataType type, void* cells) {
-  DatasetPtr raster(GetGDALDriverManager()->GetDriverByName("MEM")->Create("", grid.columns, grid.rows, 1, type, nullptr));
-  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
-  raster->SetGeoTransform(transform);
-  if (raster->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, cells, grid.columns, grid.rows, type, 0, 0) != CE_None)
-    throw Error("outline: cannot fill a raster in memory");
-  return raster;
-}
-
 }  // namespace
 
 std::size_t write_threshold_outline(const std::filesystem::path& path, const char* driver_name, const GridGeometry& grid,
@@ -281,7 +268,8 @@ std::size_t write_threshold_outline(const std::filesystem::path& path, const cha
   Regions regions = label_regions(grid, values, threshold);
   std::vector<std::uint8_t> inside(values.size());
   for (std::size_t k = 0; k < inside.size(); ++k) inside[k] = regions.label[k] != 0 ? 1 : 0;
-  const DatasetPtr labels = memory_band(grid, GDT_Int32, regions.label.data()), mask = memory_band(grid, GDT_Byte, inside.data());
+  const DatasetPtr labels = memory_raster(grid, GDT_Int32, regions.label.data(), "outline"),
+                   mask = memory_raster(grid, GDT_Byte, inside.data(), "outline");
   DatasetPtr polygons(GetGDALDriverManager()->GetDriverByName("Memory")->Create("", 0, 0, 0, GDT_Unknown, nullptr));
   OGRLayer* found = polygons->CreateLayer("regions", &srs, wkbPolygon, nullptr);
   OGRFieldDefn region_field("region", OFTInteger);
@@ -337,15 +325,10 @@ std::size_t write_threshold_outline(const std::filesystem::path& path, const cha
 }
 
 std::vector<PlanRing> mask_rings(const GridGeometry& grid, const std::vector<std::uint8_t>& mask) {
-  GDALDriver* memory = GetGDALDriverManager()->GetDriverByName("MEM");
-  DatasetPtr raster(memory->Create("", grid.columns, grid.rows, 1, GDT_Byte, nullptr));
-  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
-  raster->SetGeoTransform(transform);
   std::vector<std::uint8_t> cells(mask.size());
   for (std::size_t k = 0; k < mask.size(); ++k) cells[k] = mask[k] != 0 ? 1 : 0;
+  const DatasetPtr raster = memory_raster(grid, GDT_Byte, cells.data(), "terrain: the domain mask");
   GDALRasterBand* band = raster->GetRasterBand(1);
-  if (band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, cells.data(), grid.columns, grid.rows, GDT_Byte, 0, 0) != CE_None)
-    throw Error("terrain: cannot fill the domain mask");
   DatasetPtr layers(GetGDALDriverManager()->GetDriverByName("Memory")->Create("", 0, 0, 0, GDT_Unknown, nullptr));
   OGRLayer* layer = layers->CreateLayer("domain", nullptr, wkbPolygon, nullptr);
   OGRFieldDefn field("inside", OFTInteger);

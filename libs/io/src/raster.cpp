@@ -21,6 +21,7 @@
 #include "runout/core/version.hpp"
 #include "runout/io/crs.hpp"
 #include "crs_support.hpp"
+#include "gdal_support.hpp"
 
 namespace runout::io {
 
@@ -54,11 +55,6 @@ void MemoryFile::publish(const fs::path& path, const std::string& what) {
 }
 
 namespace {
-
-struct DatasetCloser {
-  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
-};
-using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
 
 std::string last_gdal_message() {
   const std::string message = CPLGetLastErrorMsg();

@@ -11,15 +11,11 @@
 #include <memory>
 
 #include "runout/core/error.hpp"
+#include "gdal_support.hpp"
 
 namespace runout::io {
 
 namespace {
-
-struct DatasetCloser {
-  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
-};
-using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
 
 /// NoData of the elevation handed to GDAL: the contour generator takes a number, not NaN.
 constexpr double kNoData = -99999.0;
@@ -27,18 +23,11 @@ constexpr double kNoData = -99999.0;
 /// `elevation` as a one-band Float64 MEM raster on `grid`, NaN written as kNoData.
 DatasetPtr elevation_dataset(const GridGeometry& grid, const std::vector<double>& elevation, const std::string& where) {
   if (elevation.size() != grid.cell_count()) throw Error(where + ": one elevation per cell");
-  initialise_gdal();
-  DatasetPtr dataset(GetGDALDriverManager()->GetDriverByName("MEM")->Create("", grid.columns, grid.rows, 1, GDT_Float64, nullptr));
-  if (!dataset) throw Error(where + ": cannot make a raster in memory");
-  double transform[6] = {grid.origin_x, grid.cell_width, 0.0, grid.origin_y, 0.0, -grid.cell_height};
-  dataset->SetGeoTransform(transform);
   std::vector<double> values(elevation);
   for (double& z : values)
     if (!std::isfinite(z)) z = kNoData;
-  GDALRasterBand* band = dataset->GetRasterBand(1);
-  band->SetNoDataValue(kNoData);
-  if (band->RasterIO(GF_Write, 0, 0, grid.columns, grid.rows, values.data(), grid.columns, grid.rows, GDT_Float64, 0, 0) != CE_None)
-    throw Error(where + ": cannot fill a raster in memory");
+  DatasetPtr dataset = memory_raster(grid, GDT_Float64, values.data(), where);
+  dataset->GetRasterBand(1)->SetNoDataValue(kNoData);
   return dataset;
 }
 

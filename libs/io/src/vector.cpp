@@ -15,16 +15,13 @@
 #include "runout/io/crs.hpp"
 #include "crs_support.hpp"
 #include "runout/io/raster.hpp"
+#include "gdal_support.hpp"
 
 namespace runout::io {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-struct DatasetCloser {
-  void operator()(GDALDataset* dataset) const { GDALClose(dataset); }
-};
 
 void append_line(const OGRLineString& line, std::vector<std::array<double, 3>>& part) {
   for (int i = 0; i < line.getNumPoints(); ++i) part.push_back({line.getX(i), line.getY(i), line.getZ(i)});
@@ -134,7 +131,7 @@ VectorData read_vector(const fs::path& path, const std::string& role, const Vect
   struct PopHandler {
     ~PopHandler() { CPLPopErrorHandler(); }
   } pop;
-  std::unique_ptr<GDALDataset, DatasetCloser> dataset(
+  DatasetPtr dataset(
       GDALDataset::Open(path.c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
   if (!dataset) throw InputDataError(where + ": not a vector file GDAL/OGR can read");
   const auto unknown_crs = [&]() {

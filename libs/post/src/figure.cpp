@@ -267,15 +267,14 @@ void label_contours(cairo_t* cr, const std::vector<double>& levels, const std::v
     }
 }
 
-/// Elevation contours at `lines` nice levels (GDAL's contour generator), labelled with their
-/// elevations; returns the contour interval [m] (0 for none).
-double draw_contours(cairo_t* cr, const MapFrame& frame, const io::GridGeometry& area, const std::vector<double>& elevation, int lines) {
-  const std::vector<double> levels = contour_levels(elevation, lines);
+/// The elevation contours `contours` at `levels`, labelled with their elevations; returns the
+/// contour interval [m] (0 for none).
+double draw_contours(cairo_t* cr, const MapFrame& frame, const std::vector<double>& levels, const std::vector<io::ContourLine>& contours) {
   if (levels.empty()) return 0.0;
   std::vector<std::pair<std::size_t, std::array<double, 2>>> pieces;  // level index, a segment's midpoint [px]
   cairo_set_source_rgba(cr, 0.25, 0.2, 0.1, 0.45);
   cairo_set_line_width(cr, 0.8);
-  for (const io::ContourLine& line : io::contour_lines(area, elevation, levels)) {
+  for (const io::ContourLine& line : contours) {
     const auto level = static_cast<std::size_t>(std::min_element(levels.begin(), levels.end(), [&](double a, double b) {
                                                   return std::abs(a - line.level) < std::abs(b - line.level);
                                                 }) - levels.begin());
@@ -474,7 +473,7 @@ void frame_map_over_terrain(DepositMap& map, const TriangleMesh* terrain) {
   map.elevation = terrain != nullptr ? terrain_elevation(*terrain, area) : std::vector<double>(area.cell_count(), std::nan(""));
 }
 
-void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px) {
+std::vector<io::ContourLine> write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px) {
   if (map.elevation.size() != map.terrain_grid.cell_count() || map.thickness.size() != map.thickness_grid.cell_count())
     throw std::invalid_argument("deposit map: one value per cell");
   const io::GridGeometry& area = map.terrain_grid;
@@ -530,7 +529,9 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
         return pack(viridis((t - map.threshold_m) / range), 0.85);
       },
       CAIRO_FILTER_NEAREST);
-  const double contour_step = draw_contours(cr, frame, area, map.elevation, map.contour_lines);
+  const std::vector<double> levels = contour_levels(map.elevation, map.contour_lines);
+  std::vector<io::ContourLine> contours = io::contour_lines(area, map.elevation, levels);
+  const double contour_step = draw_contours(cr, frame, levels, contours);
   trace_rings(cr, frame, map.source_outline);
   use(cr, source_style);
   cairo_stroke(cr);
@@ -553,6 +554,7 @@ void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& 
   draw_colour_bar_and_legend(cr, layout, map, thickest, contour_step);
   check_status(cr, path);
   write_png(surface.get(), path);
+  return contours;
 }
 
 namespace {

@@ -626,8 +626,8 @@ struct MapOverlays {
 
 /// A map of `thickness` (the deposit's, or the largest over time), its outline at the
 /// threshold, the source's and the overlays over the terrain hillshaded beneath, on cells of
-/// about 1/900 of the width; returns the map drawn.
-DepositMap write_map(const fs::path& path, const std::string& title, const std::string& thickness_label, const std::string& outline_label,
+/// about 1/900 of the width; returns the elevation contours drawn.
+std::vector<io::ContourLine> write_map(const fs::path& path, const std::string& title, const std::string& thickness_label, const std::string& outline_label,
                const std::vector<double>& thickness, const Deposit& deposit, const SimulatedRun& run, const MapOverlays& overlays,
                const std::vector<DepositMap::MapClass>& classes = {}) {
   const io::GridGeometry& grid = deposit.grid;
@@ -652,8 +652,7 @@ DepositMap write_map(const fs::path& path, const std::string& title, const std::
     map.surveyed_label = surveyed->label;
   }
   frame_map_over_terrain(map, run.terrain ? &*run.terrain : nullptr);
-  write_deposit_map_png(path, map);
-  return map;
+  return write_deposit_map_png(path, map);
 }
 
 /// The hazard intensity rasters and map (intensity.hpp) from the snapshots; their figures.
@@ -1185,12 +1184,10 @@ json PostPlan::execute(core::RunContext& context, core::OutputFolder& folder) {
              core::format_figure(c.hausdorff_distance) + " m");
   }
   io::write_threshold_outline(folder.stage("deposit_outline.geojson"), "GeoJSON", grid, crs, deposit.thickness, settings_.threshold);
-  const DepositMap drawn = write_map(folder.stage("deposit_map.png"), map_title(), "deposit thickness [m]", "simulated deposit",
-                                     deposit.thickness, deposit, run, overlays);
+  const std::vector<io::ContourLine> contours = write_map(folder.stage("deposit_map.png"), map_title(), "deposit thickness [m]",
+                                                          "simulated deposit", deposit.thickness, deposit, run, overlays);
   // The map's contours as a layer, for a GIS to draw under the rasters.
-  if (run.terrain)
-    io::write_contour_lines(folder.stage("contours.gpkg"), crs,
-                            io::contour_lines(drawn.terrain_grid, drawn.elevation, contour_levels(drawn.elevation, drawn.contour_lines)));
+  if (run.terrain) io::write_contour_lines(folder.stage("contours.gpkg"), crs, contours);
   if (!frames.empty())
     write_map(folder.stage("affected_area_map.png"), map_title() + ": affected area", "max. thickness [m]", "affected (max. thickness)",
               deposit.max_thickness, deposit, run, overlays);

@@ -119,9 +119,7 @@ json SitePlan::execute(core::RunContext& context, core::OutputFolder& folder) {
 
   context.log.attach_file(folder.stage("site.log").string());
   const std::string crs = io::crs_wkt_from_epsg(SiteFrame::epsg);
-  io::RasterMetadata metadata{{"stage", "site"}};
-  const io::RasterMetadata parameters = core::scalar_items(config_, "site.");
-  metadata.insert(metadata.end(), parameters.begin(), parameters.end());
+  const io::RasterMetadata metadata = core::stage_provenance("site", config_);
   io::write_geotiff(folder.stage("bedrock.tif"), grid, crs, {&bedrock}, {"bedrock: the ground before filling [m]"}, metadata);
   io::write_geotiff(folder.stage("fill_thickness.tif"), grid, crs, {&thickness}, {"landfill thickness [m]"}, metadata);
   io::write_geotiff(folder.stage("landfill_surface.tif"), grid, crs, {&surface}, {"ground before the failure [m]"}, metadata);

@@ -34,6 +34,22 @@ double gap(double x, double low, double width) {
   return 0.0;
 }
 
+/// Appends block b's rows (its particles' counts already in lists.start[i + 1]) to the lists.
+void append_block(NeighbourLists& lists, const std::vector<std::uint32_t>& rows, std::size_t b, std::size_t count) {
+  std::size_t used = 0;
+  const std::size_t done = std::min(count, (b + 1) * kBlock);
+  for (std::size_t i = b * kBlock; i < done; ++i) used += lists.start[i + 1];
+  // Beyond the capacity (the first build, or lists that grew): reserve what the rows so far
+  // project for all particles, plus 5%, and at least a quarter more -- not double, so that
+  // the capacity stays near the lists' size and the first build copies little.
+  const std::size_t needed = lists.neighbours.size() + used;
+  if (needed > lists.neighbours.capacity()) {
+    const std::size_t projected = static_cast<std::size_t>(static_cast<double>(needed) * static_cast<double>(count) / static_cast<double>(done) * 1.05);
+    lists.neighbours.reserve(std::max({needed, projected, lists.neighbours.capacity() + lists.neighbours.capacity() / 4}));
+  }
+  lists.neighbours.insert(lists.neighbours.end(), rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(used));
+}
+
 }  // namespace
 
 bool lists_still_complete(const std::vector<Vec3>& positions, const std::vector<Vec3>& at_build, const std::vector<std::uint8_t>& fixed,
@@ -201,6 +217,32 @@ CellList::RowRun CellList::row_run(std::uint64_t first, std::uint64_t last, std:
   return run;
 }
 
+void CellList::fill_row_cache(RowCache& cache, std::uint32_t cell, long long ci, long long cj, long long ck) const {
+  // x +- radius spans kReach cells each side of the particle's cell; one more each side covers
+  // any particle of the cell whatever the round-off of cell_of, and each particle's own range
+  // i0..i1 is cut from it (particle_row).
+  cache.cell = cell;
+  const long long low = std::max(ci - kReach - 1, 0LL), high = std::min(ci + kReach + 1, dims_[0] - 1);
+  for (long long dk = -kReach; dk <= kReach; ++dk)
+    for (long long dj = -kReach; dj <= kReach; ++dj) {
+      const long long k = ck + dk, j = cj + dj;
+      RowRun& run = cache.runs[static_cast<std::size_t>((dk + kReach) * kRows + dj + kReach)];
+      if (k < 0 || k >= dims_[2] || j < 0 || j >= dims_[1]) run.cell_end = run.cell_begin;  // keep the hint
+      else run = row_run(linear(low, j, k), linear(high, j, k), run.cell_begin);
+    }
+}
+
+CellList::RowRun CellList::particle_row(const RowCache& cache, long long i0, long long i1, long long j, long long k, long long cj,
+                                        long long ck) const {
+  const std::uint64_t first_key = linear(i0, j, k), last_key = linear(i1, j, k);
+  if (dense_) return row_run(first_key, last_key, 0);
+  // The particle's own x-range within its cell's row: its cells' keys bound it.
+  RowRun run = cache.runs[static_cast<std::size_t>((k - ck + kReach) * kRows + j - cj + kReach)];
+  while (run.cell_begin < run.cell_end && cell_key_[run.cell_begin] < first_key) ++run.cell_begin;
+  while (run.cell_end > run.cell_begin && cell_key_[run.cell_end - 1] > last_key) --run.cell_end;
+  return run;
+}
+
 void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists,
                                const std::vector<std::uint8_t>* passive) {
   if (radius > radius_ * (1.0 + 1e-12)) throw std::invalid_argument("cell list: search radius larger than the one it was built for");
@@ -211,7 +253,7 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // A cell is skipped when its box lies at least the radius away; the margin keeps a cell whose
   // computed bounds are off by round-off (the pair test below is exact either way).
   const double reach_squared = (radius + 1e-9 * cell_size_) * (radius + 1e-9 * cell_size_);
-  constexpr long long kReach = kCellsPerRadius;
+  static_assert(kReach == kCellsPerRadius, "a search reaches kCellsPerRadius cells each side");
   // Occupied cells holding at least one active particle.
   std::vector<std::uint8_t> active_cell;
   if (passive != nullptr) {
@@ -227,50 +269,20 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // loops cost more than the pair tests at three particles a cell). Each candidate is written
   // and kept or overwritten by the next one without a branch: the pair test is right about
   // half the time, and its mispredictions had cost more than the arithmetic.
-  // Sparse: the x-rows of occupied cells within kReach of a cell, found once per cell (through
-  // the row table) and kept for the particles of that cell that follow (in the solver's cell
-  // order, all of them).
-  constexpr long long kRows = 2 * kReach + 1;
-  struct RowCache {
-    std::uint32_t cell = std::numeric_limits<std::uint32_t>::max();
-    std::array<RowRun, kRows * kRows> runs;
-  };
   const auto visit = [&](std::size_t i, std::vector<std::uint32_t>& rows, std::size_t used, RowCache& cache) {
     const Vec3& x = positions[i];
     const bool only_active = passive != nullptr && (*passive)[i] != 0;
     const long long cj = cell_of(x[1], 1), ck = cell_of(x[2], 2);
     const long long i0 = cell_of(x[0] - radius, 0), i1 = cell_of(x[0] + radius, 0);
-    if (!dense_ && cache.cell != particle_cell_[i]) {
-      // x +- radius spans kReach cells each side of the particle's cell; one more each side
-      // covers any particle of the cell whatever the round-off of cell_of, and each particle's
-      // own range i0..i1 is cut from it below.
-      cache.cell = particle_cell_[i];
-      const long long ci = cell_of(x[0], 0), low = std::max(ci - kReach - 1, 0LL), high = std::min(ci + kReach + 1, dims_[0] - 1);
-      for (long long dk = -kReach; dk <= kReach; ++dk)
-        for (long long dj = -kReach; dj <= kReach; ++dj) {
-          const long long k = ck + dk, j = cj + dj;
-          RowRun& run = cache.runs[static_cast<std::size_t>((dk + kReach) * kRows + dj + kReach)];
-          if (k < 0 || k >= dims_[2] || j < 0 || j >= dims_[1]) run.cell_end = run.cell_begin;  // keep the hint
-          else run = row_run(linear(low, j, k), linear(high, j, k), run.cell_begin);
-        }
-    }
+    if (!dense_ && cache.cell != particle_cell_[i]) fill_row_cache(cache, particle_cell_[i], cell_of(x[0], 0), cj, ck);
     for (long long k = std::max(ck - kReach, 0LL); k <= std::min(ck + kReach, dims_[2] - 1); ++k) {
       const double gz = gap(x[2], lower_[2] + static_cast<double>(k) * cell_size_, cell_size_);
       if (gz * gz >= reach_squared) continue;
       for (long long j = std::max(cj - kReach, 0LL); j <= std::min(cj + kReach, dims_[1] - 1); ++j) {
         const double gy = gap(x[1], lower_[1] + static_cast<double>(j) * cell_size_, cell_size_);
         if (gz * gz + gy * gy >= reach_squared) continue;
-        const std::uint64_t first_key = linear(i0, j, k), last_key = linear(i1, j, k);
-        RowRun run;
-        if (dense_) {
-          run = row_run(first_key, last_key, 0);
-        } else {
-          // The particle's own x-range (i0..i1) within its cell's row: its cells' keys bound it.
-          run = cache.runs[static_cast<std::size_t>((k - ck + kReach) * kRows + j - cj + kReach)];
-          while (run.cell_begin < run.cell_end && cell_key_[run.cell_begin] < first_key) ++run.cell_begin;
-          while (run.cell_end > run.cell_begin && cell_key_[run.cell_end - 1] > last_key) --run.cell_end;
-          if (run.cell_begin == run.cell_end) continue;
-        }
+        const RowRun run = particle_row(cache, i0, i1, j, k, cj, ck);
+        if (run.cell_begin == run.cell_end) continue;
         if (only_active) {
           bool any = false;
           for (std::uint32_t cell = run.cell_begin; cell < run.cell_end && !any; ++cell) any = active_cell[cell] != 0;
@@ -316,21 +328,7 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
         lists.start[i + 1] = static_cast<std::uint32_t>(used - first);
       }
     }
-    for (std::size_t b = group; b < group_end; ++b) {
-      std::size_t used = 0;
-      const std::size_t done = std::min(count, (b + 1) * kBlock);
-      for (std::size_t i = b * kBlock; i < done; ++i) used += lists.start[i + 1];
-      // Beyond the capacity (the first build, or lists that grew): reserve what the rows so far
-      // project for all particles, plus 5%, and at least a quarter more -- not double, so that
-      // the capacity stays near the lists' size and the first build copies little.
-      const std::size_t needed = lists.neighbours.size() + used;
-      if (needed > lists.neighbours.capacity()) {
-        const std::size_t projected = static_cast<std::size_t>(static_cast<double>(needed) * static_cast<double>(count) / static_cast<double>(done) * 1.05);
-        lists.neighbours.reserve(std::max({needed, projected, lists.neighbours.capacity() + lists.neighbours.capacity() / 4}));
-      }
-      lists.neighbours.insert(lists.neighbours.end(), block_rows_[b - group].begin(),
-                              block_rows_[b - group].begin() + static_cast<std::ptrdiff_t>(used));
-    }
+    for (std::size_t b = group; b < group_end; ++b) append_block(lists, block_rows_[b - group], b, count);
   }
   for (std::size_t i = 0; i < count; ++i) lists.start[i + 1] += lists.start[i];
 }

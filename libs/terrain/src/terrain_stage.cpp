@@ -515,11 +515,8 @@ json TerrainPlan::execute(core::RunContext& context, core::OutputFolder& folder)
     io::GridGeometry world_grid = dem->grid;
     world_grid.origin_x += origin[0];
     world_grid.origin_y += origin[1];
-    io::RasterMetadata metadata{{"stage", "terrain"}};
-    const io::RasterMetadata parameters = core::scalar_items(parameters_, "terrain.");
-    metadata.insert(metadata.end(), parameters.begin(), parameters.end());
     io::write_geotiff(folder.stage("terrain_tin.tif"), world_grid, inputs.crs_wkt, {&result.tin_at_cells, &error},
-                      {"TIN elevation [m]", "TIN minus DEM [m]"}, metadata);
+                      {"TIN elevation [m]", "TIN minus DEM [m]"}, core::stage_provenance("terrain", parameters_));
   }
   const io::CrsInfo crs_info = io::describe_crs(inputs.crs_wkt);
   json summary = {

@@ -41,6 +41,9 @@ nlohmann::json& json_at_path(nlohmann::json& root, const std::string& path, cons
 /// (strings with a '/') and structured values left out (paths name one machine's folders).
 std::vector<std::pair<std::string, std::string>> scalar_items(const nlohmann::json& parameters, const std::string& prefix);
 
+/// A stage's raster provenance: ("stage", `stage`), then scalar_items(parameters, stage + ".").
+std::vector<std::pair<std::string, std::string>> stage_provenance(const std::string& stage, const nlohmann::json& parameters);
+
 /// Writes `value` as indented JSON to `path` (the caller stages it through an OutputFolder).
 /// \throws Error if the file cannot be written.
 void write_json_file(const std::filesystem::path& path, const nlohmann::json& value);

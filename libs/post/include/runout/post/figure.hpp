@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "runout/io/polygons.hpp"
+#include "runout/io/relief.hpp"
 #include "runout/core/triangle_mesh.hpp"
 #include "runout/io/raster.hpp"
 
@@ -61,9 +62,10 @@ std::vector<Ring> threshold_rings(const io::GridGeometry& grid, const std::strin
 /// thickness cell), and `elevation` samples `terrain` there (NaN everywhere without one).
 void frame_map_over_terrain(DepositMap& map, const TriangleMesh* terrain);
 
-/// Writes `map` as a PNG about `width_px` wide (the height follows the map's aspect).
+/// Writes `map` as a PNG about `width_px` wide (the height follows the map's aspect); returns
+/// the elevation contours drawn (GDAL's contour generator at contour_levels), for a GIS layer.
 /// \throws Error if Cairo cannot write the file; std::invalid_argument for inconsistent sizes.
-void write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px = 1400);
+std::vector<io::ContourLine> write_deposit_map_png(const std::filesystem::path& path, const DepositMap& map, int width_px = 1400);
 
 /// One curve of a line plot.
 struct PlotSeries {

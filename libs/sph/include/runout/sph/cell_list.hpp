@@ -1,20 +1,22 @@
 #pragma once
 /// \file
 /// Cell-linked-list neighbour search: points are binned into cubic cells of half the interaction
-/// radius by a stable radix sort of their cells' keys (O(N) passes), which also gives the order
-/// that puts particles of one cell next to each other in memory. Only the occupied cells are
-/// kept (their keys, sorted, and where their particles start), so a build costs and holds what
+/// radius, which also gives the order that puts particles of one cell next to each other in
+/// memory. A compact box keeps every cell (a counting sort, O(N + cells)); a box mostly empty
+/// (more than 32 cells a particle) keeps only its occupied cells (a stable radix sort of their
+/// keys, in the same order, and a table of their x-rows), so that a build costs and holds what
 /// the particles need, not the volume of their bounding box: a flow spread down a 3 km path with
-/// 1.7 km of relief filled a dense grid of 2.8e7 cells for 3,000 particles (issue 34). Neighbour
-/// lists are then built from the cells within reach (up to 5 x 5 x 5, those farther than the
-/// radius skipped; each x-row of them found by a binary search over the occupied keys, once per
-/// cell), in parallel and deterministically, in one pass.
+/// 1.7 km of relief filled a dense grid of 2.8e7 cells for 3,000 particles (docs/benchmarks.md).
+/// Neighbour lists are then built from the cells within reach (up to 5 x 5 x 5, those farther
+/// than the radius skipped; each x-row of them found by its key, or through the row table once
+/// per cell), in parallel and deterministically, in one pass.
 ///
 /// Why half-radius cells: with cells of one radius a particle checks 27 cells, 27 / (4 pi / 3)
 /// = 6.4 candidates per neighbour; with half-radius cells and the far cells skipped about 2.7.
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "runout/sph/vec3.hpp"
@@ -72,6 +74,19 @@ class CellList {
   };
   /// \param hint where to start looking: an occupied cell's index near the answer.
   RowRun row_run(std::uint64_t first, std::uint64_t last, std::uint32_t hint) const;
+  /// Sparse: the x-rows of occupied cells within reach of one cell (kReach cells and one more
+  /// each side along x), found once per cell and kept for the particles of that cell that follow
+  /// (in the solver's cell order, all of them).
+  static constexpr long long kReach = 2, kRows = 2 * kReach + 1;
+  struct RowCache {
+    std::uint32_t cell = std::numeric_limits<std::uint32_t>::max();
+    std::array<RowRun, kRows * kRows> runs;
+  };
+  /// Fills `cache` for the cell (ci, cj, ck), whose index into cell_start_ is `cell`.
+  void fill_row_cache(RowCache& cache, std::uint32_t cell, long long ci, long long cj, long long ck) const;
+  /// The run of row (j, k) from x-cell i0 to i1, for a particle of the cell (cj, ck) that
+  /// `cache` holds (sparse) or directly by key (dense).
+  RowRun particle_row(const RowCache& cache, long long i0, long long i1, long long j, long long k, long long cj, long long ck) const;
 
   double radius_ = 1.0;     ///< the largest radius a search may use [m]
   double cell_size_ = 0.5;  ///< radius_ / 2 [m]
