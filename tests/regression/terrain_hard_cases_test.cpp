@@ -1,7 +1,7 @@
 // Terrain contact on hard terrain shapes: a Drucker-Prager mass dropped or released
 // onto a 90-degree V valley, over a 70-degree cliff, onto a sharp ridge, onto a single-triangle
-// spike, onto sliver and near-degenerate triangles, starting exactly on edges and vertices, and
-// into a closed pit. Each run is at least 1e5 particle-steps; after every step no particle may
+// spike, onto sliver and near-degenerate triangles, starting exactly on edges and vertices,
+// into a closed pit, and into and off a 79-degree step one grid cell wide. Each run is at least 1e5 particle-steps; after every step no particle may
 // be below the surface (checked by brute force over all triangles, independently of the
 // solver's grid), no state may be non-finite, mass is conserved, and the mechanical energy
 // (kinetic + gravitational + elastic strain energy) of this dissipative run may not rise.
@@ -78,6 +78,7 @@ struct HardRun {
   double particle_steps = 0.0;
   std::size_t below = 0, non_finite = 0;
   double largest_rise = 0.0, energy_scale = 1.0;
+  double largest_speed = 0.0;  ///< [m/s] over all soil particles and steps
   runout::sph::SolverStatus status;
 };
 
@@ -148,7 +149,7 @@ HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
   const double energy_scale = mass * kGravity * scene.nz * kDx;  // the blob's own potential-energy scale
   double lowest_energy = energy(), largest_rise = 0.0;
   std::size_t below = 0, non_finite = 0, steps = 0;
-  double deepest = 0.0;
+  double deepest = 0.0, largest_speed = 0.0;
   while (solver.status().time < scene.duration) {
     solver.step();
     ++steps;
@@ -162,6 +163,8 @@ HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
         ++non_finite;
         continue;
       }
+      const auto& v = p.velocity[i];
+      largest_speed = std::max(largest_speed, std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]));
       const double ground = brute_force_height(terrain, x[0], x[1]);
       if (std::isfinite(ground) && x[2] < ground - 1e-9) {
         ++below;
@@ -179,10 +182,10 @@ HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
             << " particle-steps below the surface (deepest " << deepest << " m), " << non_finite << " non-finite, guard corrections "
             << solver.status().terrain_corrections << ", largest energy rise " << largest_rise / energy_scale
             << " of m g H_blob, particle-steps off the terrain " << solver.status().off_terrain << ", departed "
-            << solver.status().departed << "; guard depths [dx] <0.001 / <0.01 / <0.1 / <0.5 / more:";
+            << solver.status().departed << ", largest speed " << largest_speed << " m/s; guard depths [dx] <0.001 / <0.01 / <0.1 / <0.5 / more:";
   for (const auto count : solver.status().terrain_correction_depths) std::cout << " " << count;
   std::cout << "\n";
-  return {particle_steps, below, non_finite, largest_rise, energy_scale, solver.status()};
+  return {particle_steps, below, non_finite, largest_rise, energy_scale, largest_speed, solver.status()};
 }
 
 class TerrainHardCase : public ::testing::TestWithParam<HardCase> {};
@@ -255,6 +258,12 @@ Terrain slivers() {
   return t;
 }
 Terrain pit() { return grid(-1.5, -1.5, 30, 0.1, [](double x, double y) { return 0.6 * (x * x + y * y); }); }
+Terrain step_face() {
+  // Ground at 0 for x <= 0 rising by 2.5 dx to a bench over one 0.05 m grid cell (a face at
+  // 79 deg, a normal 0.2 from horizontal), the shape of a pit's rim in a DEM where a bed or a
+  // quarry drops two particle spacings within one cell.
+  return grid(-1.5, -1.0, 60, 0.05, [](double x, double) { return x <= 0.0 ? 0.0 : x >= 0.05 ? 0.25 : 0.25 * x / 0.05; });
+}
 Terrain gentle_grid() { return grid(-1.5, -1.5, 30, 0.1, [](double x, double) { return -0.2 * x; }); }
 
 const HardCase kVValley{"v_valley_90deg", v_valley, {-0.25, -0.25, 0.4}};
@@ -264,23 +273,28 @@ const HardCase kSpike{"single_triangle_spike", spike, {-0.35, -0.15, 1.1}};
 const HardCase kSlivers{"slivers", slivers, {-0.25, -0.25, 0.3}};
 const HardCase kOnEdges{"start_on_edges_and_vertices", gentle_grid, {-0.2, -0.2, 0.0}, 5, 5, 4, {0, 0, 0}, 1.0, true};
 const HardCase kPit{"closed_pit", pit, {-0.25, -0.25, 0.6}};
+// A blob driven at 3 m/s into the face (its foot at x = 0) and one run off the bench over it.
+const HardCase kStepUp{"into_a_79deg_step", step_face, {-0.9, -0.25, 0.0}, 5, 5, 4, {3.0, 0.0, 0.0}};
+const HardCase kStepDown{"off_a_79deg_step", step_face, {0.1, -0.25, 0.25}, 5, 5, 4, {-3.0, 0.0, 0.0}};
 
 std::string case_name(const ::testing::TestParamInfo<HardCase>& param_info) { return param_info.param.name; }
 
-INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
+INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCase, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit, kStepUp, kStepDown),
                          case_name);
-// Largest energy rise as a share of the blob's m g H, measured with the solver's
-// default (corrected) gradient: V valley 1.9e-4, cliff 0.0097, ridge 0.0097, spike 6e-16,
-// slivers 4e-16, on vertices 1.1e-6, pit 1.1e-4 (limit 0.01). The cliff and the ridge sit just
-// under the limit and are sensitive to the trajectory: with Courant numbers 0.18-0.22 they
-// range over 0.006-0.0097 (cliff) and 0.0047-0.0100 (ridge); with the plain gradient 0.0024-
-// 0.0050 and 0.0052-0.0121 (the ridge failed at the default 0.2). Where the energy
-// comes from: at the ridge the wall particles of two faces overlap under the crest and push
-// harder than the soil's stress warrants, and the guard's lift adds potential energy.
-INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit),
+// Largest energy rise as a share of the blob's m g H, measured 2026-12-25 with the solver's
+// default (corrected) gradient, at C_cfl 0.2 / 0.4: V valley 0 / 0, cliff 0 / 0, ridge 0.0065 /
+// 1e-15, spike 6e-16 / 6e-16, slivers 3e-16 / 1e-16, on vertices 8.8e-7 / 1.0e-6, pit 8e-15 /
+// 9e-15, into the step 1.6e-5 / 2.6e-6, off the step 0 / 4.5e-5 (limit 0.01). Before each
+// terrain pair pushed along its own wall's normal, and only soil in front of that wall's face
+// (docs/sph.md, "Steep faces and convex edges"), the pairs pushed along the normal under the
+// soil particle: the step case gained 0.70 m g H at C_cfl 0.4 (12 m/s from a 3 m/s start), the
+// cliff 0.0078 and the ridge 0.0052, and the ridge sat at 0.0097 at C_cfl 0.2, 0.0047-0.0100
+// over C_cfl 0.18-0.22: the wall particles under the crest pulled the soil of the other face
+// down into the edge, and the guard's lift added potential energy.
+INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseEnergy, ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit, kStepUp, kStepDown),
                          case_name);
 
 INSTANTIATE_TEST_SUITE_P(Shapes, TerrainHardCaseDefaultStep,
-                         ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit), case_name);
+                         ::testing::Values(kVValley, kCliff, kRidge, kSpike, kSlivers, kOnEdges, kPit, kStepUp, kStepDown), case_name);
 
 }  // namespace

@@ -29,25 +29,6 @@ inline double artificial_viscosity(double approach, double r2, double h, double 
          (distance_term * distance_term * density_sum);
 }
 
-/// The terrain's push on a particle: the normal part of its terrain pairs' force, added to `a`;
-/// returns it [m/s^2]. (Wall particles on the axis-aligned lattice under a slope form a
-/// staircase whose gradient sum leans along the slope; left in, that lean acts as a spurious
-/// basal shear.) A particle with terrain pairs keeps B = I, so the corrected form differs here
-/// only in its weights V_j / rho_i: `own_weight` is w_i, `force` the pairs' other terms,
-/// `gradient` their own-stress gradient sum.
-inline double add_terrain_push(const TerrainSurface& terrain, const Vec3& xi, const Matrix3& own_stress, double own_weight,
-                               const double (&force)[3], const double (&gradient)[3], double (&a)[3]) {
-  TerrainSurface::Sample surface;
-  if (!terrain.sample(xi[0], xi[1], surface)) surface.normal = {0, 0, 1};
-  const Vec3& n = surface.normal;
-  const Eigen::Vector3d normal(n[0], n[1], n[2]);
-  const double normal_stress = normal.dot(own_stress * normal);
-  double push = 0.0;
-  for (int d = 0; d < 3; ++d) push += (force[d] + own_weight * normal_stress * gradient[d]) * n[d];
-  for (int d = 0; d < 3; ++d) a[d] += push * n[d];
-  return push;
-}
-
 }  // namespace
 
 void Solver::compute_artificial_stress() {
@@ -204,7 +185,7 @@ void Solver::extrapolate_walls() {
     if (p.wall[w] == kTerrainWall) {
       // Terrain: only the normal stress, as an isotropic stress, so the wall pushes along its
       // normal and the basal shear is the friction law's alone; free-slip velocity mirror.
-      const Vec3& n = active_wall_normals_[a];
+      const Vec3& n = wall_normals_[w];
       const Eigen::Vector3d normal(n[0], n[1], n[2]);
       const double normal_stress = normal.dot(p.stress[w] * normal);
       p.stress[w] = normal_stress * Matrix3::Identity();
@@ -259,13 +240,21 @@ void Solver::accelerations() {
     // stress multiplies once, after the loop.
     double a[3] = {0, 0, 0};
     double weighted_gradient[3] = {0, 0, 0};
-    // Pairs with terrain wall particles: the own-stress term takes only the normal stress,
-    // sigma_nn I, so that the terrain pushes along its normal and resists no shear (the
-    // friction law does that); with sigma_i the wall pairs would return about half the
-    // particle's shear stress as a no-slip-like traction.
-    double terrain_gradient[3] = {0, 0, 0};
-    double terrain_force[3] = {0, 0, 0};  // the terrain pairs' other terms; only their normal part acts
+    // Pairs with terrain wall particles push along that wall's own normal, the terrain's
+    // normal over its column, and nothing else: with the particle's own normal a wall column
+    // under a steep face, whose pairs push mostly across the face, would push along the flat
+    // ground's normal in front of it and launch the particle (docs/sph.md, "Terrain
+    // contact"). Along the normal alone the terrain resists no shear (the friction law does
+    // that), and the staircase of wall particles under a slope, whose gradient sum leans
+    // along the slope, adds no spurious basal shear. The own-stress term of such a pair takes
+    // the normal stress n.sigma_i.n; with sigma_i the wall pairs would return about half the
+    // particle's shear stress as a no-slip-like traction. A particle with terrain pairs keeps
+    // B = I, so the corrected form differs here only in its weights V_j / rho_i.
+    double push = 0.0;  // the terrain's normal push [m/s^2], summed over its pairs
+    bool touches_terrain = false;
     const double own_scale = correct ? scratch_.density_weight[i] : 1.0;  // 1 / rho_i or 1
+    const Matrix3& si = force_stress[i];
+    const double wi = scratch_.density_weight[i];
     for (std::uint32_t k = neighbours_.start[i]; k < neighbours_.start[i + 1]; ++k) {
       const std::uint32_t j = neighbours_.neighbours[k];
       // The kernel gradient factor of this pair from the deformation pass (same positions);
@@ -277,29 +266,41 @@ void Solver::accelerations() {
       const double mj = p.mass[j];
       const double factor = mj * cached;
       const Vec3 grad = {factor * rij[0], factor * rij[1], factor * rij[2]};  // m_j grad_i W_ij
-      const bool terrain_pair = terrain_.has_value() && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall;
-      double* sum = terrain_pair ? terrain_force : a;
-      // The own-stress term's gradient sum: m_j grad W (plain), V_j grad W (corrected).
-      double* gradient_sum = terrain_pair ? terrain_gradient : weighted_gradient;
+      // The own-stress term's gradient weight: m_j grad W (plain), V_j grad W (corrected).
       const double gradient_weight = correct ? scratch_.density_weight[j] : 1.0;
-      for (int d = 0; d < 3; ++d) gradient_sum[d] += gradient_weight * grad[d];
       const Matrix3& sj = force_stress[j];
       const double wj = own_scale * scratch_.density_weight[j];
-      for (int d = 0; d < 3; ++d) sum[d] += wj * (sj(d, 0) * grad[0] + sj(d, 1) * grad[1] + sj(d, 2) * grad[2]);
+      const Vec3 vij = {vi[0] - p.velocity[j][0], vi[1] - p.velocity[j][1], vi[2] - p.velocity[j][2]};
+      const double speed = p.kind[j] == ParticleKind::soil ? 0.5 * (scratch_.sound_speed[i] + scratch_.sound_speed[j]) : scratch_.sound_speed[i];
+      const double viscous = artificial_viscosity(dot(vij, rij), r2, h, alpha, beta, speed, p.density[i] + p.density[j]);
+      double pair[3];
+      for (int d = 0; d < 3; ++d) pair[d] = wj * (sj(d, 0) * grad[0] + sj(d, 1) * grad[1] + sj(d, 2) * grad[2]) - viscous * grad[d];
+      if (terrain_.has_value() && p.wall[j] == kTerrainWall && p.kind[j] == ParticleKind::wall) {
+        const Vec3& n = wall_normals_[j];
+        touches_terrain = true;
+        // A wall particle pushes only what lies in front of its own face's plane: across a
+        // convex edge (a ridge's crest, a cliff's brink) the soil on the other face lies behind
+        // it, and its pairs would pull that soil down into the edge.
+        if (dot(rij, n) <= 0.0) continue;
+        double normal_stress = 0.0;  // n . sigma_i . n
+        for (int d = 0; d < 3; ++d) normal_stress += n[d] * (si(d, 0) * n[0] + si(d, 1) * n[1] + si(d, 2) * n[2]);
+        const double pair_push = dot(Vec3{pair[0], pair[1], pair[2]}, n) + wi * normal_stress * gradient_weight * dot(grad, n);
+        for (int d = 0; d < 3; ++d) a[d] += pair_push * n[d];
+        push += pair_push;
+        continue;
+      }
+      for (int d = 0; d < 3; ++d) {
+        a[d] += pair[d];
+        weighted_gradient[d] += gradient_weight * grad[d];
+      }
       if (with_artificial_stress && p.kind[j] == ParticleKind::soil) {
         const Matrix3 term =
             std::pow(TKernel::value(std::sqrt(r2), h) / reference_kernel, exponent) * (scratch_.artificial_stress[i] + scratch_.artificial_stress[j]);
         for (int d = 0; d < 3; ++d) a[d] += term(d, 0) * grad[0] + term(d, 1) * grad[1] + term(d, 2) * grad[2];
       }
-      const Vec3 vij = {vi[0] - p.velocity[j][0], vi[1] - p.velocity[j][1], vi[2] - p.velocity[j][2]};
-      const double speed = p.kind[j] == ParticleKind::soil ? 0.5 * (scratch_.sound_speed[i] + scratch_.sound_speed[j]) : scratch_.sound_speed[i];
-      const double viscous = artificial_viscosity(dot(vij, rij), r2, h, alpha, beta, speed, p.density[i] + p.density[j]);
-      for (int d = 0; d < 3; ++d) sum[d] -= viscous * grad[d];
     }
-    const Matrix3& si = force_stress[i];
-    const double wi = scratch_.density_weight[i];
-    if (terrain_gradient[0] != 0.0 || terrain_gradient[1] != 0.0 || terrain_gradient[2] != 0.0) {
-      terrain_->record_push(static_cast<std::size_t>(i), add_terrain_push(terrain_->surface(), xi, si, wi, terrain_force, terrain_gradient, a));
+    if (touches_terrain) {
+      terrain_->record_push(static_cast<std::size_t>(i), push);
     } else if (terrain_) {
       terrain_->record_no_contact(static_cast<std::size_t>(i));
     }

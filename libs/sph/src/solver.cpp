@@ -107,7 +107,7 @@ const std::vector<std::uint8_t>& Solver::wall_flags() {
 void Solver::find_active_walls() {
   auto& p = particles_;
   active_walls_.clear();
-  active_wall_normals_.clear();
+  if (terrain_) wall_normals_.assign(p.size(), Vec3{0, 0, 1});
   for (std::size_t w = 0; w < p.size(); ++w) {
     if (p.kind[w] != ParticleKind::wall) continue;
     bool reached = false;
@@ -116,12 +116,10 @@ void Solver::find_active_walls() {
     if (reached) {
       active_walls_.push_back(static_cast<std::uint32_t>(w));
       // Wall particles do not move: the terrain's normal over one is looked up once per list
-      // build, not twice per step (the lookups were over a quarter of the walls' time on terrain).
-      Vec3 normal = {0, 0, 1};
+      // build, not per pair (the lookups were over a quarter of the walls' time on terrain).
       TerrainSurface::Sample surface;
       if (p.wall[w] == kTerrainWall && terrain_ && terrain_->surface().sample(p.position[w][0], p.position[w][1], surface))
-        normal = surface.normal;
-      active_wall_normals_.push_back(normal);
+        wall_normals_[w] = surface.normal;
     } else {
       // What extrapolate_walls would give it: no soil within the kernel's support.
       p.stress[w] = Matrix3::Zero();

@@ -274,8 +274,10 @@ class Solver {
   /// Wall particles with a soil particle in their list; the others are out of every soil
   /// particle's reach until the next rebuild (the skin), so their extrapolation is skipped.
   std::vector<std::uint32_t> active_walls_;
-  /// The terrain's unit normal over each active wall ({0, 0, 1} off the terrain or for a plane wall).
-  std::vector<Vec3> active_wall_normals_;
+  /// The terrain's unit normal over each terrain wall particle, by particle index (empty
+  /// without terrain; {0, 0, 1} off the terrain and for soil and plane walls): the direction
+  /// that wall pushes along.
+  std::vector<Vec3> wall_normals_;
   std::vector<std::uint8_t> wall_flags_;
   const std::vector<std::uint8_t>& wall_flags();
   TimeStepLimit last_limit_;
