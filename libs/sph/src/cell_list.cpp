@@ -254,14 +254,6 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // computed bounds are off by round-off (the pair test below is exact either way).
   const double reach_squared = (radius + 1e-9 * cell_size_) * (radius + 1e-9 * cell_size_);
   static_assert(kReach == kCellsPerRadius, "a search reaches kCellsPerRadius cells each side");
-  // Occupied cells holding at least one active particle.
-  std::vector<std::uint8_t> active_cell;
-  if (passive != nullptr) {
-    active_cell.assign(cell_start_.size() - 1, 0);
-    for (std::size_t cell = 0; cell + 1 < cell_start_.size(); ++cell)
-      for (std::uint32_t s = cell_start_[cell]; s < cell_start_[cell + 1] && !active_cell[cell]; ++s)
-        active_cell[cell] = (*passive)[order_[s]] == 0;
-  }
   // Appends to `rows` (from `used` on, growing it as needed) every particle within the radius
   // of particle i, by increasing linear cell index (which, on particles in cell order, is
   // increasing particle index); returns the new used length. The cells of one x-row within
@@ -271,7 +263,6 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
   // half the time, and its mispredictions had cost more than the arithmetic.
   const auto visit = [&](std::size_t i, std::vector<std::uint32_t>& rows, std::size_t used, RowCache& cache) {
     const Vec3& x = positions[i];
-    const bool only_active = passive != nullptr && (*passive)[i] != 0;
     const long long cj = cell_of(x[1], 1), ck = cell_of(x[2], 2);
     const long long i0 = cell_of(x[0] - radius, 0), i1 = cell_of(x[0] + radius, 0);
     if (!dense_ && cache.cell != particle_cell_[i]) fill_row_cache(cache, particle_cell_[i], cell_of(x[0], 0), cj, ck);
@@ -283,11 +274,6 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
         if (gz * gz + gy * gy >= reach_squared) continue;
         const RowRun run = particle_row(cache, i0, i1, j, k, cj, ck);
         if (run.cell_begin == run.cell_end) continue;
-        if (only_active) {
-          bool any = false;
-          for (std::uint32_t cell = run.cell_begin; cell < run.cell_end && !any; ++cell) any = active_cell[cell] != 0;
-          if (!any) continue;
-        }
         const std::uint32_t begin = cell_start_[run.cell_begin], end = cell_start_[run.cell_end];
         if (rows.size() < used + (end - begin)) rows.resize(std::max(2 * rows.size(), used + (end - begin)));
         std::uint32_t* out = rows.data();
@@ -296,7 +282,7 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
           const double dx = x[0] - positions[other][0];
           const double dy = x[1] - positions[other][1];
           const double dz = x[2] - positions[other][2];
-          const bool keep = (dx * dx + dy * dy + dz * dz < radius_squared) & (other != i) & !(only_active && (*passive)[other] != 0);
+          const bool keep = (dx * dx + dy * dy + dz * dz < radius_squared) & (other != i);
           out[used] = other;
           used += keep ? 1 : 0;
         }
@@ -321,7 +307,8 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
       RowCache cache;
       for (std::size_t i = b * kBlock; i < std::min(count, (b + 1) * kBlock); ++i) {
         const std::size_t first = used;
-        used = visit(i, rows, used, cache);
+        // A passive particle's list is the transpose of the active ones' (below).
+        if (passive == nullptr || (*passive)[i] == 0) used = visit(i, rows, used, cache);
         // Already sorted when the particles are in cell order (the solver's case).
         const auto row_begin = rows.begin() + static_cast<std::ptrdiff_t>(first), row_end = rows.begin() + static_cast<std::ptrdiff_t>(used);
         if (!std::is_sorted(row_begin, row_end)) std::sort(row_begin, row_end);
@@ -331,6 +318,40 @@ void CellList::neighbour_lists(const std::vector<Vec3>& positions, double radius
     for (std::size_t b = group; b < group_end; ++b) append_block(lists, block_rows_[b - group], b, count);
   }
   for (std::size_t i = 0; i < count; ++i) lists.start[i + 1] += lists.start[i];
+  if (passive != nullptr) add_passive_lists(lists, *passive);
+}
+
+void CellList::add_passive_lists(NeighbourLists& lists, const std::vector<std::uint8_t>& passive) {
+  // The pair test is symmetric ((x_i - x_j)^2 is (x_j - x_i)^2 in floating point), so the
+  // active particles a passive one lists are those that list it. Taken in increasing index,
+  // they come out sorted, as a search of its own would list them, at the cost of the
+  // active-passive pairs instead of a cell search per passive particle (wall particles are most
+  // of a thin flow's particles: 22 a soil particle down the long path of docs/benchmarks.md).
+  const std::size_t count = passive.size();
+  std::vector<std::uint32_t> passive_count(count, 0);
+  for (std::size_t i = 0; i < count; ++i)
+    for (std::uint32_t k = lists.start[i]; k < lists.start[i + 1]; ++k) passive_count[lists.neighbours[k]] += passive[lists.neighbours[k]];
+  // Move each active list to its place in the longer array, from the last one back, so that
+  // no list is overwritten before it has moved.
+  std::vector<std::uint32_t> start(count + 1, 0);
+  for (std::size_t i = 0; i < count; ++i) start[i + 1] = start[i] + (lists.start[i + 1] - lists.start[i]) + passive_count[i];
+  lists.neighbours.resize(start[count]);
+  for (std::size_t i = count; i-- > 0;) {
+    const std::uint32_t length = lists.start[i + 1] - lists.start[i];
+    if (length > 0 && start[i] != lists.start[i])
+      std::copy_backward(lists.neighbours.begin() + lists.start[i], lists.neighbours.begin() + lists.start[i] + length,
+                         lists.neighbours.begin() + start[i] + length);
+  }
+  // passive_count becomes each passive list's fill position.
+  for (std::size_t i = 0; i < count; ++i) passive_count[i] = start[i];
+  for (std::size_t i = 0; i < count; ++i) {
+    if (passive[i] != 0) continue;
+    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+      const std::uint32_t j = lists.neighbours[k];
+      if (passive[j] != 0) lists.neighbours[passive_count[j]++] = static_cast<std::uint32_t>(i);
+    }
+  }
+  lists.start = std::move(start);
 }
 
 }  // namespace runout::sph

@@ -29,6 +29,17 @@ inline double artificial_viscosity(double approach, double r2, double h, double 
          (distance_term * distance_term * density_sum);
 }
 
+/// The push of one terrain pair along its wall's normal n [m/s^2]: the normal part of the
+/// pair's force `pair` (the wall's stress and the viscosity) and of the particle's own normal
+/// stress n.sigma_i.n on the pair's gradient `grad` (m_j grad_i W_ij) with the weights w_i
+/// (`own_weight`) and 1 or 1 / rho_j (`gradient_weight`) of the momentum pass.
+inline double terrain_pair_push(const Vec3& n, const Matrix3& own_stress, double own_weight, double gradient_weight, const double (&pair)[3],
+                                const Vec3& grad) {
+  double normal_stress = 0.0;
+  for (int d = 0; d < 3; ++d) normal_stress += n[d] * (own_stress(d, 0) * n[0] + own_stress(d, 1) * n[1] + own_stress(d, 2) * n[2]);
+  return dot(Vec3{pair[0], pair[1], pair[2]}, n) + own_weight * normal_stress * gradient_weight * dot(grad, n);
+}
+
 }  // namespace
 
 void Solver::compute_artificial_stress() {
@@ -203,6 +214,26 @@ void Solver::extrapolate_walls() {
   }
 }
 
+const std::vector<Matrix3>& Solver::momentum_weights() {
+  const auto count = static_cast<std::ptrdiff_t>(particles_.size());
+  auto& p = particles_;
+  // The density weights per particle once, not per pair (a 3 x 3 divided by a scalar is nine divisions).
+  scratch_.density_weight.resize(particles_.size());
+  // The corrected gradient's momentum form (see SolverSettings::velocity_gradient_correction):
+  // a_i = (1 / rho_i) sum_j V_j (sigma_i B_i + sigma_j B_j) grad_i W_ij, B = M^-T. The
+  // momentum loop is written for sum_j m_j w_j S_j grad W with S = sigma, w = 1 / rho^2; the
+  // corrected form is the same loop with S = sigma B and w = 1 / (rho_i rho_j), the 1 / rho_i
+  // applied per particle.
+  const bool correct = settings_.velocity_gradient_correction;
+  // B is needed no more once sigma B is formed: the same buffer holds it (72 B per particle less).
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < count; ++i) {
+    scratch_.density_weight[i] = correct ? 1.0 / p.density[i] : 1.0 / (p.density[i] * p.density[i]);
+    if (correct) scratch_.gradient_correction[i] = p.kind[i] == ParticleKind::soil ? Matrix3(p.stress[i] * scratch_.gradient_correction[i]) : p.stress[i];
+  }
+  return correct ? scratch_.gradient_correction : p.stress;
+}
+
 template <typename TKernel>
 void Solver::accelerations() {
   const double h = settings_.smoothing_length;
@@ -215,22 +246,9 @@ void Solver::accelerations() {
   const double exponent = settings_.artificial_stress_exponent;
   const auto count = static_cast<std::ptrdiff_t>(particles_.size());
   auto& p = particles_;
-  // The density weights per particle once, not per pair (a 3 x 3 divided by a scalar is nine divisions).
-  scratch_.density_weight.resize(particles_.size());
   if (terrain_) terrain_->resize(particles_.size());
-  // The corrected gradient's momentum form (see SolverSettings::velocity_gradient_correction):
-  // a_i = (1 / rho_i) sum_j V_j (sigma_i B_i + sigma_j B_j) grad_i W_ij, B = M^-T. The loop
-  // below is written for sum_j m_j w_j S_j grad W with S = sigma, w = 1 / rho^2; the corrected
-  // form is the same loop with S = sigma B and w = 1 / (rho_i rho_j), the 1 / rho_i applied
-  // per particle.
   const bool correct = settings_.velocity_gradient_correction;
-  // B is needed no more once sigma B is formed: the same buffer holds it (72 B per particle less).
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < count; ++i) {
-    scratch_.density_weight[i] = correct ? 1.0 / p.density[i] : 1.0 / (p.density[i] * p.density[i]);
-    if (correct) scratch_.gradient_correction[i] = p.kind[i] == ParticleKind::soil ? Matrix3(p.stress[i] * scratch_.gradient_correction[i]) : p.stress[i];
-  }
-  const std::vector<Matrix3>& force_stress = correct ? scratch_.gradient_correction : p.stress;
+  const std::vector<Matrix3>& force_stress = momentum_weights();
 #pragma omp parallel for schedule(dynamic, kChunk)
   for (std::ptrdiff_t i = 0; i < count; ++i) {
     if (p.kind[i] != ParticleKind::soil) continue;
@@ -282,9 +300,7 @@ void Solver::accelerations() {
         // convex edge (a ridge's crest, a cliff's brink) the soil on the other face lies behind
         // it, and its pairs would pull that soil down into the edge.
         if (dot(rij, n) <= 0.0) continue;
-        double normal_stress = 0.0;  // n . sigma_i . n
-        for (int d = 0; d < 3; ++d) normal_stress += n[d] * (si(d, 0) * n[0] + si(d, 1) * n[1] + si(d, 2) * n[2]);
-        const double pair_push = dot(Vec3{pair[0], pair[1], pair[2]}, n) + wi * normal_stress * gradient_weight * dot(grad, n);
+        const double pair_push = terrain_pair_push(n, si, wi, gradient_weight, pair, grad);
         for (int d = 0; d < 3; ++d) a[d] += pair_push * n[d];
         push += pair_push;
         continue;

@@ -55,14 +55,16 @@ class CellList {
 
   /// Lists, for every particle of `positions` (those given to build), the others within
   /// `radius` (<= build's) [m]. With `passive` (one flag per particle, e.g. wall particles), a
-  /// passive particle lists only the active ones, and one with no active particle in reach
-  /// lists nothing without looking: a terrain carried by 1e5 wall particles then costs what
+  /// passive particle lists only the active ones, found from the active particles' lists
+  /// without a search of its own: a terrain carried by 1e5 wall particles then costs what
   /// the soil near it costs. The lists do not depend on the thread count or schedule.
   /// \throws std::invalid_argument for a radius beyond build's or a wrong number of flags.
   void neighbour_lists(const std::vector<Vec3>& positions, double radius, NeighbourLists& lists,
                        const std::vector<std::uint8_t>* passive = nullptr);
 
  private:
+  /// Gives each passive particle of `lists` (which list none yet) the active ones that list it.
+  static void add_passive_lists(NeighbourLists& lists, const std::vector<std::uint8_t>& passive);
   long long cell_of(double coordinate, int axis) const;
   std::uint64_t linear(long long i, long long j, long long k) const {
     return static_cast<std::uint64_t>((k * dims_[1] + j) * dims_[0] + i);

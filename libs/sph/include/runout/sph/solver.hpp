@@ -262,6 +262,9 @@ class Solver {
   void enforce_terrain();
   void update_status();
   void compute_artificial_stress();
+  /// The momentum pass's per-particle weights (1 / rho^2, or 1 / rho corrected) and the stress
+  /// its pairs use (sigma, or sigma B corrected, formed in B's buffer); returns that stress.
+  const std::vector<material::Matrix3>& momentum_weights();
   void refresh_sound_speeds();
 
   Particles particles_;
