@@ -25,7 +25,7 @@ target_link_libraries(runout_test_support PUBLIC runout::core runout::io GTest::
 runout_add_test(core_test LABEL unit
   FILES core/json_file_test.cpp core/options_test.cpp core/output_folder_test.cpp core/progress_test.cpp)
 runout_add_test(io_test LABEL unit
-  FILES io/terrain_file_test.cpp io/raster_test.cpp io/paraview_files_test.cpp io/particle_file_test.cpp
+  FILES io/terrain_file_test.cpp io/raster_test.cpp io/paraview_files_test.cpp io/particle_file_test.cpp io/array_file_test.cpp
   LINK VTK::IOXML VTK::CommonDataModel ${HDF5_C_LIBRARIES})
 target_include_directories(io_test SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 runout_add_test(terrain_unit_test LABEL unit

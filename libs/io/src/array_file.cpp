@@ -6,6 +6,17 @@ namespace runout::io {
 
 using namespace hdf5;
 
+namespace {
+
+/// HDF5's earliest file format, the one these files keep (the later ones checksum a superblock
+/// that an in-memory image taken before closing does not match), holds an attribute in its
+/// object's header, at most 64 KB. A longer text (a long run's state with its energy history)
+/// goes into a dataset of bytes named after it.
+constexpr std::size_t kLargestTextAttribute = 32768;
+std::string text_dataset_name(const char* name) { return std::string(name) + "_text"; }
+
+}  // namespace
+
 struct ArrayFileWriter::File {
   File(std::filesystem::path file_path, std::string file_what)
       : path(std::move(file_path)), what(std::move(file_what)), where(what + " '" + path.string() + "'"), handle(create_file(path, where), H5Fclose) {}
@@ -23,7 +34,11 @@ ArrayFileWriter::ArrayFileWriter(std::filesystem::path path, const std::string& 
 ArrayFileWriter::~ArrayFileWriter() = default;
 
 void ArrayFileWriter::text_attribute(const char* name, const std::string& value) {
-  write_string_attribute(file_->handle.get(), name, value, file_->where);
+  if (value.size() <= kLargestTextAttribute) {
+    write_string_attribute(file_->handle.get(), name, value, file_->where);
+    return;
+  }
+  write_dataset(file_->handle.get(), text_dataset_name(name).c_str(), H5T_NATIVE_UINT8, {value.size()}, value.data(), file_->where);
 }
 
 void ArrayFileWriter::attribute(const char* name, const std::vector<double>& values) {
@@ -67,9 +82,18 @@ ArrayFileReader::~ArrayFileReader() = default;
 
 const std::string& ArrayFileReader::where() const { return file_->where; }
 
-bool ArrayFileReader::has_attribute(const char* name) const { return H5Aexists(file_->handle.get(), name) > 0; }
+bool ArrayFileReader::has_attribute(const char* name) const {
+  return H5Aexists(file_->handle.get(), name) > 0 || H5Lexists(file_->handle.get(), text_dataset_name(name).c_str(), H5P_DEFAULT) > 0;
+}
 
-std::string ArrayFileReader::text_attribute(const char* name) const { return read_string_attribute(file_->handle.get(), name, file_->where); }
+std::string ArrayFileReader::text_attribute(const char* name) const {
+  const std::string dataset = text_dataset_name(name);
+  if (H5Aexists(file_->handle.get(), name) > 0 || H5Lexists(file_->handle.get(), dataset.c_str(), H5P_DEFAULT) <= 0)
+    return read_string_attribute(file_->handle.get(), name, file_->where);
+  std::vector<std::uint8_t> bytes;
+  read_dataset(file_->handle.get(), dataset.c_str(), H5T_NATIVE_UINT8, 0, bytes, file_->where);
+  return std::string(bytes.begin(), bytes.end());
+}
 
 std::vector<double> ArrayFileReader::real_attribute(const char* name, std::size_t count) const {
   return read_numeric_attribute<double>(file_->handle.get(), name, H5T_NATIVE_DOUBLE, count, file_->where);

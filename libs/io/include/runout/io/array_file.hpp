@@ -24,6 +24,8 @@ class ArrayFileWriter {
   ArrayFileWriter(const ArrayFileWriter&) = delete;
   ArrayFileWriter& operator=(const ArrayFileWriter&) = delete;
 
+  /// A text of any length: an attribute up to 32 KB, else a dataset of its bytes named
+  /// NAME_text (HDF5's earliest format holds no attribute over 64 KB); the reader reads either.
   void text_attribute(const char* name, const std::string& value);
   void attribute(const char* name, const std::vector<double>& values);
   void attribute(const char* name, const std::vector<unsigned long long>& values);
