@@ -1,10 +1,11 @@
 // Terrain contact on hard terrain shapes: a Drucker-Prager mass dropped or released
 // onto a 90-degree V valley, over a 70-degree cliff, onto a sharp ridge, onto a single-triangle
 // spike, onto sliver and near-degenerate triangles, starting exactly on edges and vertices,
-// into a closed pit, and into and off a 79-degree step one grid cell wide. Each run is at least 1e5 particle-steps; after every step no particle may
-// be below the surface (checked by brute force over all triangles, independently of the
-// solver's grid), no state may be non-finite, mass is conserved, and the mechanical energy
-// (kinetic + gravitational + elastic strain energy) of this dissipative run may not rise.
+// into a closed pit, and into and off a 79-degree step one grid cell wide. Each run is at least
+// 1e5 particle-steps; after every step no particle may be below the surface (checked by brute
+// force over all triangles, independently of the solver's grid), no state may be non-finite,
+// mass is conserved, and the mechanical energy (kinetic + gravitational + elastic strain
+// energy) of this dissipative run may not rise.
 
 #include <gtest/gtest.h>
 
@@ -78,7 +79,6 @@ struct HardRun {
   double particle_steps = 0.0;
   std::size_t below = 0, non_finite = 0;
   double largest_rise = 0.0, energy_scale = 1.0;
-  double largest_speed = 0.0;  ///< [m/s] over all soil particles and steps
   runout::sph::SolverStatus status;
 };
 
@@ -185,7 +185,7 @@ HardRun run_case(const HardCase& scene, double courant = kSuiteCourant) {
             << solver.status().departed << ", largest speed " << largest_speed << " m/s; guard depths [dx] <0.001 / <0.01 / <0.1 / <0.5 / more:";
   for (const auto count : solver.status().terrain_correction_depths) std::cout << " " << count;
   std::cout << "\n";
-  return {particle_steps, below, non_finite, largest_rise, energy_scale, largest_speed, solver.status()};
+  return {particle_steps, below, non_finite, largest_rise, energy_scale, solver.status()};
 }
 
 class TerrainHardCase : public ::testing::TestWithParam<HardCase> {};

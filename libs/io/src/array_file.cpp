@@ -88,8 +88,7 @@ bool ArrayFileReader::has_attribute(const char* name) const {
 
 std::string ArrayFileReader::text_attribute(const char* name) const {
   const std::string dataset = text_dataset_name(name);
-  if (H5Aexists(file_->handle.get(), name) > 0 || H5Lexists(file_->handle.get(), dataset.c_str(), H5P_DEFAULT) <= 0)
-    return read_string_attribute(file_->handle.get(), name, file_->where);
+  if (H5Lexists(file_->handle.get(), dataset.c_str(), H5P_DEFAULT) <= 0) return read_string_attribute(file_->handle.get(), name, file_->where);
   std::vector<std::uint8_t> bytes;
   read_dataset(file_->handle.get(), dataset.c_str(), H5T_NATIVE_UINT8, 0, bytes, file_->where);
   return std::string(bytes.begin(), bytes.end());
